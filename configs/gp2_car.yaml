@@ -1,0 +1,35 @@
+# GP2-like car reconstructed from the paper (shapes) and public figures (scale); SPEC section 7.
+name: GP2-like (reconstructed)
+mass:
+  total_kg: 700                 # car + driver + fuel
+  front_axle_share: 0.455       # of the total weight, on the front axle
+  unsprung_front_kg: 18         # per wheel
+  unsprung_rear_kg: 22          # per wheel
+  cg_height_m: 0.29
+  sprung_pitch_inertia_kg_m2: 900
+wheelbase_m: 3.12
+aero:
+  czs: {file: ../aero_maps/gp2_czs.csv, values: percent_of_reference, reference_m2: 3.60}
+  cds: {file: ../aero_maps/gp2_cds.csv, values: percent_of_reference, reference_m2: 1.10}
+  balance: {file: ../aero_maps/gp2_balance.csv, values: delta_points, reference_front_pct: 43.5}
+  fit: polynomial               # polynomial (Eq. 2) | cubic | linear
+  drag_height_m: 0.0
+  floor_length_m: 2.5
+suspension:
+  front:
+    spring_n_per_mm: 700        # at the spring
+    motion_ratio: 1.6           # dW/dD
+    spring_preload_n: 0
+    gas_preload_n: 450
+    bump_stop: {gap_mm: 3.0, coefficients: [500, 1000, 100, 0]}   # e1..e4, N/mm^k at the spring
+    damper: {bump_n_s_per_mm: 8, rebound_n_s_per_mm: 12}           # at the spring
+  rear:
+    spring_n_per_mm: 500
+    motion_ratio: 1.5
+    spring_preload_n: 0
+    gas_preload_n: 450
+    bump_stop: {gap_mm: 5.0, coefficients: [400, 500, 50, 0]}
+    damper: {bump_n_s_per_mm: 7, rebound_n_s_per_mm: 10}
+tyres:                          # t1..t8 of Eq. 15 (N/mm, V in m/s, IP in bar, camber in deg)
+  front: {radius_m: 0.33, pressure_bar: 1.4, camber_deg: 0, t: [0, 0.0125, 0, 320, 0, 0, -2.2e-4, 0]}
+  rear:  {radius_m: 0.33, pressure_bar: 1.4, camber_deg: 0, t: [0, 0.0125, 0, 340, 0, 0, -2.2e-4, 0]}

@@ -1,0 +1,3 @@
+from ridecalc.cli import main
+
+main()

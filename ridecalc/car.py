@@ -1,0 +1,242 @@
+"""From a validated setup to model objects and the packed parameter arrays the solvers use.
+
+Coordinate system (owned here, used by every model): heights and heave positive up; wheel travel
+``W`` and spring deflection positive in compression from full extension; pitch positive nose up;
+FRH and RRH are the floor's heights above the road at the front and rear axle lines, positive
+up. ``a`` and ``b`` are the distances from the sprung mass's centre of gravity to the front and
+rear axle. Loads are per wheel unless a name says ``axle``.
+
+A batch of B setups sharing one set of aero maps is a ``CarBatch``: one row of ``p`` per setup
+(named columns below), the motion-ratio tables, and the three fitted surfaces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import numpy as np
+
+from ridecalc import aero
+from ridecalc.config import HalfCarSetup, UnitCfg, TyreCfg, QuarterCarSetup
+from ridecalc.elements import (G, MM, BumpStop, Damper, MotionRatio, SpringUnit, ThirdElement, Tyre,
+                               W_GRID_N)
+from ridecalc.errors import InputError
+from ridecalc.mapfile import MapData, read_floor_map, read_map
+
+# --- packed parameter layout -----------------------------------------------------------------
+AXLE_FIELDS = (
+    "P", "K", "DBS", "E1", "E2", "E3", "E4", "KSTOP",
+    "T_ON", "T_P", "T_K", "T_MR", "T_ENG", "T_DBS", "T_E1", "T_E2", "T_E3", "T_E4",
+    "CB", "CR", "KNEE", "CBH", "CRH", "MULT",
+    "KT0", "KT2", "KT3", "G7", "G8", "CT",
+    "MU", "RHS", "WS", "DRS", "FS", "RHREF", "FTS",
+)
+NA = len(AXLE_FIELDS)
+GLOBAL_FIELDS = ("MS", "A", "B", "L", "IYY", "HCG", "HD", "RHO", "INV_A", "TAU", "TAU_L", "KPL", "CPL",
+                 "MTOT", "LAG_ON", "US_CZS")
+NP = 2 * NA + len(GLOBAL_FIELDS)
+AX = {name: i for i, name in enumerate(AXLE_FIELDS)}
+GL = {name: 2 * NA + i for i, name in enumerate(GLOBAL_FIELDS)}
+# module constants for the compiled kernels (numba freezes globals at compile time)
+for _n, _i in AX.items():
+    globals()[f"A_{_n}"] = _i
+for _n, _i in GL.items():
+    globals()[f"G_{_n}"] = _i
+
+
+@dataclass(frozen=True)
+class Corner:
+    """Everything of one axle's corner: the elements and the per-wheel unsprung mass."""
+
+    unit: SpringUnit
+    damper: Damper
+    tyre: Tyre
+    third: ThirdElement | None
+    unsprung_kg: float
+
+
+def _corner(u: UnitCfg, t: TyreCfg, unsprung_kg: float) -> Corner:
+    mr = (MotionRatio.constant(u.motion_ratio) if not isinstance(u.motion_ratio, list)
+          else MotionRatio(tuple((float(a), float(b)) for a, b in u.motion_ratio)))
+    bs = None if u.bump_stop is None else BumpStop(u.bump_stop.gap_mm, tuple(u.bump_stop.coefficients))
+    unit = SpringUnit(u.spring_n_per_mm, mr, u.spring_preload_n, u.gas_preload_n, bs, u.droop_stop_n_per_mm)
+    d = u.damper
+    damper = Damper(d.bump_n_s_per_mm, d.rebound_n_s_per_mm, d.knee_mm_per_s, d.bump_high_n_s_per_mm,
+                    d.rebound_high_n_s_per_mm, d.multiplier)
+    tt = tuple(t.t) if t.t is not None else (0, 0, 0, t.vertical_stiffness_n_per_mm, 0, 0, 0, 0)
+    tyre = Tyre(tuple(float(x) for x in tt), t.pressure_bar, t.camber_deg, t.radius_m, t.damping_n_s_per_mm)
+    third = None
+    if u.third_element is not None:
+        te = u.third_element
+        tbs = None if te.bump_stop is None else BumpStop(te.bump_stop.gap_mm, tuple(te.bump_stop.coefficients))
+        third = ThirdElement(te.spring_n_per_mm, te.motion_ratio, te.preload_n, te.gap_mm, tbs)
+    return Corner(unit, damper, tyre, third, unsprung_kg)
+
+
+def _static_wheel_travel(corner: Corner, load_n: float, dtab: np.ndarray) -> tuple[float, float]:
+    """Static wheel travel and spring deflection under the static suspension load (per wheel)."""
+    from ridecalc.elements import motion_ratio_map, spring_unit_force, bump_force
+
+    u = corner.unit
+    pre = u.preload_n
+    if u.bump_stop is not None and u.bump_stop.gap_mm < 0:
+        pre += bump_force(-u.bump_stop.gap_mm * MM, *u.bump_stop.si())[0]
+    w = 0.0
+    for _ in range(100):
+        d, s = motion_ratio_map(w, dtab)
+        f, k = spring_unit_force(d, pre, u.spring_n_per_mm * 1e3, 1e9, 0.0, 0.0, 0.0, 0.0,
+                                 u.droop_stop_n_per_mm * 1e3)
+        r = f * s - load_n
+        step = r / (k * s * s)
+        w -= step
+        if abs(step) < 1e-13:
+            break
+    d, _ = motion_ratio_map(w, dtab)
+    return w, d
+
+
+@dataclass(frozen=True)
+class Maps:
+    czs: aero.Surface
+    cds: aero.Surface
+    balance: aero.Surface
+    sources: dict = field(default_factory=dict)  # quantity -> MapData
+
+
+def _load_surface(ref, method: str, quantity: str, deltas: list) -> tuple[aero.Surface, MapData]:
+    data = read_map(ref.file, {"czs": "czs_m2", "cds": "cds_m2", "balance": "balance_front"}[quantity])
+    surf = aero.fit(data, method)
+    offset = sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in deltas if w.quantity == quantity)
+    if quantity == "balance":
+        if ref.values == "delta_points":
+            surf = aero.scaled(surf, 0.01, ref.reference_front_pct / 100.0 + offset / 100.0)
+        elif ref.values == "absolute":
+            surf = aero.scaled(surf, 1.0, offset / 100.0)
+        else:
+            raise InputError(f"{ref.file}: balance values are absolute (fraction) or delta_points")
+    else:
+        if ref.values == "percent_of_reference":
+            surf = aero.scaled(surf, ref.reference_m2 / 100.0, offset)
+        elif ref.values == "absolute":
+            surf = aero.scaled(surf, 1.0, offset)
+        else:
+            raise InputError(f"{ref.file}: {quantity} values are absolute or percent_of_reference")
+    return surf, data
+
+
+def load_maps(setup: HalfCarSetup) -> Maps:
+    a = setup.aero
+    out, src = {}, {}
+    for q in ("czs", "cds", "balance"):
+        out[q], src[q] = _load_surface(getattr(a, q), a.fit, q, a.wings)
+    return Maps(out["czs"], out["cds"], out["balance"], src)
+
+
+@dataclass(frozen=True)
+class HalfCar:
+    """The pitch-plane car of one setup: geometry, masses, corners, aero options."""
+
+    setup: HalfCarSetup
+    front: Corner
+    rear: Corner
+
+
+def half_car(setup: HalfCarSetup) -> HalfCar:
+    m = setup.mass
+    return HalfCar(setup, _corner(setup.suspension.front, setup.tyres.front, m.unsprung_front_kg),
+                   _corner(setup.suspension.rear, setup.tyres.rear, m.unsprung_rear_kg))
+
+
+@dataclass
+class CarBatch:
+    p: np.ndarray            # (B, NP)
+    dtab: np.ndarray         # (B, 2, W_GRID_N) spring deflection on the wheel-travel grid
+    t_dtab: np.ndarray       # (B, 2) unused placeholder for symmetry of signatures
+    maps: Maps
+    setups: list
+
+    @property
+    def size(self) -> int:
+        return self.p.shape[0]
+
+    def col(self, name: str, axle: int | None = None) -> np.ndarray:
+        if axle is None:
+            return self.p[:, GL[name]]
+        return self.p[:, axle * NA + AX[name]]
+
+
+def _axle_row(row: np.ndarray, base: int, c: Corner, static_tyre_n: float, rhs_m: float,
+              rhref_m: float, dtab: np.ndarray) -> None:
+    u = c.unit
+    fs = static_tyre_n - c.unsprung_kg * G
+    if fs <= 0:
+        raise InputError("the unsprung mass outweighs the static corner load")
+    ws, ds = _static_wheel_travel(c, fs, dtab)
+    e = u.bump_stop.si() if u.bump_stop is not None else (0.0, 0.0, 0.0, 0.0)
+    dbs = ds + (u.bump_stop.gap_mm * MM if u.bump_stop is not None else 1e9)
+    vals = dict(P=u.preload_n, K=u.spring_n_per_mm * 1e3, DBS=dbs, E1=e[0], E2=e[1], E3=e[2], E4=e[3],
+                KSTOP=u.droop_stop_n_per_mm * 1e3)
+    if c.third is not None:
+        t = c.third
+        te = t.bump_stop.si() if t.bump_stop is not None else (0.0, 0.0, 0.0, 0.0)
+        vals.update(T_ON=1.0, T_P=t.preload_n, T_K=t.spring_n_per_mm * 1e3, T_MR=t.motion_ratio,
+                    T_ENG=ws / t.motion_ratio + t.gap_mm * MM,
+                    T_DBS=(t.bump_stop.gap_mm * MM if t.bump_stop is not None else 1e9),
+                    T_E1=te[0], T_E2=te[1], T_E3=te[2], T_E4=te[3])
+    cb, cr, knee, cbh, crh, mult = c.damper.si()
+    k0, t2, t3, t7, t8 = c.tyre.si()
+    vals.update(CB=cb, CR=cr, KNEE=knee, CBH=cbh, CRH=crh, MULT=mult, KT0=k0, KT2=t2, KT3=t3, G7=t7, G8=t8,
+                CT=c.tyre.damping_n_s_per_mm * 1e3, MU=c.unsprung_kg, RHS=rhs_m, WS=ws,
+                DRS=static_tyre_n / k0, FS=fs, RHREF=rhref_m, FTS=static_tyre_n)
+    for k, v in vals.items():
+        row[base + AX[k]] = v
+    if c.third is not None and c.third.gap_mm < 0:
+        raise InputError("a third element engaged at static (negative gap_mm) is not supported yet")
+
+
+def _lag(unsteady) -> tuple[float, float, float]:
+    if unsteady is None:
+        return 0.0, 0.0, 0.0
+    if unsteady.time_constant_s is not None:
+        return 1.0, unsteady.time_constant_s, 0.0
+    return 1.0, 0.0, unsteady.convective_lengths
+
+
+def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
+    """Pack setups (sharing the first one's aero maps) into one batch."""
+    maps = maps or load_maps(setups[0])
+    p = np.zeros((len(setups), NP))
+    dtab = np.zeros((len(setups), 2, W_GRID_N))
+    for b, s in enumerate(setups):
+        hc = half_car(s)
+        m = s.mass
+        L = s.wheelbase_m
+        w = m.total_kg * G
+        tyre_f, tyre_r = 0.5 * w * m.front_axle_share, 0.5 * w * (1 - m.front_axle_share)
+        rh = s.static_ride_height_mm
+        dec = s.aero.decay
+        if dec is not None and dec.reference != "static":
+            ref_f, ref_r = dec.reference.front_mm * MM, dec.reference.rear_mm * MM
+        else:
+            ref_f, ref_r = rh.front * MM, rh.rear * MM
+        for axle, (c, tload, rhs, ref) in enumerate(((hc.front, tyre_f, rh.front, ref_f),
+                                                     (hc.rear, tyre_r, rh.rear, ref_r))):
+            dtab[b, axle] = c.unit.motion_ratio.deflection_table()
+            _axle_row(p[b], axle * NA, c, tload, rhs * MM, ref, dtab[b, axle])
+        ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
+        sprung_f = 2 * p[b, AX["FS"]] / G
+        a = L * (1 - sprung_f / ms)
+        lag_on, tau, kconv = _lag(s.aero.unsteady)
+        vals = dict(MS=ms, A=a, B=L - a, L=L, IYY=m.sprung_pitch_inertia_kg_m2, HCG=m.cg_height_m,
+                    HD=s.aero.drag_height_m, RHO=s.conditions.air_density_kg_m3,
+                    INV_A=(1.0 / dec.exponent if dec is not None else 0.0), TAU=tau,
+                    TAU_L=kconv * s.aero.floor_length_m, KPL=s.plank.contact_stiffness_n_per_mm * 1e3,
+                    CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=m.total_kg, LAG_ON=lag_on, US_CZS=0.0)
+        for k, v in vals.items():
+            p[b, GL[k]] = v
+    return CarBatch(p, dtab, np.zeros((len(setups), 2)), maps, list(setups))
+
+
+def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) -> HalfCarSetup:
+    """The same setup at other static ride heights (decay reference follows if it is 'static')."""
+    rh = setup.static_ride_height_mm.model_copy(update={"front": front_mm, "rear": rear_mm})
+    return setup.model_copy(update={"static_ride_height_mm": rh})

@@ -1,0 +1,450 @@
+"""Car and setup files: load, merge, validate.
+
+A setup names its car (``car: gp2_car.yaml``, relative to the setup file) and overrides any car key
+by the same path; a setup may also be complete on its own. Every key carries its unit. Validation
+reports all problems of a file at once, each as ``file:line: dotted.key: what was expected (found
+...)``. Paths to map and trace files are resolved relative to the file that names them.
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ridecalc.errors import InputError
+from ridecalc.yamlio import Locations, deep_merge, load_yaml
+
+Pos = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- aero -------------------------------------------------------------------------------------
+class MapRef(_Model):
+    file: str
+    values: Literal["absolute", "percent_of_reference", "delta_points"] = "absolute"
+    reference_m2: Pos | None = None
+    reference_front_pct: Annotated[float, Field(ge=0, le=100)] | None = None
+
+
+class WingDelta(_Model):
+    """Eq. 3: delta = b1 alpha^2 + b2 alpha + b3 + c, in the quantity's absolute unit."""
+
+    quantity: Literal["czs", "cds", "balance"]
+    angle_deg: float = 0.0
+    b: Annotated[list[float], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    c: float = 0.0
+
+
+class DecayReference(_Model):
+    front_mm: Pos
+    rear_mm: Pos
+
+
+class Decay(_Model):
+    """Eqs. 16-19: each axle's downforce times (RH / RH_ref)^(1/exponent) below RH_ref."""
+
+    exponent: Pos = 7.0
+    reference: Literal["static"] | DecayReference = "static"
+
+
+class Unsteady(_Model):
+    time_constant_s: Pos | None = None
+    convective_lengths: Pos | None = None
+
+    @model_validator(mode="after")
+    def _one_of(self):
+        if (self.time_constant_s is None) == (self.convective_lengths is None):
+            raise ValueError("give exactly one of time_constant_s or convective_lengths")
+        return self
+
+
+class HalfCarAero(_Model):
+    czs: MapRef
+    cds: MapRef
+    balance: MapRef
+    fit: Literal["polynomial", "cubic", "linear"] = "polynomial"
+    drag_height_m: NonNeg = 0.0
+    floor_length_m: Pos = 2.5
+    decay: Decay | None = None
+    unsteady: Unsteady | None = None
+    wings: list[WingDelta] = []
+
+
+# --- suspension and tyres ---------------------------------------------------------------------
+class BumpStopCfg(_Model):
+    gap_mm: float
+    coefficients: Annotated[list[NonNeg], Field(min_length=1, max_length=4)]
+
+
+class DamperCfg(_Model):
+    bump_n_s_per_mm: NonNeg
+    rebound_n_s_per_mm: NonNeg
+    knee_mm_per_s: Pos | None = None
+    bump_high_n_s_per_mm: NonNeg | None = None
+    rebound_high_n_s_per_mm: NonNeg | None = None
+    multiplier: NonNeg = 1.0
+
+
+MotionRatioCfg = Union[Pos, Annotated[list[Annotated[list[float], Field(min_length=2, max_length=2)]],
+                                      Field(min_length=2)]]
+
+
+class ThirdElementCfg(_Model):
+    spring_n_per_mm: NonNeg
+    motion_ratio: Pos = 1.0
+    preload_n: NonNeg = 0.0
+    gap_mm: float = 0.0
+    bump_stop: BumpStopCfg | None = None
+
+
+class UnitCfg(_Model):
+    spring_n_per_mm: Pos
+    motion_ratio: MotionRatioCfg = 1.0
+    spring_preload_n: NonNeg = 0.0
+    gas_preload_n: NonNeg = 0.0
+    bump_stop: BumpStopCfg | None = None
+    damper: DamperCfg = DamperCfg(bump_n_s_per_mm=0.0, rebound_n_s_per_mm=0.0)
+    third_element: ThirdElementCfg | None = None
+    droop_stop_n_per_mm: Pos = 1.0e4
+
+    @field_validator("motion_ratio")
+    @classmethod
+    def _table(cls, v):
+        if isinstance(v, list):
+            w = [row[0] for row in v]
+            if any(b <= a for a, b in zip(w, w[1:])):
+                raise ValueError("motion-ratio table: wheel travel must increase row by row")
+            if any(row[1] <= 0 for row in v):
+                raise ValueError("motion-ratio table: every motion ratio must be > 0")
+        return v
+
+
+class TyreCfg(_Model):
+    radius_m: Pos = 0.33
+    pressure_bar: NonNeg = 0.0
+    camber_deg: float = 0.0
+    t: Annotated[list[float], Field(min_length=8, max_length=8)] | None = None
+    vertical_stiffness_n_per_mm: Pos | None = None
+    damping_n_s_per_mm: NonNeg = 0.0
+
+    @model_validator(mode="after")
+    def _one_of(self):
+        if (self.t is None) == (self.vertical_stiffness_n_per_mm is None):
+            raise ValueError("give exactly one of t (Eq. 15 coefficients) or vertical_stiffness_n_per_mm")
+        return self
+
+
+class Axles(_Model):
+    front: UnitCfg
+    rear: UnitCfg
+
+
+class TyrePair(_Model):
+    front: TyreCfg
+    rear: TyreCfg
+
+
+class HalfCarMass(_Model):
+    total_kg: Pos
+    front_axle_share: Annotated[float, Field(gt=0, lt=1)]
+    unsprung_front_kg: Pos
+    unsprung_rear_kg: Pos
+    cg_height_m: NonNeg
+    sprung_pitch_inertia_kg_m2: Pos
+
+
+class PlankCfg(_Model):
+    contact_stiffness_n_per_mm: Pos = 2000.0
+    contact_damping_n_s_per_mm: NonNeg = 5.0
+
+
+# --- setup-only sections ----------------------------------------------------------------------
+class FrontRear(_Model):
+    front: float
+    rear: float
+
+
+class Conditions(_Model):
+    air_density_kg_m3: Annotated[float, Field(gt=0.5, lt=2.0)] = 1.2
+
+
+class Manoeuvre(_Model):
+    type: Literal["ramp", "constant", "csv"] = "ramp"
+    from_kph: NonNeg | None = None
+    to_kph: NonNeg | None = None
+    speed_kph: NonNeg | None = None
+    duration_s: Pos | None = None
+    file: str | None = None
+
+    @model_validator(mode="after")
+    def _complete(self):
+        need = {"ramp": ("from_kph", "to_kph", "duration_s"), "constant": ("speed_kph", "duration_s"),
+                "csv": ("file",)}[self.type]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"a {self.type} manoeuvre needs {', '.join(missing)}")
+        return self
+
+
+class Bump(_Model):
+    height_mm: float
+    length_m: Pos
+    at_s: NonNeg | None = None
+    at_m: NonNeg | None = None
+
+    @model_validator(mode="after")
+    def _where(self):
+        if (self.at_s is None) == (self.at_m is None):
+            raise ValueError("give exactly one of at_s or at_m")
+        return self
+
+
+class Roughness(_Model):
+    iso8608_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = "A"
+    gd_n0_m3: Pos | None = None
+    scale: NonNeg = 1.0
+    seed: int = 1
+
+
+class Road(_Model):
+    bumps: list[Bump] = []
+    file: str | None = None
+    roughness: Roughness | None = None
+
+
+class Porpoising(_Model):
+    rh_pp_mm: Pos = 2.0
+    pitch_pp_deg: Pos = 0.1
+    accel_g: Pos = 0.2
+    cycles: Annotated[int, Field(ge=1)] = 3
+
+
+class SweepCfg(_Model):
+    front_mm: Annotated[list[float], Field(min_length=3, max_length=3)] = [-4, 12, 2]
+    rear_mm: Annotated[list[float], Field(min_length=3, max_length=3)] = [-8, 24, 4]
+    absolute: bool = False
+    reference_speeds_kph: list[Pos] = [150.0, 250.0]
+    balance_tolerance_pct: NonNeg = 1.0
+
+
+class Integration(_Model):
+    step_s: Annotated[float, Field(gt=0, le=0.01)] = 0.001
+    output_step_s: Annotated[float, Field(gt=0)] = 0.005
+
+
+class _Common(_Model):
+    name: str = "unnamed"
+    car: str | None = None
+    conditions: Conditions = Conditions()
+    top_speed_kph: Pos = 290.0
+    speeds_kph: list[NonNeg] | None = None
+    manoeuvre: Manoeuvre = Manoeuvre(type="ramp", from_kph=150, to_kph=300, duration_s=20)
+    road: Road = Road(roughness=Roughness())
+    porpoising: Porpoising = Porpoising()
+    sweep: SweepCfg = SweepCfg()
+    integration: Integration = Integration()
+    description: str = ""
+
+
+class HalfCarSetup(_Common):
+    model: Literal["half_car"] = "half_car"
+    mass: HalfCarMass
+    wheelbase_m: Pos
+    aero: HalfCarAero
+    suspension: Axles
+    tyres: TyrePair
+    plank: PlankCfg = PlankCfg()
+    static_ride_height_mm: FrontRear
+
+
+class QuarterMass(_Model):
+    sprung_kg: Pos
+    unsprung_kg: Pos
+
+
+class FloorMap(_Model):
+    file: str
+    values: Literal["absolute"] = "absolute"
+
+
+class QuarterAero(_Model):
+    upper_czs_m2: NonNeg = 0.0
+    floor: FloorMap
+    unsteady: Unsteady | None = None
+    floor_length_m: Pos = 2.5
+
+
+class QuarterCarSetup(_Common):
+    model: Literal["quarter_car"]
+    mass: QuarterMass
+    suspension: UnitCfg
+    tyre: TyreCfg
+    aero: QuarterAero
+    plank: PlankCfg = PlankCfg()
+    static_ride_height_mm: Pos
+
+
+Setup = Union[HalfCarSetup, QuarterCarSetup]
+
+def _all_field_names() -> set[str]:
+    names: set[str] = set()
+    stack = [HalfCarSetup, QuarterCarSetup]
+    seen = set()
+    while stack:
+        m = stack.pop()
+        if m in seen:
+            continue
+        seen.add(m)
+        for name, f in m.model_fields.items():
+            names.add(name)
+            for sub in _models_in(f.annotation):
+                stack.append(sub)
+    return names
+
+
+def _models_in(tp) -> list[type]:
+    out = []
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return [tp]
+    for arg in getattr(tp, "__args__", ()) or ():
+        out += _models_in(arg)
+    meta = getattr(tp, "__metadata__", None)
+    if meta is not None:
+        out += _models_in(tp.__origin__)
+    return out
+
+
+_FIELD_NAMES = _all_field_names()
+
+
+# --- loading ----------------------------------------------------------------------------------
+def _resolve_files(data: Any, base: Path, path: tuple = ()) -> Any:
+    """Make every ``file:`` value absolute, relative to the file that names it."""
+    if isinstance(data, dict):
+        return {k: (str((base / v).resolve()) if k == "file" and isinstance(v, str)
+                    else _resolve_files(v, base, path + (k,))) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_resolve_files(v, base, path) for v in data]
+    return data
+
+
+def _where(locs: Locations, loc: tuple, fallback: str) -> str:
+    path = tuple(loc)
+    while path:
+        if path in locs:
+            f, line = locs[path]
+            return f"{f}:{line}"
+        path = path[:-1]
+    f, line = locs.get((), (fallback, 1))
+    return f"{f}:{line}"
+
+
+def _format_errors(exc: ValidationError, locs: Locations, file: str) -> list[str]:
+    problems = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p in (
+            "function-after[_one_of(), Unsteady]",)))
+        # pydantic adds union branch names to loc; keep only real keys and indices
+        loc = tuple(p for p in loc if isinstance(p, int) or "[" not in str(p) and "(" not in str(p))
+        loc = tuple(p for p in loc if p not in ("float", "list[list[float]]", "constrained-float",
+                                                "DecayReference", "str"))
+        dotted = ".".join(str(p) for p in loc) or "(top level)"
+        where = _where(locs, loc, file)
+        kind = err["type"]
+        if kind == "extra_forbidden":
+            key = str(loc[-1])
+            near = difflib.get_close_matches(key, _FIELD_NAMES, n=1, cutoff=0.6)
+            hint = f"; did you mean '{near[0]}'?" if near else ""
+            msg = f"unknown key '{key}'{hint}"
+        elif kind == "missing":
+            msg = "required key is missing"
+        else:
+            found = err.get("input")
+            shown = "" if isinstance(found, (dict, list)) else f" (found {found!r})"
+            msg = f"{err['msg']}{shown}"
+        problems.append(f"{where}: {dotted}: {msg}")
+    # a union failing in several branches repeats itself: keep the first of each text
+    return list(dict.fromkeys(problems))
+
+
+def load_setup(path: str | Path) -> Setup:
+    """Read a setup (and the car it names), merge, validate; raise InputError listing every problem."""
+    path = Path(path)
+    data, locs = load_yaml(path)
+    data = _resolve_files(data, path.parent)
+    file = str(path)
+    if "car" in data:
+        car_ref = data["car"]
+        if not isinstance(car_ref, str):
+            raise InputError(f"{_where(locs, ('car',), file)}: car: expected a file name (found {car_ref!r})")
+        car_path = (path.parent / car_ref)
+        if not car_path.exists():
+            raise InputError(f"{_where(locs, ('car',), file)}: car: file not found: {car_path}")
+        car_data, car_locs = load_yaml(car_path)
+        if "car" in car_data:
+            raise InputError(f"{car_path}: a car file cannot name another car (key 'car')")
+        car_data = _resolve_files(car_data, car_path.parent)
+        data, locs = deep_merge(car_data, data, car_locs, locs)
+    quarter = data.get("model") == "quarter_car"
+    cls = QuarterCarSetup if quarter else HalfCarSetup
+    try:
+        setup = cls.model_validate(data)
+    except ValidationError as exc:
+        problems = _format_errors(exc, locs, file)
+        raise InputError(f"{file}: {len(problems)} problem(s)", problems) from None
+    _check_physical(setup, locs, file)
+    return setup
+
+
+def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
+    """Checks across keys that a field validator cannot see."""
+    problems = []
+    if setup.speeds_kph is not None and len(setup.speeds_kph) == 3:
+        start, stop, step = setup.speeds_kph
+        if step <= 0 or stop < start:
+            problems.append(f"{_where(locs, ('speeds_kph',), file)}: speeds_kph: expected "
+                            f"[start, stop, step] with step > 0 and stop >= start (found {setup.speeds_kph})")
+    elif setup.speeds_kph is not None:
+        problems.append(f"{_where(locs, ('speeds_kph',), file)}: speeds_kph: expected [start, stop, step] "
+                        f"(found {len(setup.speeds_kph)} numbers)")
+    if isinstance(setup, HalfCarSetup):
+        for axle in ("front", "rear"):
+            rh = getattr(setup.static_ride_height_mm, axle)
+            if not 0 < rh < 300:
+                problems.append(f"{_where(locs, ('static_ride_height_mm', axle), file)}: "
+                                f"static_ride_height_mm.{axle}: expected 0 < mm < 300 (found {rh})")
+        if setup.mass.unsprung_front_kg * 2 + setup.mass.unsprung_rear_kg * 2 >= setup.mass.total_kg:
+            problems.append(f"{_where(locs, ('mass',), file)}: mass: unsprung masses exceed the total mass")
+        if setup.aero.czs.values == "percent_of_reference" and setup.aero.czs.reference_m2 is None:
+            problems.append(f"{_where(locs, ('aero', 'czs'), file)}: aero.czs.reference_m2: required "
+                            "when values are percent_of_reference")
+        if setup.aero.cds.values == "percent_of_reference" and setup.aero.cds.reference_m2 is None:
+            problems.append(f"{_where(locs, ('aero', 'cds'), file)}: aero.cds.reference_m2: required "
+                            "when values are percent_of_reference")
+        if setup.aero.balance.values == "delta_points" and setup.aero.balance.reference_front_pct is None:
+            problems.append(f"{_where(locs, ('aero', 'balance'), file)}: aero.balance.reference_front_pct: "
+                            "required when values are delta_points")
+    if problems:
+        raise InputError(f"{file}: {len(problems)} problem(s)", problems)
+
+
+def speeds_of(setup: Setup) -> list[float]:
+    """The setup's speed list for solve/stability: [start, stop, step] or 0..top speed by 10."""
+    import numpy as np
+
+    if setup.speeds_kph is None:
+        start, stop, step = 0.0, setup.top_speed_kph, 10.0
+    else:
+        start, stop, step = setup.speeds_kph
+    n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    out = list(start + step * np.arange(n))
+    if stop - out[-1] > 1e-9:
+        out.append(stop)
+    return [float(v) for v in out]

@@ -1,0 +1,42 @@
+"""Error policy.
+
+Interface and data code raise a subclass of :class:`RidecalcError`; the CLI turns each into one
+message on stderr and the exit code of SPEC section 1. Physics code never prints. Every specific
+error also inherits the built-in kind it is, so callers can catch either.
+"""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_CHECK_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_NOT_CONVERGED = 3
+EXIT_INTERNAL = 70
+
+
+class RidecalcError(Exception):
+    """Base of every error ridecalc raises on purpose."""
+
+    exit_code = EXIT_INTERNAL
+
+
+class InputError(RidecalcError, ValueError):
+    """A file or an option is malformed or holds an impossible value."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, message: str, problems: list[str] | None = None):
+        self.problems = problems or [message]
+        super().__init__(message)
+
+
+class ConvergenceError(RidecalcError, ArithmeticError):
+    """A solver did not converge (or found no nearby solution)."""
+
+    exit_code = EXIT_NOT_CONVERGED
+
+
+class CheckFailed(RidecalcError):
+    """A check the user asked for (``--fail-if``, ``--fail-on-porpoising``) holds."""
+
+    exit_code = EXIT_CHECK_FAILED

@@ -1,0 +1,81 @@
+"""Compiled force evaluations of the half car shared by the quasi-static solver, the time-domain
+kernel and the linearisation: a corner's suspension force at the wheel, and the axle aero loads.
+
+They read the packed parameter rows of :mod:`ridecalc.car` and call the element laws of
+:mod:`ridecalc.elements` and the surfaces of :mod:`ridecalc.aero`; nothing here is a second
+implementation of an element.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ridecalc.aero import decay_factor, eval_surface
+from ridecalc.car import AX, GL, NA
+from ridecalc.elements import MM, motion_ratio_map, spring_unit_force, third_element_force
+
+_P, _K, _DBS, _E1, _E2, _E3, _E4, _KSTOP = (AX[k] for k in ("P", "K", "DBS", "E1", "E2", "E3", "E4", "KSTOP"))
+_T_ON, _T_P, _T_K, _T_MR, _T_ENG, _T_DBS = (AX[k] for k in ("T_ON", "T_P", "T_K", "T_MR", "T_ENG", "T_DBS"))
+_T_E1, _T_E2, _T_E3, _T_E4 = (AX[k] for k in ("T_E1", "T_E2", "T_E3", "T_E4"))
+_RHREF = AX["RHREF"]
+_RHO, _INV_A, _HD, _L = GL["RHO"], GL["INV_A"], GL["HD"], GL["L"]
+_NA = NA
+
+
+@njit(cache=True)
+def wheel_force(p, b, axle, dtab, w):
+    """Suspension force at one wheel [N] and its rate [N/m] at wheel travel ``w`` (Eq. 13),
+    including that wheel's half of the axle's third element."""
+    o = axle * _NA
+    d, s = motion_ratio_map(w, dtab[b, axle])
+    f, k = spring_unit_force(d, p[b, o + _P], p[b, o + _K], p[b, o + _DBS], p[b, o + _E1], p[b, o + _E2],
+                             p[b, o + _E3], p[b, o + _E4], p[b, o + _KSTOP])
+    fw = f * s
+    kw = k * s * s
+    if p[b, o + _T_ON] > 0.0:
+        f3, k3 = third_element_force(w, p[b, o + _T_MR], p[b, o + _T_P], p[b, o + _T_K], p[b, o + _T_ENG],
+                                     p[b, o + _T_DBS], p[b, o + _T_E1], p[b, o + _T_E2], p[b, o + _T_E3],
+                                     p[b, o + _T_E4], p[b, o + _KSTOP])
+        fw += 0.5 * f3
+        kw += 0.5 * k3
+    return fw, kw
+
+
+@njit(cache=True)
+def axle_aero(p, b, czs_s, cds_s, bal_s, frh, rrh, v, out):
+    """Quasi-static aero at ride heights ``frh``, ``rrh`` [m] and speed ``v`` [m/s] (Eqs. 4-8, 16-19).
+
+    Fills ``out`` with: 0 front axle downforce, 1 rear axle downforce, 2 drag [N],
+    3 dFf/dfrh, 4 dFf/drrh, 5 dFr/dfrh, 6 dFr/drrh, 7 dD/dfrh, 8 dD/drrh [N/m],
+    9 CzS, 10 CdS [m^2], 11 map front share (before decay).
+    """
+    q = 0.5 * p[b, _RHO] * v * v
+    x = frh / MM
+    y = rrh / MM
+    cz, czx, czy = eval_surface(czs_s[0], czs_s[1], czs_s[2], x, y)
+    cd, cdx, cdy = eval_surface(cds_s[0], cds_s[1], cds_s[2], x, y)
+    ab, abx, aby = eval_surface(bal_s[0], bal_s[1], bal_s[2], x, y)
+    inv_a = p[b, _INV_A]
+    dfac, ddf = decay_factor(frh, p[b, _RHREF], inv_a)
+    dfac_r, ddr = decay_factor(rrh, p[b, _NA + _RHREF], inv_a)
+    # per-metre slopes of the map quantities
+    czx /= MM
+    czy /= MM
+    cdx /= MM
+    cdy /= MM
+    abx /= MM
+    aby /= MM
+    f0 = q * cz * ab
+    r0 = q * cz * (1.0 - ab)
+    out[0] = f0 * dfac
+    out[1] = r0 * dfac_r
+    out[2] = q * cd
+    out[3] = q * (czx * ab + cz * abx) * dfac + f0 * ddf
+    out[4] = q * (czy * ab + cz * aby) * dfac
+    out[5] = q * (czx * (1.0 - ab) - cz * abx) * dfac_r
+    out[6] = q * (czy * (1.0 - ab) - cz * aby) * dfac_r + r0 * ddr
+    out[7] = q * cdx
+    out[8] = q * cdy
+    out[9] = cz
+    out[10] = cd
+    out[11] = ab

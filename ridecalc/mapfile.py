@@ -1,0 +1,179 @@
+"""Reading aero-map CSV files (grid or tidy) into plain arrays; no physics here.
+
+Grid: the first row holds RRH values [mm], the first column FRH values [mm], the first cell is a
+label, an empty cell is a missing value. Tidy: a header with ``frh_mm, rrh_mm`` and any of
+``czs_m2, cds_m2, balance_front``, one row per point. Lines starting with ``#`` are comments.
+A 1-D floor map (quarter car) has the columns ``rh_mm, czs_m2``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ridecalc.errors import InputError
+
+TIDY_QUANTITIES = ("czs_m2", "cds_m2", "balance_front")
+
+
+@dataclass(frozen=True)
+class MissingCell:
+    file: str
+    line: int
+    column: int
+    frh_mm: float
+    rrh_mm: float
+
+    def __str__(self) -> str:
+        return (f"{self.file}:{self.line}: column {self.column}: missing value at "
+                f"FRH {self.frh_mm:g} mm, RRH {self.rrh_mm:g} mm")
+
+
+@dataclass(frozen=True)
+class MapData:
+    """Scattered points of one quantity; ``grid`` is set when they came from a full grid layout."""
+
+    file: str
+    frh_mm: np.ndarray
+    rrh_mm: np.ndarray
+    values: np.ndarray
+    grid: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # frh axis, rrh axis, values (nan = missing)
+    missing: list[MissingCell] = field(default_factory=list)
+    quantity: str | None = None
+
+
+def _rows(path: Path) -> list[tuple[int, list[str]]]:
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputError(f"{path}: aero map file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot be read ({exc})") from None
+    out = []
+    for n, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+            continue
+        out.append((n, [c.strip() for c in row]))
+    if not out:
+        raise InputError(f"{path}: the file holds no data")
+    return out
+
+
+def _number(path: Path, line: int, col: int, text: str, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise InputError(f"{path}:{line}: column {col}: expected a number for {what}, found {text!r}") from None
+    if not math.isfinite(v):
+        raise InputError(f"{path}:{line}: column {col}: expected a finite number for {what}, found {text!r}")
+    return v
+
+
+def _axis_check(path: Path, line: int, values: list[float], name: str, cols: list[int]) -> None:
+    for i in range(1, len(values)):
+        if values[i] == values[i - 1]:
+            raise InputError(f"{path}:{line}: column {cols[i]}: {name} value {values[i]:g} is repeated")
+        if values[i] < values[i - 1]:
+            raise InputError(f"{path}:{line}: column {cols[i]}: {name} values must increase "
+                             f"({values[i - 1]:g} then {values[i]:g})")
+
+
+def read_map(path: str | Path, quantity: str | None = None) -> MapData:
+    """Read a grid or tidy map file. For a tidy file ``quantity`` picks the column."""
+    path = Path(path)
+    rows = _rows(path)
+    header_line, header = rows[0]
+    low = [h.lower() for h in header]
+    if "frh_mm" in low and "rrh_mm" in low:
+        return _read_tidy(path, rows, low, quantity)
+    return _read_grid(path, rows)
+
+
+def _read_grid(path: Path, rows) -> MapData:
+    header_line, header = rows[0]
+    if len(header) < 3:
+        raise InputError(f"{path}:{header_line}: a grid map needs a label cell and at least two RRH values")
+    rrh = [_number(path, header_line, c + 1, t, "RRH [mm]") for c, t in enumerate(header[1:], start=1)]
+    _axis_check(path, header_line, rrh, "RRH", list(range(2, len(header) + 1)))
+    frh, vals, missing, frh_lines = [], [], [], []
+    for line, row in rows[1:]:
+        if len(row) != len(header):
+            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(header)}")
+        f = _number(path, line, 1, row[0], "FRH [mm]")
+        frh.append(f)
+        frh_lines.append(line)
+        out = []
+        for c, t in enumerate(row[1:], start=2):
+            if t == "":
+                missing.append(MissingCell(str(path), line, c, f, rrh[c - 2]))
+                out.append(np.nan)
+            else:
+                out.append(_number(path, line, c, t, f"the value at FRH {f:g}, RRH {rrh[c - 2]:g}"))
+        vals.append(out)
+    if len(frh) < 2:
+        raise InputError(f"{path}: a grid map needs at least two FRH rows")
+    for i in range(1, len(frh)):
+        if frh[i] == frh[i - 1]:
+            raise InputError(f"{path}:{frh_lines[i]}: column 1: FRH value {frh[i]:g} is repeated")
+        if frh[i] < frh[i - 1]:
+            raise InputError(f"{path}:{frh_lines[i]}: column 1: FRH values must increase "
+                             f"({frh[i - 1]:g} then {frh[i]:g})")
+    fa, ra, v = np.array(frh), np.array(rrh), np.array(vals)
+    ff, rr = np.meshgrid(fa, ra, indexing="ij")
+    ok = np.isfinite(v)
+    return MapData(str(path), ff[ok], rr[ok], v[ok], grid=(fa, ra, v), missing=missing)
+
+
+def _read_tidy(path: Path, rows, low: list[str], quantity: str | None) -> MapData:
+    present = [q for q in TIDY_QUANTITIES if q in low]
+    if quantity is None:
+        if len(present) != 1:
+            raise InputError(f"{path}: a tidy map with columns {present} needs the quantity to be named")
+        quantity = present[0]
+    if quantity not in low:
+        raise InputError(f"{path}:{rows[0][0]}: expected a column '{quantity}' (found {', '.join(low)})")
+    i_f, i_r, i_q = low.index("frh_mm"), low.index("rrh_mm"), low.index(quantity)
+    f, r, v, missing = [], [], [], []
+    for line, row in rows[1:]:
+        if len(row) != len(low):
+            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(low)}")
+        fv = _number(path, line, i_f + 1, row[i_f], "frh_mm")
+        rv = _number(path, line, i_r + 1, row[i_r], "rrh_mm")
+        if row[i_q] == "":
+            missing.append(MissingCell(str(path), line, i_q + 1, fv, rv))
+            continue
+        f.append(fv)
+        r.append(rv)
+        v.append(_number(path, line, i_q + 1, row[i_q], quantity))
+    pts = set()
+    for k, (a, b) in enumerate(zip(f, r)):
+        if (a, b) in pts:
+            raise InputError(f"{path}: the point FRH {a:g}, RRH {b:g} is given twice")
+        pts.add((a, b))
+    return MapData(str(path), np.array(f), np.array(r), np.array(v), missing=missing, quantity=quantity)
+
+
+def read_floor_map(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Quarter-car floor map: columns ``rh_mm, czs_m2``; rh strictly increasing."""
+    path = Path(path)
+    rows = _rows(path)
+    line0, header = rows[0]
+    low = [h.lower() for h in header]
+    if "rh_mm" not in low or "czs_m2" not in low:
+        raise InputError(f"{path}:{line0}: expected the columns rh_mm, czs_m2 (found {', '.join(header)})")
+    i_h, i_c = low.index("rh_mm"), low.index("czs_m2")
+    rh, cz, lines = [], [], []
+    for line, row in rows[1:]:
+        if len(row) != len(low):
+            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(low)}")
+        rh.append(_number(path, line, i_h + 1, row[i_h], "rh_mm"))
+        cz.append(_number(path, line, i_c + 1, row[i_c], "czs_m2"))
+        lines.append(line)
+    _axis_check(path, lines[-1] if lines else line0, rh, "rh_mm", [1] * len(rh))
+    if len(rh) < 4:
+        raise InputError(f"{path}: a floor map needs at least 4 points (found {len(rh)})")
+    return np.array(rh), np.array(cz)

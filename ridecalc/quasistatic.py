@@ -1,0 +1,226 @@
+"""Quasi-static four-DOF model (paper Section 2.1, Eqs. 2-19): ride heights, loads and aero vs speed.
+
+Straight line, constant speed, both wheels of an axle alike. The unknowns are the two wheel
+travels (heave and pitch of the body); each tyre's deflection follows from its load (Eq. 15) and
+each ride height from ``RH = RH_static - (W - W_static) - (dR - dR_static)``. Per wheel the
+suspension carries its static load plus half the axle's aero load, less half the plank contact
+force, with ``Fd * h / L`` moved from the front axle to the rear.
+
+Newton iterations with an analytic 2x2 Jacobian march up the speed list, each speed starting from
+the previous solution (continuation); the compiled loop runs every setup of a batch. Converged
+means the last Newton step and the force residual expressed as travel are both below 1e-6 mm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ridecalc.car import AX, GL, NA, CarBatch
+from ridecalc.elements import G, MM, tyre_growth, tyre_rate
+from ridecalc.forces import axle_aero, wheel_force
+
+TOL_M = 1e-9          # 1e-6 mm
+MAX_ITER = 60
+MAX_STEP_M = 0.004    # Newton step limit per iteration [m]
+JUMP_MM = 3.0         # a jump between consecutive speeds larger than this, with a fold, is flagged
+
+_KT0, _KT2, _KT3, _G7, _G8 = AX["KT0"], AX["KT2"], AX["KT3"], AX["G7"], AX["G8"]
+_MU, _RHS, _WS, _DRS, _FS = AX["MU"], AX["RHS"], AX["WS"], AX["DRS"], AX["FS"]
+_HD, _L, _KPL = GL["HD"], GL["L"], GL["KPL"]
+_NA = NA
+
+# output columns of the kernel
+COLS = ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r", "aero_f", "aero_r", "drag",
+        "czs", "cds", "ab_map", "plank_f", "plank_r", "iters", "residual", "det", "converged", "spring_f",
+        "spring_r", "kw_f", "kw_r")
+C = {n: i for i, n in enumerate(COLS)}
+NC = len(COLS)
+
+
+@njit(cache=True)
+def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
+    """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
+    fw = np.empty(2)
+    kw = np.empty(2)
+    rh = np.empty(2)
+    drdw = np.empty(2)
+    dr = np.empty(2)
+    ft = np.empty(2)
+    pl = np.empty(2)
+    dpl = np.empty(2)
+    for ax in range(2):
+        o = ax * _NA
+        w = w_f if ax == 0 else w_r
+        fw[ax], kw[ax] = wheel_force(p, b, ax, dtab, w)
+        kt = tyre_rate(v, p[b, o + _KT0], p[b, o + _KT2], p[b, o + _KT3])
+        ft[ax] = fw[ax] + p[b, o + _MU] * G
+        dr[ax] = ft[ax] / kt + tyre_growth(v, p[b, o + _G7], p[b, o + _G8])
+        rh[ax] = p[b, o + _RHS] - (w - p[b, o + _WS]) - (dr[ax] - p[b, o + _DRS])
+        drdw[ax] = -1.0 - kw[ax] / kt
+        if rh[ax] < 0.0:
+            pl[ax] = -p[b, _KPL] * rh[ax]
+            dpl[ax] = -p[b, _KPL]
+        else:
+            pl[ax] = 0.0
+            dpl[ax] = 0.0
+    axle_aero(p, b, czs_s, cds_s, bal_s, rh[0], rh[1], v, aer)
+    hl = p[b, _HD] / p[b, _L]
+    tr = aer[2] * hl
+    g0 = fw[0] - p[b, _FS] - 0.5 * (aer[0] - pl[0] - tr)
+    g1 = fw[1] - p[b, _NA + _FS] - 0.5 * (aer[1] - pl[1] + tr)
+    # d(load)/d(rh_j)
+    j00 = kw[0] - 0.5 * (aer[3] - dpl[0] - aer[7] * hl) * drdw[0]
+    j01 = -0.5 * (aer[4] - aer[8] * hl) * drdw[1]
+    j10 = -0.5 * (aer[5] + aer[7] * hl) * drdw[0]
+    j11 = kw[1] - 0.5 * (aer[6] - dpl[1] + aer[8] * hl) * drdw[1]
+    res[C_FRH] = rh[0]
+    res[C_RRH] = rh[1]
+    res[C_WF] = w_f
+    res[C_WR] = w_r
+    res[C_DRF] = dr[0]
+    res[C_DRR] = dr[1]
+    res[C_TF] = ft[0]
+    res[C_TR] = ft[1]
+    res[C_AF] = aer[0]
+    res[C_AR] = aer[1]
+    res[C_DRAG] = aer[2]
+    res[C_CZS] = aer[9]
+    res[C_CDS] = aer[10]
+    res[C_AB] = aer[11]
+    res[C_PF] = pl[0]
+    res[C_PR] = pl[1]
+    res[C_KWF] = kw[0]
+    res[C_KWR] = kw[1]
+    return g0, g1, j00, j01, j10, j11
+
+
+C_FRH, C_RRH, C_WF, C_WR, C_DRF, C_DRR = (C[k] for k in ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r"))
+C_TF, C_TR, C_AF, C_AR, C_DRAG = (C[k] for k in ("tyre_f", "tyre_r", "aero_f", "aero_r", "drag"))
+C_CZS, C_CDS, C_AB, C_PF, C_PR = (C[k] for k in ("czs", "cds", "ab_map", "plank_f", "plank_r"))
+C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", "det", "converged", "kw_f", "kw_r"))
+
+
+@njit(cache=True)
+def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
+    """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels."""
+    aer = np.empty(12)
+    conv = 0.0
+    it = 0
+    step = 1.0
+    g0 = g1 = 0.0
+    det = 1.0
+    for it in range(1, MAX_ITER + 1):
+        g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
+        det = j00 * j11 - j01 * j10
+        if det == 0.0 or not np.isfinite(det):
+            break
+        d0 = -(j11 * g0 - j01 * g1) / det
+        d1 = -(-j10 * g0 + j00 * g1) / det
+        big = max(abs(d0), abs(d1))
+        if big > MAX_STEP_M:
+            d0 *= MAX_STEP_M / big
+            d1 *= MAX_STEP_M / big
+        w_f += d0
+        w_r += d1
+        step = max(abs(d0), abs(d1))
+        res_m = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
+        if step < TOL_M and res_m < TOL_M:
+            conv = 1.0
+            break
+    g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
+    out[C_IT] = it
+    out[C_RES] = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
+    out[C_DET] = j00 * j11 - j01 * j10
+    out[C_CONV] = conv if out[C_RES] < TOL_M else 0.0
+    return w_f, w_r
+
+
+@njit(cache=True)
+def solve_batch(p, dtab, czs_s, cds_s, bal_s, v, out):
+    """Every setup b of the batch, every speed k in increasing order with continuation."""
+    nb = p.shape[0]
+    for b in range(nb):
+        w_f = p[b, _WS]
+        w_r = p[b, _NA + _WS]
+        for k in range(v.shape[0]):
+            w_f, w_r = solve_point(p, b, dtab, czs_s, cds_s, bal_s, v[k], w_f, w_r, out[b, k])
+
+
+@dataclass
+class QSResult:
+    """Quasi-static solution of a batch: arrays of shape (setups, speeds), SI unless named."""
+
+    speed_kph: np.ndarray
+    raw: np.ndarray          # (B, K, NC)
+    wheelbase_m: np.ndarray  # (B,)
+    bump_engage_m: np.ndarray  # (B, 2) spring deflection where each bump stop touches
+    spring_d: np.ndarray     # (B, K, 2) spring deflection
+    domain: tuple
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.raw[..., C[name]]
+
+    @property
+    def converged(self) -> np.ndarray:
+        return self["converged"] > 0
+
+    @property
+    def balance_front(self) -> np.ndarray:
+        tot = self["aero_f"] + self["aero_r"]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(tot > 0, self["aero_f"] / np.where(tot > 0, tot, 1.0), self["ab_map"])
+
+    @property
+    def rake_deg(self) -> np.ndarray:
+        return np.degrees(np.arctan((self["rrh"] - self["frh"]) / self.wheelbase_m[:, None]))
+
+    @property
+    def bump_engaged(self) -> np.ndarray:
+        return self.spring_d > self.bump_engage_m[:, None, :]
+
+    @property
+    def outside_map(self) -> np.ndarray:
+        x0, x1, y0, y1 = self.domain
+        f, r = self["frh"] / MM, self["rrh"] / MM
+        return (f < x0 - 1e-9) | (f > x1 + 1e-9) | (r < y0 - 1e-9) | (r > y1 + 1e-9)
+
+    @property
+    def plank_contact(self) -> np.ndarray:
+        return (self["frh"] <= 0) | (self["rrh"] <= 0)
+
+    @property
+    def fold(self) -> np.ndarray:
+        """Speeds where the branch ends: the Jacobian's determinant changes sign, or no solution."""
+        det = self["det"]
+        flip = np.zeros_like(det, dtype=bool)
+        flip[:, 1:] = np.sign(det[:, 1:]) != np.sign(det[:, :-1])
+        return flip | ~self.converged
+
+
+def surfaces(batch: CarBatch):
+    m = batch.maps
+    return tuple((s.x_edges, s.y_edges, np.ascontiguousarray(s.coeffs)) for s in (m.czs, m.cds, m.balance))
+
+
+def solve(batch: CarBatch, speed_kph) -> QSResult:
+    """Quasi-static solution of every setup of ``batch`` at every speed (sorted ascending)."""
+    from ridecalc.elements import motion_ratio_map
+
+    v_kph = np.asarray(speed_kph, dtype=float)
+    order = np.argsort(v_kph, kind="stable")
+    v = v_kph[order] / 3.6
+    out = np.zeros((batch.size, v.size, NC))
+    solve_batch(batch.p, batch.dtab, *surfaces(batch), v, out)
+    raw = np.empty_like(out)
+    raw[:, order] = out
+    d = np.empty(raw.shape[:2] + (2,))
+    for b in range(batch.size):
+        for ax in range(2):
+            w = raw[b, :, C_WF + ax]
+            d[b, :, ax] = [motion_ratio_map(x, batch.dtab[b, ax])[0] for x in w]
+    m = batch.maps.czs
+    return QSResult(v_kph, raw, batch.col("L"), np.stack([batch.col("DBS", 0), batch.col("DBS", 1)], 1), d,
+                    m.domain)
