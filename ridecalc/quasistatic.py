@@ -224,3 +224,18 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
     m = batch.maps.czs
     return QSResult(v_kph, raw, batch.col("L"), np.stack([batch.col("DBS", 0), batch.col("DBS", 1)], 1), d,
                     m.domain)
+
+
+def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
+    """Half-car state vectors (B, K, 10) at the quasi-static equilibria, on a flat road."""
+    a, bb, L = batch.col("A"), batch.col("B"), batch.col("L")
+    x = np.zeros(res.raw.shape[:2] + (10,))
+    zbf = res["frh"] - batch.col("RHS", 0)[:, None]
+    zbr = res["rrh"] - batch.col("RHS", 1)[:, None]
+    x[..., 0] = (bb[:, None] * zbf + a[:, None] * zbr) / L[:, None]
+    x[..., 1] = (zbf - zbr) / L[:, None]
+    x[..., 2] = zbf + res["w_f"] - batch.col("WS", 0)[:, None]
+    x[..., 3] = zbr + res["w_r"] - batch.col("WS", 1)[:, None]
+    x[..., 8] = res["aero_f"]
+    x[..., 9] = res["aero_r"]
+    return x

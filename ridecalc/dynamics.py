@@ -1,0 +1,249 @@
+"""Time-domain models: the pitch-plane half car and the article's quarter car, and their integrator.
+
+Half car states (per setup): 0 body heave z [m, up, from the static rest position], 1 pitch theta
+[rad, nose up], 2 front axle heave, 3 rear axle heave, 4-7 their velocities, 8-9 the lagged front
+and rear axle downforce [N] (the article's "magic block": tau dF/dt = F_qs - F). Body points at
+the axles move by z + a theta (front) and z - b theta (rear). Quarter car states: 0 sprung
+heave, 1 unsprung heave, 2-3 velocities, 4 lagged floor downforce.
+
+The element laws are those of :mod:`ridecalc.elements` through :mod:`ridecalc.forces`; the
+integrator is classical RK4 with a fixed step, compiled, looping over every setup of a batch with
+the same inputs (speed trace, road).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ridecalc.aero import eval_floor
+from ridecalc.car import AX, GL, NA
+from ridecalc.elements import G, damper_force, motion_ratio_map, tyre_force
+from ridecalc.forces import axle_aero, wheel_force
+
+NX_HALF = 10
+NX_QUARTER = 5
+
+_CB, _CR, _KNEE, _CBH, _CRH, _MULT = (AX[k] for k in ("CB", "CR", "KNEE", "CBH", "CRH", "MULT"))
+_KT0, _KT2, _KT3, _G7, _G8, _CT = (AX[k] for k in ("KT0", "KT2", "KT3", "G7", "G8", "CT"))
+_MU, _RHS, _WS, _DRS = AX["MU"], AX["RHS"], AX["WS"], AX["DRS"]
+_MS, _A, _B, _IYY, _HCG, _HD = GL["MS"], GL["A"], GL["B"], GL["IYY"], GL["HCG"], GL["HD"]
+_TAU, _TAU_L, _KPL, _CPL, _MTOT, _LAG, _RHO, _USC = (GL[k] for k in ("TAU", "TAU_L", "KPL", "CPL", "MTOT",
+                                                                       "LAG_ON", "RHO", "US_CZS"))
+_NA = NA
+
+# recorded channels of the half car
+OUT = ("frh", "rrh", "pitch", "aero_f", "aero_r", "accel", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r",
+       "plank", "drag", "z", "zu_f", "zu_r")
+O = {n: i for i, n in enumerate(OUT)}
+NO = len(OUT)
+
+
+@njit(cache=True)
+def _tau(p, b, v):
+    if p[b, _TAU] > 0.0:
+        return p[b, _TAU]
+    return p[b, _TAU_L] / max(v, 1.0)
+
+
+@njit(cache=True)
+def _corner(p, b, axle, dtab, w, vw, zr, vzr, zu, vu, v):
+    """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels]."""
+    o = axle * _NA
+    fw, _ = wheel_force(p, b, axle, dtab, w)
+    _, s = motion_ratio_map(w, dtab[b, axle])
+    fd = damper_force(s * vw, p[b, o + _CB], p[b, o + _CR], p[b, o + _KNEE], p[b, o + _CBH], p[b, o + _CRH],
+                      p[b, o + _MULT]) * s
+    dr = p[b, o + _DRS] + zr - zu
+    ft = tyre_force(dr, v, p[b, o + _KT0], p[b, o + _KT2], p[b, o + _KT3], p[b, o + _G7], p[b, o + _G8])
+    if ft > 0.0:
+        ft = max(ft + p[b, o + _CT] * (vzr - vu), 0.0)
+    return 2.0 * (fw + fd), 2.0 * ft, dr
+
+
+@njit(cache=True)
+def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_r, dx, rec, aer):
+    """Right-hand side of the half car for setup ``b``; ``rec`` receives the recorded channels."""
+    a = p[b, _A]
+    bb = p[b, _B]
+    zbf = x[0] + a * x[1]
+    zbr = x[0] - bb * x[1]
+    vbf = x[4] + a * x[5]
+    vbr = x[4] - bb * x[5]
+    w_f = p[b, _WS] + x[2] - zbf
+    w_r = p[b, _NA + _WS] + x[3] - zbr
+    fs_f, ft_f, dr_f = _corner(p, b, 0, dtab, w_f, x[6] - vbf, zr_f, vzr_f, x[2], x[6], v)
+    fs_r, ft_r, dr_r = _corner(p, b, 1, dtab, w_r, x[7] - vbr, zr_r, vzr_r, x[3], x[7], v)
+    rh_f = p[b, _RHS] + zbf - zr_f
+    rh_r = p[b, _NA + _RHS] + zbr - zr_r
+    pl_f = 0.0
+    pl_r = 0.0
+    if rh_f < 0.0:
+        pl_f = max(-p[b, _KPL] * rh_f - p[b, _CPL] * (vbf - vzr_f), 0.0)
+    if rh_r < 0.0:
+        pl_r = max(-p[b, _KPL] * rh_r - p[b, _CPL] * (vbr - vzr_r), 0.0)
+    axle_aero(p, b, czs_s, cds_s, bal_s, rh_f, rh_r, v, aer)
+    if p[b, _LAG] > 0.0:
+        tau = _tau(p, b, v)
+        af = x[8]
+        ar = x[9]
+        dx[8] = (aer[0] - af) / tau
+        dx[9] = (aer[1] - ar) / tau
+    else:
+        af = aer[0]
+        ar = aer[1]
+        dx[8] = 0.0
+        dx[9] = 0.0
+    ms = p[b, _MS]
+    fz = fs_f + fs_r + pl_f + pl_r - af - ar - ms * G
+    my = a * (fs_f + pl_f - af) - bb * (fs_r + pl_r - ar) + aer[2] * p[b, _HD] + p[b, _MTOT] * acc * p[b, _HCG]
+    dx[0] = x[4]
+    dx[1] = x[5]
+    dx[2] = x[6]
+    dx[3] = x[7]
+    dx[4] = fz / ms
+    dx[5] = my / p[b, _IYY]
+    dx[6] = (ft_f - fs_f - 2.0 * p[b, _MU] * G) / (2.0 * p[b, _MU])
+    dx[7] = (ft_r - fs_r - 2.0 * p[b, _NA + _MU] * G) / (2.0 * p[b, _NA + _MU])
+    rec[0] = rh_f
+    rec[1] = rh_r
+    rec[2] = x[1]
+    rec[3] = af
+    rec[4] = ar
+    rec[5] = dx[4] / G
+    rec[6] = w_f
+    rec[7] = w_r
+    rec[8] = dr_f
+    rec[9] = dr_r
+    rec[10] = ft_f
+    rec[11] = ft_r
+    rec[12] = pl_f + pl_r
+    rec[13] = aer[2]
+    rec[14] = x[0]
+    rec[15] = x[2]
+    rec[16] = x[3]
+
+
+@njit(cache=True)
+def rhs_quarter(p, b, dtab, fx, fc, x, v, zr, vzr, dx, rec):
+    """Quarter car: sprung mass on one corner; upper downforce q*CzS_upper, floor q*CzS(RH) lagged."""
+    w = p[b, _WS] + x[1] - x[0]
+    fs, ft, dr = _corner(p, b, 0, dtab, w, x[3] - x[2], zr, vzr, x[1], x[3], v)
+    fs *= 0.5  # _corner returns two wheels
+    ft *= 0.5
+    rh = p[b, _RHS] + x[0] - zr
+    q = 0.5 * p[b, _RHO] * v * v
+    cz, _ = eval_floor(fx, fc, rh * 1e3)
+    f_qs = q * cz
+    if p[b, _LAG] > 0.0:
+        ff = x[4]
+        dx[4] = (f_qs - ff) / _tau(p, b, v)
+    else:
+        ff = f_qs
+        dx[4] = 0.0
+    pl = 0.0
+    if rh < 0.0:
+        pl = max(-p[b, _KPL] * rh - p[b, _CPL] * (x[2] - vzr), 0.0)
+    up = q * p[b, _USC]
+    ms = p[b, _MS]
+    mu = p[b, _MU]
+    dx[0] = x[2]
+    dx[1] = x[3]
+    dx[2] = (fs + pl - up - ff - ms * G) / ms
+    dx[3] = (ft - fs - mu * G) / mu
+    rec[0] = rh
+    rec[1] = rh
+    rec[2] = 0.0
+    rec[3] = ff + up
+    rec[4] = 0.0
+    rec[5] = dx[2] / G
+    rec[6] = w
+    rec[7] = w
+    rec[8] = dr
+    rec[9] = dr
+    rec[10] = ft
+    rec[11] = ft
+    rec[12] = pl
+    rec[13] = 0.0
+    rec[14] = x[0]
+    rec[15] = x[1]
+    rec[16] = x[1]
+
+
+@njit(cache=True)
+def _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zrr, vzf, vzr, dx, rec, aer):
+    if model == 0:
+        rhs_half(p, b, dtab, s0, s1, s2, x, v, acc, zf, zrr, vzf, vzr, dx, rec, aer)
+    else:
+        rhs_quarter(p, b, dtab, fx, fc, x, v, zf, vzf, dx, rec)
+
+
+@njit(cache=True, parallel=True)
+def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half, zr_half, vzf_half,
+              vzr_half, every, out):
+    """RK4 with step ``h``; inputs sampled at every half step; records every ``every`` steps."""
+    nb = p.shape[0]
+    nx = x0.shape[1]
+    nsteps = (v_half.shape[0] - 1) // 2
+    for b in prange(nb):
+        x = x0[b].copy()
+        k1 = np.empty(nx)
+        k2 = np.empty(nx)
+        k3 = np.empty(nx)
+        k4 = np.empty(nx)
+        xt = np.empty(nx)
+        rec = np.empty(out.shape[2])
+        aer = np.empty(12)
+        j = 0
+        for n in range(nsteps + 1):
+            i0 = 2 * n
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v_half[i0], a_half[i0], zf_half[b, i0], zr_half[b, i0],
+                 vzf_half[b, i0], vzr_half[b, i0], k1, rec, aer)
+            if n % every == 0:
+                out[b, j, :] = rec
+                j += 1
+            if n == nsteps:
+                break
+            i1 = i0 + 1
+            i2 = i0 + 2
+            for m in range(nx):
+                xt[m] = x[m] + 0.5 * h * k1[m]
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[b, i1], zr_half[b, i1],
+                 vzf_half[b, i1], vzr_half[b, i1], k2, rec, aer)
+            for m in range(nx):
+                xt[m] = x[m] + 0.5 * h * k2[m]
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[b, i1], zr_half[b, i1],
+                 vzf_half[b, i1], vzr_half[b, i1], k3, rec, aer)
+            for m in range(nx):
+                xt[m] = x[m] + h * k3[m]
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i2], a_half[i2], zf_half[b, i2], zr_half[b, i2],
+                 vzf_half[b, i2], vzr_half[b, i2], k4, rec, aer)
+            for m in range(nx):
+                x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
+
+
+@njit(cache=True)
+def rhs_one(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr):
+    """One right-hand-side evaluation (for the linearisation and for scipy cross-checks)."""
+    dx = np.empty(x.shape[0])
+    rec = np.empty(NO)
+    aer = np.empty(12)
+    _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr, dx, rec, aer)
+    return dx, rec
+
+
+@dataclass
+class Inputs:
+    """What drives a run, sampled every half step: speed [m/s], acceleration [m/s^2], road heights
+    and velocities under the front and rear axles [m, m/s] per setup."""
+
+    h: float
+    t: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    zf: np.ndarray
+    zr: np.ndarray
+    vzf: np.ndarray
+    vzr: np.ndarray

@@ -1,0 +1,74 @@
+"""Running the time-domain models: inputs, the start from the quasi-static equilibrium, results.
+
+A run starts at the quasi-static equilibrium at the initial speed on the local road height (no
+start-up transient), then the compiled RK4 kernel of :mod:`ridecalc.dynamics` advances every
+setup of the batch over the same speed trace and road.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ridecalc import quasistatic as qs
+from ridecalc.car import CarBatch
+from ridecalc.dynamics import NO, NX_HALF, NX_QUARTER, OUT, integrate
+from ridecalc.inputs import Drive
+
+_EMPTY_FLOOR = (np.zeros(2), np.zeros((4, 1)))
+
+
+@dataclass
+class SimResult:
+    """Recorded channels of a batch: ``data`` (B, samples, channels) in SI; ``t``, ``v`` per sample."""
+
+    t_s: np.ndarray
+    v_m_s: np.ndarray
+    a_m_s2: np.ndarray
+    data: np.ndarray
+    model: int
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[..., OUT.index(name)]
+
+    @property
+    def speed_kph(self) -> np.ndarray:
+        return self.v_m_s * 3.6
+
+
+def initial_state(batch: CarBatch, speed_kph: float, zf0: float, zr0: float) -> np.ndarray:
+    res = qs.solve(batch, [speed_kph])
+    x = qs.equilibrium_states(batch, res)[:, 0, :]
+    a, b, L = batch.col("A"), batch.col("B"), batch.col("L")
+    # the same equilibrium relative to the road under each axle at t = 0
+    x[:, 0] += (b * zf0 + a * zr0) / L
+    x[:, 1] += (zf0 - zr0) / L
+    x[:, 2] += zf0
+    x[:, 3] += zr0
+    if not np.all(res.converged):
+        from ridecalc.errors import ConvergenceError
+
+        raise ConvergenceError(f"no quasi-static equilibrium at the start speed {speed_kph:g} kph")
+    return x
+
+
+def run(batch: CarBatch, drv: Drive, output_step_s: float, model: int = 0, floor=None,
+        x0: np.ndarray | None = None) -> SimResult:
+    """Integrate every setup of ``batch`` over ``drv``; record every ``output_step_s``."""
+    every = max(1, int(round(output_step_s / drv.h)))
+    nsteps = (drv.t.size - 1) // 2
+    nrec = nsteps // every + 1
+    nb = batch.size
+    if x0 is None:
+        x0 = initial_state(batch, drv.v[0] * 3.6, drv.z_front[0], drv.z_rear[0])
+    nx = NX_HALF if model == 0 else NX_QUARTER
+    assert x0.shape == (nb, nx)
+    out = np.zeros((nb, nrec, NO))
+    tile = lambda arr: np.ascontiguousarray(np.broadcast_to(arr, (nb, arr.size)))  # noqa: E731
+    fx, fc = floor if floor is not None else _EMPTY_FLOOR
+    integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), drv.h,
+              drv.v, drv.a, tile(drv.z_front), tile(drv.z_rear), tile(drv.vz_front), tile(drv.vz_rear),
+              every, out)
+    idx = 2 * every * np.arange(nrec)
+    return SimResult(drv.t[idx], drv.v[idx], drv.a[idx], out, model)
