@@ -240,3 +240,27 @@ def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) ->
     """The same setup at other static ride heights (decay reference follows if it is 'static')."""
     rh = setup.static_ride_height_mm.model_copy(update={"front": front_mm, "rear": rear_mm})
     return setup.model_copy(update={"static_ride_height_mm": rh})
+
+
+def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCurve]:
+    """Pack quarter cars (sharing the first one's floor map) into the same layout, axle 0 only."""
+    rh, cz = read_floor_map(setups[0].aero.floor.file)
+    floor = aero.FloorCurve.from_points(rh, cz)
+    p = np.zeros((len(setups), NP))
+    dtab = np.zeros((len(setups), 2, W_GRID_N))
+    for b, s in enumerate(setups):
+        c = _corner(s.suspension, s.tyre, s.mass.unsprung_kg)
+        dtab[b, 0] = dtab[b, 1] = c.unit.motion_ratio.deflection_table()
+        # one corner carries the sprung mass: as an "axle" of two identical half-mass wheels
+        tyre_static = (s.mass.sprung_kg + s.mass.unsprung_kg) * G
+        _axle_row(p[b], 0, c, tyre_static, s.static_ride_height_mm * MM, s.static_ride_height_mm * MM, dtab[b, 0])
+        lag_on, tau, kconv = _lag(s.aero.unsteady)
+        vals = dict(MS=s.mass.sprung_kg, L=1.0, RHO=s.conditions.air_density_kg_m3, TAU=tau,
+                    TAU_L=kconv * s.aero.floor_length_m, KPL=s.plank.contact_stiffness_n_per_mm * 1e3,
+                    CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=s.mass.sprung_kg + s.mass.unsprung_kg,
+                    LAG_ON=lag_on, US_CZS=s.aero.upper_czs_m2)
+        for k, v in vals.items():
+            p[b, GL[k]] = v
+    empty = Maps(*(aero.Surface(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.zeros((1, 1, 4, 4)), "none",
+                                (0.0, 1.0, 0.0, 1.0)) for _ in range(3)))
+    return CarBatch(p, dtab, np.zeros((len(setups), 2)), empty, list(setups)), floor

@@ -177,3 +177,39 @@ def read_floor_map(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if len(rh) < 4:
         raise InputError(f"{path}: a floor map needs at least 4 points (found {len(rh)})")
     return np.array(rh), np.array(cz)
+
+
+def _two_columns(path: str | Path, names: tuple[str, str], what: str) -> tuple[np.ndarray, np.ndarray]:
+    path = Path(path)
+    rows = _rows(path)
+    line0, header = rows[0]
+    low = [h.lower() for h in header]
+    if any(n not in low for n in names):
+        raise InputError(f"{path}:{line0}: a {what} needs the columns {', '.join(names)} (found {', '.join(header)})")
+    i, j = low.index(names[0]), low.index(names[1])
+    a, b = [], []
+    for line, row in rows[1:]:
+        if len(row) != len(low):
+            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(low)}")
+        x = _number(path, line, i + 1, row[i], names[0])
+        if a and x <= a[-1]:
+            raise InputError(f"{path}:{line}: column {i + 1}: {names[0]} must increase ({a[-1]:g} then {x:g})")
+        a.append(x)
+        b.append(_number(path, line, j + 1, row[j], names[1]))
+    if len(a) < 2:
+        raise InputError(f"{path}: a {what} needs at least two rows")
+    return np.array(a), np.array(b)
+
+
+def read_speed_trace(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Manoeuvre from a CSV with columns ``time_s, speed_kph``."""
+    t, v = _two_columns(path, ("time_s", "speed_kph"), "speed trace")
+    if (v < 0).any():
+        raise InputError(f"{path}: speed_kph must not be negative")
+    return t - t[0], v
+
+
+def read_road_profile(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Road profile from a CSV with columns ``distance_m, height_mm``; returned in metres."""
+    s, z = _two_columns(path, ("distance_m", "height_mm"), "road profile")
+    return s, z * 1e-3

@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from ridecalc.car import AX, GL, NA, CarBatch
+from ridecalc.aero import eval_floor
 from ridecalc.elements import G, MM, tyre_growth, tyre_rate
 from ridecalc.forces import axle_aero, wheel_force
 
@@ -29,7 +30,7 @@ JUMP_MM = 3.0         # a jump between consecutive speeds larger than this, with
 
 _KT0, _KT2, _KT3, _G7, _G8 = AX["KT0"], AX["KT2"], AX["KT3"], AX["G7"], AX["G8"]
 _MU, _RHS, _WS, _DRS, _FS = AX["MU"], AX["RHS"], AX["WS"], AX["DRS"], AX["FS"]
-_HD, _L, _KPL = GL["HD"], GL["L"], GL["KPL"]
+_HD, _L, _KPL, _RHO, _USC = GL["HD"], GL["L"], GL["KPL"], GL["RHO"], GL["US_CZS"]
 _NA = NA
 
 # output columns of the kernel
@@ -238,4 +239,71 @@ def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
     x[..., 3] = zbr + res["w_r"] - batch.col("WS", 1)[:, None]
     x[..., 8] = res["aero_f"]
     x[..., 9] = res["aero_r"]
+    return x
+
+
+@njit(cache=True)
+def _quarter_residual(p, b, dtab, fx, fc, w, v):
+    fw, kw = wheel_force(p, b, 0, dtab, w)
+    kt = tyre_rate(v, p[b, _KT0], p[b, _KT2], p[b, _KT3])
+    ft = fw + p[b, _MU] * G
+    dr = ft / kt + tyre_growth(v, p[b, _G7], p[b, _G8])
+    rh = p[b, _RHS] - (w - p[b, _WS]) - (dr - p[b, _DRS])
+    drdw = -1.0 - kw / kt
+    q = 0.5 * p[b, _RHO] * v * v
+    cz, dcz = eval_floor(fx, fc, rh / MM)
+    load = q * (cz + p[b, _USC])
+    dload = q * dcz / MM
+    pl = 0.0
+    dpl = 0.0
+    if rh < 0.0:
+        pl = -p[b, _KPL] * rh
+        dpl = -p[b, _KPL]
+    g = fw - p[b, _FS] - load + pl
+    dg = kw - (dload - dpl) * drdw
+    return g, dg, rh, dr, ft, load, kw
+
+
+@njit(cache=True)
+def solve_quarter_batch(p, dtab, fx, fc, v, out):
+    """Quarter car: Newton on the wheel travel, marching up the speeds; out[b, k] = (rh, w, dr,
+    tyre load, aero load, converged, d(residual)/dw)."""
+    for b in range(p.shape[0]):
+        w = p[b, _WS]
+        for k in range(v.shape[0]):
+            conv = 0.0
+            for _ in range(MAX_ITER):
+                g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])
+                step = -g / dg
+                if abs(step) > MAX_STEP_M:
+                    step = MAX_STEP_M * np.sign(step)
+                w += step
+                if abs(step) < TOL_M and abs(g) / kw < TOL_M:
+                    conv = 1.0
+                    break
+            g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])
+            out[b, k, 0] = rh
+            out[b, k, 1] = w
+            out[b, k, 2] = dr
+            out[b, k, 3] = ft
+            out[b, k, 4] = load
+            out[b, k, 5] = conv if abs(g) / kw < TOL_M else 0.0
+            out[b, k, 6] = dg
+
+
+def solve_quarter(batch: CarBatch, floor, speed_kph) -> np.ndarray:
+    v = np.asarray(speed_kph, dtype=float) / 3.6
+    out = np.zeros((batch.size, v.size, 7))
+    solve_quarter_batch(batch.p, batch.dtab, floor.rh_mm, floor.coeffs, v, out)
+    return out
+
+
+def quarter_states(batch: CarBatch, out: np.ndarray, speed_kph) -> np.ndarray:
+    """Quarter-car state vectors (B, K, 5) at the quasi-static equilibria."""
+    x = np.zeros(out.shape[:2] + (5,))
+    x[..., 0] = out[..., 0] - batch.col("RHS", 0)[:, None]
+    x[..., 1] = x[..., 0] + out[..., 1] - batch.col("WS", 0)[:, None]
+    # the lag state holds the floor share only; the upper-body load is not lagged
+    q = 0.5 * batch.col("RHO")[:, None] * (np.asarray(speed_kph, float)[None, :] / 3.6) ** 2
+    x[..., 4] = out[..., 4] - q * batch.col("US_CZS")[:, None]
     return x

@@ -1,0 +1,159 @@
+"""From a validated setup to the results of each command (no printing, no files written).
+
+Half car and quarter car share these entry points; batches of half-car setups (the sweep) go
+through the same functions with several setups at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ridecalc import car as carmod
+from ridecalc import inputs, porpoising, quasistatic as qs, simulation, stability
+from ridecalc.config import HalfCarSetup, QuarterCarSetup, Setup
+from ridecalc.errors import ConvergenceError, InputError
+from ridecalc.mapfile import read_speed_trace, read_road_profile
+
+MM = 1e-3
+DEFAULT_ROUGHNESS_SCALE = 0.02  # of ISO 8608 class A: the calibration of README "Road roughness"
+
+
+def is_quarter(setup: Setup) -> bool:
+    return isinstance(setup, QuarterCarSetup)
+
+
+# --- quasi-static -----------------------------------------------------------------------------
+@dataclass
+class QuarterQS:
+    speed_kph: np.ndarray
+    raw: np.ndarray  # (B, K, 7)
+
+    @property
+    def converged(self):
+        return self.raw[..., 5] > 0
+
+
+def solve(setups: list[Setup], speed_kph, maps=None):
+    """Quasi-static results of a batch of setups of one kind."""
+    if is_quarter(setups[0]):
+        b, floor = carmod.quarter_batch(setups)
+        return b, QuarterQS(np.asarray(speed_kph, float), qs.solve_quarter(b, floor, speed_kph)), floor
+    b = carmod.batch(setups, maps)
+    return b, qs.solve(b, speed_kph), None
+
+
+def check_converged(res, setups) -> None:
+    bad = ~res.converged
+    if bad.any():
+        b, k = np.argwhere(bad)[0]
+        raise ConvergenceError(f"{setups[b].name}: the quasi-static solve did not converge at "
+                               f"{res.speed_kph[k]:g} kph (no nearby equilibrium: the car may have folded "
+                               "onto another branch)")
+
+
+# --- stability --------------------------------------------------------------------------------
+def stability_of(setups: list[Setup], speed_kph, maps=None):
+    b, res, floor = solve(setups, speed_kph, maps)
+    check_converged(res, setups)
+    if floor is not None:
+        x = qs.quarter_states(b, res.raw, speed_kph)
+        return stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x,
+                                 np.asarray(speed_kph, float)), res
+    x = qs.equilibrium_states(b, res)
+    return stability.analyse(0, b.p, b.dtab, qs.surfaces(b), (np.zeros(2), np.zeros((4, 1))), x,
+                             np.asarray(speed_kph, float)), res
+
+
+# --- time domain ------------------------------------------------------------------------------
+def speed_trace(setup: Setup) -> inputs.SpeedTrace:
+    m = setup.manoeuvre
+    if m.type == "ramp":
+        return inputs.ramp(m.from_kph, m.to_kph, m.duration_s)
+    if m.type == "constant":
+        return inputs.constant(m.speed_kph, m.duration_s)
+    t, v = read_speed_trace(m.file)
+    return inputs.SpeedTrace(t, v / 3.6)
+
+
+def road_spec(setup: Setup) -> inputs.RoadSpec:
+    r = setup.road
+    bumps = tuple(inputs.Bump(b.height_mm * MM, b.length_m, b.at_m, b.at_s) for b in r.bumps)
+    profile = read_road_profile(r.file) if r.file else None
+    gd, scale, seed = 0.0, 0.0, 1
+    if r.roughness is not None:
+        rough = r.roughness
+        gd = rough.gd_n0_m3 if rough.gd_n0_m3 is not None else inputs.ISO8608_GD[rough.iso8608_class or "A"]
+        scale, seed = rough.scale, rough.seed
+    return inputs.RoadSpec(bumps, profile, gd, scale, seed)
+
+
+@dataclass
+class SimOutcome:
+    sim: simulation.SimResult
+    trend: np.ndarray          # (B, 3, samples): quasi-static frh, rrh [mm], pitch [deg]
+    verdicts: list
+    setups: list
+
+
+def _trend(setups, sim, maps):
+    """Quasi-static frh, rrh, pitch at each sample's speed (the slow part removed by detection)."""
+    lo, hi = float(sim.speed_kph.min()), float(sim.speed_kph.max())
+    grid = np.arange(np.floor(lo), np.ceil(hi) + 1.0, 1.0)
+    b, res, floor = solve(setups, grid, maps)
+    out = np.zeros((len(setups), 3, sim.t_s.size))
+    for i in range(len(setups)):
+        if floor is not None:
+            rh = np.interp(sim.speed_kph, grid, res.raw[i, :, 0] / MM)
+            out[i, 0] = out[i, 1] = rh
+        else:
+            out[i, 0] = np.interp(sim.speed_kph, grid, res["frh"][i] / MM)
+            out[i, 1] = np.interp(sim.speed_kph, grid, res["rrh"][i] / MM)
+            out[i, 2] = np.interp(sim.speed_kph, grid, res.rake_deg[i])
+    return out
+
+
+def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) -> SimOutcome:
+    """Time-domain run of every setup (same manoeuvre and road as the first) and their verdicts."""
+    s0 = setups[0]
+    trace = speed_trace(s0)
+    dur = duration_s or trace.duration_s
+    quarter = is_quarter(s0)
+    L = 0.0 if quarter else s0.wheelbase_m
+    drv = inputs.drive(trace, road_spec(s0), L, s0.integration.step_s, dur)
+    if quarter:
+        b, floor = carmod.quarter_batch(setups)
+        res = qs.solve_quarter(b, floor, [drv.v[0] * 3.6])
+        if not np.all(res[..., 5] > 0):
+            raise ConvergenceError(f"no quasi-static equilibrium at the start speed {drv.v[0] * 3.6:g} kph")
+        x0 = qs.quarter_states(b, res, [drv.v[0] * 3.6])[:, 0, :]
+        x0[:, :2] += drv.z_front[0]
+        sim = simulation.run(b, drv, s0.integration.output_step_s, 1, (floor.rh_mm, floor.coeffs), x0)
+    else:
+        b = carmod.batch(setups, maps)
+        sim = simulation.run(b, drv, s0.integration.output_step_s, 0)
+    if not np.all(np.isfinite(sim.data)):
+        raise ConvergenceError("the time-domain run diverged (non-finite states): try a smaller "
+                               "integration.step_s")
+    trend = _trend(setups, sim, b.maps if not quarter else None)
+    verdicts = []
+    for i, s in enumerate(setups):
+        pitch = np.zeros(sim.t_s.size) if quarter else rake_deg(sim, i, s.wheelbase_m)
+        p = s.porpoising
+        thr = porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles)
+        verdicts.append(porpoising.detect(
+            sim.t_s, sim.speed_kph, sim["frh"][i] / MM, sim["rrh"][i] / MM, pitch,
+            sim["accel"][i], trend[i], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter))
+    return SimOutcome(sim, trend, verdicts, list(setups))
+
+
+def rake_deg(sim: simulation.SimResult, i: int, wheelbase_m: float) -> np.ndarray:
+    """Pitch as rake angle [deg], as in the quasi-static output: atan((RRH - FRH) / L)."""
+    return np.degrees(np.arctan((sim["rrh"][i] - sim["frh"][i]) / wheelbase_m))
+
+
+def require_half(setup: Setup, command: str) -> HalfCarSetup:
+    if is_quarter(setup):
+        raise InputError(f"{command} needs a half-car setup (this one is a quarter car)")
+    return setup
