@@ -264,3 +264,9 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCu
     empty = Maps(*(aero.Surface(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.zeros((1, 1, 4, 4)), "none",
                                 (0.0, 1.0, 0.0, 1.0)) for _ in range(3)))
     return CarBatch(p, dtab, np.zeros((len(setups), 2)), empty, list(setups)), floor
+
+
+def require_half_setup(setup) -> HalfCarSetup:
+    if not isinstance(setup, HalfCarSetup):
+        raise InputError(f"{setup.name}: this needs a half-car setup with aero maps (this is a quarter car)")
+    return setup

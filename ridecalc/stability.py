@@ -4,7 +4,8 @@ At each speed the right-hand side of the time-domain model (aero lag states incl
 linearised by central differences about the equilibrium at constant speed on a flat road. A
 central difference across a damper's kink gives the mean of its bump and rebound slopes, which is
 the linearisation the spec asks for. Each complex pair of eigenvalues is an oscillatory mode with
-frequency |Im|/2pi and damping ratio -Re/|lambda|; the onset is the lowest speed where the least
+frequency |Im|/2pi and damping ratio -Re/|lambda| (pairs with a ratio of 0.99 or more count as
+real roots); the onset is the lowest speed where the least
 damped oscillatory mode's ratio crosses zero (linear interpolation); a real eigenvalue crossing
 zero is a static divergence (snap-down).
 """
@@ -17,6 +18,9 @@ import numpy as np
 
 from ridecalc.dynamics import rhs_one
 
+# A complex pair this close to critical damping is two nearly equal real roots split by
+# round-off (the two aero lags share one time constant): not an oscillation.
+OVERDAMPED = 0.99
 MODE_NAMES_HALF = ("heave", "pitch", "front hop", "rear hop")
 MODE_NAMES_QUARTER = ("body", "wheel hop")
 
@@ -59,26 +63,37 @@ def jacobian(model, p, b, dtab, surf, floor, x, v):
     return jac
 
 
-def _classify(vec: np.ndarray, model: int) -> int:
-    """Which position coordinate dominates a mode's eigenvector (body scaled by its lever arms)."""
-    if model == 0:
-        amp = np.abs(vec[:4])
-        amp[1] *= 1.5  # pitch in rad against heave in m: ~ a point 1.5 m from the CG
-        return int(np.argmax(amp))
-    return int(np.argmax(np.abs(vec[:2])))
+def _classify(vec: np.ndarray, model: int, masses: np.ndarray) -> int:
+    """Which body a mode moves most, by the kinetic energy in its eigenvector's velocities.
+
+    Half car: 0 heave, 1 pitch (body), 2 front hop, 3 rear hop (axles); quarter car: 0 body,
+    1 wheel hop.
+    """
+    n = masses.size
+    energy = masses * np.abs(vec[n:2 * n]) ** 2
+    return int(np.argmax(energy))
 
 
-def modes(model: int, jac: np.ndarray, lag_on: bool):
+def modes(model: int, jac: np.ndarray, masses: np.ndarray):
     vals, vecs = np.linalg.eig(jac)
     out = []
     real = []
     for k, lam in enumerate(vals):
-        if lam.imag > 1e-3 * abs(lam):
-            out.append((abs(lam.imag) / (2 * np.pi), -lam.real / abs(lam), _classify(vecs[:, k], model)))
-        elif abs(lam.imag) <= 1e-3 * abs(lam):
+        zeta = -lam.real / abs(lam) if lam != 0 else 1.0
+        if lam.imag > 0 and zeta < OVERDAMPED:
+            out.append((abs(lam.imag) / (2 * np.pi), zeta, _classify(vecs[:, k], model, masses)))
+        elif lam.imag >= 0 and zeta >= OVERDAMPED or lam.imag == 0:
             real.append(lam.real)
     out.sort()
     return out, (max(real) if real else -np.inf)
+
+
+def _masses(model: int, p, b: int) -> np.ndarray:
+    from ridecalc.car import AX, GL, NA
+
+    if model == 0:
+        return np.array([p[b, GL["MS"]], p[b, GL["IYY"]], 2 * p[b, AX["MU"]], 2 * p[b, NA + AX["MU"]]])
+    return np.array([p[b, GL["MS"]], p[b, AX["MU"]]])
 
 
 def analyse(model: int, p, dtab, surf, floor, x_eq: np.ndarray, speed_kph: np.ndarray) -> StabilityResult:
@@ -96,7 +111,7 @@ def analyse(model: int, p, dtab, surf, floor, x_eq: np.ndarray, speed_kph: np.nd
             jac = jacobian(model, p, b, dtab, surf, floor, x_eq[b, k], v)
             if not np.all(np.isfinite(jac)):
                 continue
-            mm, mr = modes(model, jac, True)
+            mm, mr = modes(model, jac, _masses(model, p, b))
             for m, (f, z, c) in enumerate(mm[:nm]):
                 freq[b, k, m], zeta[b, k, m], kind[b, k, m] = f, z, c
             maxreal[b, k] = mr

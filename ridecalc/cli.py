@@ -1,0 +1,267 @@
+"""Command line: parse options, call the computation, render, write. Nothing is computed here.
+
+Results go to stdout, messages to stderr. Exit codes: 0 ok, 1 a requested check failed, 2 bad
+usage or input, 3 a solver did not converge, 70 an internal error. ``--debug`` shows tracebacks.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ridecalc import __version__
+from ridecalc.errors import EXIT_INTERNAL, CheckFailed, InputError, RidecalcError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Ride heights, aero balance and porpoising of ground-effect race cars.",
+                  context_settings={"help_option_names": ["-h", "--help"]})
+
+STATE = {"debug": False, "quiet": False}
+
+
+class Format(str, Enum):
+    table = "table"
+    csv = "csv"
+    json = "json"
+
+
+def _err(msg: str) -> None:
+    sys.stderr.write(msg.rstrip("\n") + "\n")
+
+
+def info(msg: str) -> None:
+    if not STATE["quiet"]:
+        _err(msg)
+
+
+def _color() -> bool:
+    return sys.stdout.isatty() and "NO_COLOR" not in os.environ
+
+
+def guarded(fn):
+    """Turn ridecalc's errors into one message and an exit code; anything else is an internal error."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except typer.Exit:
+            raise
+        except RidecalcError as exc:
+            if STATE["debug"]:
+                raise
+            problems = getattr(exc, "problems", None) or [str(exc)]
+            if len(problems) > 1:
+                _err(f"error: {exc}")
+            for p in problems:
+                _err(f"error: {p}" if len(problems) == 1 else f"  {p}")
+            raise typer.Exit(exc.exit_code)
+        except KeyboardInterrupt:
+            _err("interrupted")
+            raise typer.Exit(130)
+        except Exception as exc:  # noqa: BLE001 - the last line of defence
+            if STATE["debug"]:
+                raise
+            _err(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)")
+            raise typer.Exit(EXIT_INTERNAL)
+
+    return wrapper
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"ridecalc {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_options(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version."),
+    debug: bool = typer.Option(False, "--debug", help="Show Python tracebacks on errors."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no messages on stderr."),
+):
+    STATE["debug"] = debug
+    STATE["quiet"] = quiet
+
+
+FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")
+OutOpt = typer.Option(None, "--output", "-o", help="Write the results to this file (whole or not at all).")
+
+
+def _fmt(fmt: Optional[Format], out: Optional[Path]) -> str:
+    if fmt is not None:
+        return fmt.value
+    if out is not None and out.suffix.lower() in (".csv", ".json"):
+        return out.suffix.lower()[1:]
+    return "table"
+
+
+def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
+    from ridecalc import report
+
+    kind = _fmt(fmt, out)
+    if out is not None:
+        report.write_atomic(out, report.render(rep, kind, color=False))
+        info(f"wrote {out} ({len(rep.rows)} rows, {kind})")
+        return
+    width = None
+    if sys.stdout.isatty():
+        import shutil
+
+        width = shutil.get_terminal_size().columns
+    sys.stdout.write(report.render(rep, kind, color=_color(), width=width))
+
+
+def parse_speeds(text: Optional[str], setup) -> list[float]:
+    """``START:STOP:STEP`` or a comma list, in kph; default from the setup."""
+    from ridecalc.config import speeds_of
+
+    if text is None:
+        return speeds_of(setup)
+    try:
+        if ":" in text:
+            parts = [float(x) for x in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if step <= 0 or stop < start or start < 0:
+                raise InputError(f"--speeds {text}: expected START:STOP:STEP with STEP > 0 and 0 <= START <= STOP")
+            n = int((stop - start) / step + 1e-9) + 1
+            out = [start + step * i for i in range(n)]
+            if stop - out[-1] > 1e-9:
+                out.append(stop)
+            return out
+        vals = sorted(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InputError(f"--speeds {text!r}: expected START:STOP:STEP or a comma-separated list of kph") from None
+    if not vals or min(vals) < 0:
+        raise InputError(f"--speeds {text!r}: expected non-negative speeds in kph")
+    return vals
+
+
+def _load(path: Path):
+    from ridecalc.config import load_setup
+
+    return load_setup(path)
+
+
+@app.command()
+@guarded
+def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
+          speeds: Optional[str] = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph."),
+          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+    """Quasi-static ride heights, loads, balance and efficiency vs speed."""
+    from ridecalc import report, runs
+
+    s = _load(setup)
+    sp = parse_speeds(speeds, s)
+    batch, res, _ = runs.solve([s], sp)
+    if runs.is_quarter(s):
+        rep = report.quarter_solve_report(s.name, batch, res)
+    else:
+        rep = report.solve_report(s.name, batch, res)
+    emit(rep, fmt, output)
+    if not res.converged.all():
+        bad = [f"{v:g}" for v, ok in zip(res.speed_kph, res.converged[0]) if not ok]
+        _err(f"error: the quasi-static solve did not converge at {', '.join(bad)} kph")
+        raise typer.Exit(3)
+
+
+@app.command()
+@guarded
+def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
+              speeds: Optional[str] = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph."),
+              fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+    """Modes (frequency, damping ratio) vs speed and the predicted porpoising onset."""
+    from ridecalc import report, runs
+
+    s = _load(setup)
+    st, _ = runs.stability_of([s], parse_speeds(speeds, s))
+    emit(report.stability_report(s.name, st), fmt, output)
+
+
+@app.command()
+@guarded
+def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
+             output: Optional[Path] = typer.Option(None, "--output", "-o", help="Write the time histories (CSV)."),
+             fmt: Optional[Format] = typer.Option(None, "--format", "-f", help="Verdict as table | csv | json."),
+             fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
+                                                     help="Exit 1 when the run porpoises."),
+             duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this many seconds.")):
+    """Time-domain run of the setup's manoeuvre: porpoising verdict, onset, frequency, driver metrics."""
+    import numpy as np
+
+    from ridecalc import report, runs
+
+    s = _load(setup)
+    if duration is not None and duration <= 0:
+        raise InputError(f"--duration {duration}: expected a positive number of seconds")
+    outcome = runs.simulate([s], duration_s=duration)
+    rep = report.simulate_report(s.name, outcome)
+    sys.stdout.write(report.render(rep, fmt.value if fmt else "table", color=_color()))
+    if output is not None:
+        from ridecalc import car as carmod
+
+        if runs.is_quarter(s):
+            b, _ = carmod.quarter_batch([s])
+            pitch = np.zeros(outcome.sim.t_s.size)
+        else:
+            b = carmod.batch([s])
+            pitch = runs.rake_deg(outcome.sim, 0, s.wheelbase_m)
+        ws = (b.col("WS", 0)[0], b.col("WS", 1)[0])
+        tr = report.trace_report(s.name, outcome, ws, pitch)
+        kind = "json" if output.suffix.lower() == ".json" else "csv"
+        report.write_atomic(output, report.render(tr, kind))
+        info(f"wrote {output} ({len(tr.rows)} samples)")
+    if fail_on_porpoising and outcome.verdicts[0].porpoising:
+        raise CheckFailed("porpoising detected")
+
+
+@app.command(name="map")
+@guarded
+def map_cmd(source: Path = typer.Argument(..., help="An aero-map CSV, or a setup YAML (its three maps)."),
+            at: Optional[list[str]] = typer.Option(None, "--at", help="FRH,RRH in mm to evaluate (repeatable)."),
+            fit: Optional[str] = typer.Option(None, "--fit", help="polynomial | cubic | linear (map files)."),
+            fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+    """What an aero map holds: domain, missing cells, fit residuals, values at chosen points."""
+    from ridecalc import mapinfo
+
+    points = []
+    for item in at or []:
+        try:
+            f, r = (float(x) for x in item.split(","))
+        except ValueError:
+            raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30") from None
+        points.append((f, r))
+    if fit is not None and fit not in ("polynomial", "cubic", "linear"):
+        raise InputError(f"--fit {fit!r}: expected polynomial, cubic or linear")
+    if source.suffix.lower() in (".yaml", ".yml"):
+        rep = mapinfo.setup_maps_report(_load(source), points)
+    else:
+        rep = mapinfo.file_report(source, fit or "polynomial", points)
+    emit(rep, fmt, output)
+
+
+@app.command()
+@guarded
+def check(setup: Path = typer.Argument(..., help="Setup YAML."),
+          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+    """Validate the car, setup and maps; print the resolved configuration."""
+    from ridecalc import mapinfo
+
+    s = _load(setup)
+    rep, warnings = mapinfo.check_report(s)
+    for w in warnings:
+        info(f"warning: {w}")
+    emit(rep, fmt, output)
+    info(f"{setup}: ok")
+
+
+def main() -> None:
+    app(prog_name="ridecalc")

@@ -1,0 +1,92 @@
+"""What `map` and `check` show: map domains, holes and fit quality; the resolved configuration."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ridecalc import aero
+from ridecalc import car as carmod
+from ridecalc.config import Setup
+from ridecalc.mapfile import read_map
+from ridecalc.report import Report
+
+MM = 1e-3
+
+
+def _fit_rows(label: str, data, surf, points, unit: str) -> list[list]:
+    x0, x1, y0, y1 = surf.domain
+    res = data.values - surf(data.frh_mm, data.rrh_mm)
+    rows = [[label, "points", data.values.size, ""], [label, "frh_range_mm", f"{x0:g} to {x1:g}", ""],
+            [label, "rrh_range_mm", f"{y0:g} to {y1:g}", ""], [label, "missing_cells", len(data.missing), ""],
+            [label, "fit", surf.method, ""], [label, "fit_rms_residual", float(np.sqrt(np.mean(res ** 2))), unit],
+            [label, "fit_max_residual", float(np.max(np.abs(res))), unit]]
+    for m in data.missing:
+        rows.append([label, f"missing FRH {m.frh_mm:g} RRH {m.rrh_mm:g}", f"line {m.line}, column {m.column}",
+                     f"fit gives {float(surf(m.frh_mm, m.rrh_mm)):.4g}"])
+    if surf.eq2 is not None:
+        for i, a in enumerate(surf.eq2, start=1):
+            rows.append([label, f"eq2_a{i}", float(a), "per mm^k"])
+    for f, r in points:
+        inside = bool(surf.inside(f, r))
+        rows.append([label, f"value at FRH {f:g} RRH {r:g}", float(surf(f, r)),
+                     unit + ("" if inside else " (outside the map: extrapolated)")])
+    return rows
+
+
+def file_report(path, method: str, points) -> Report:
+    data = read_map(path)
+    surf = aero.fit(data, method)
+    rows = _fit_rows(str(path), data, surf, points, "as in the file")
+    return Report(f"{path}: aero map", ["map", "item", "value", "note"], rows,
+                  [str(m) for m in data.missing], {"file": str(path), "missing": len(data.missing)})
+
+
+def setup_maps_report(setup: Setup, points) -> Report:
+    maps = carmod.load_maps(carmod.require_half_setup(setup))
+    rows = []
+    notes = []
+    for q, unit in (("czs", "m^2"), ("cds", "m^2"), ("balance", "front fraction")):
+        surf = getattr(maps, q)
+        data = maps.sources[q]
+        ref = getattr(setup.aero, q)
+        scale = (ref.reference_m2 / 100 if ref.values == "percent_of_reference" else
+                 0.01 if ref.values == "delta_points" else 1.0)
+        offset = ref.reference_front_pct / 100 if ref.values == "delta_points" else 0.0
+        absolute = type(data)(data.file, data.frh_mm, data.rrh_mm, data.values * scale + offset, data.grid,
+                              data.missing)
+        rows += _fit_rows(q, absolute, surf, points, unit)
+        notes += [str(m) for m in data.missing]
+    return Report(f"{setup.name}: aero maps (absolute values)", ["map", "item", "value", "note"], rows, notes,
+                  {"setup": setup.name})
+
+
+def _flatten(d, prefix=""):
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            yield from _flatten(v, key + ".")
+        else:
+            yield key, v
+
+
+def check_report(setup: Setup) -> tuple[Report, list[str]]:
+    """The resolved configuration, key by key, plus what follows from it at rest."""
+    rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))]
+    warnings: list[str] = []
+    if isinstance(setup, carmod.HalfCarSetup):
+        b = carmod.batch([setup])
+        maps = b.maps
+        for q in ("czs", "cds", "balance"):
+            warnings += [str(m) for m in maps.sources[q].missing]
+        for axle, label in ((0, "front"), (1, "rear")):
+            rows += [[f"derived.{label}.static_tyre_load_n", b.col("FTS", axle)[0]],
+                     [f"derived.{label}.static_suspension_load_n", b.col("FS", axle)[0]],
+                     [f"derived.{label}.static_wheel_travel_mm", b.col("WS", axle)[0] / MM],
+                     [f"derived.{label}.static_tyre_deflection_mm", b.col("DRS", axle)[0] / MM],
+                     [f"derived.{label}.bump_stop_contact_spring_mm", b.col("DBS", axle)[0] / MM]]
+        rows += [["derived.sprung_mass_kg", b.col("MS")[0]], ["derived.cg_to_front_axle_m", b.col("A")[0]]]
+    else:
+        b, floor = carmod.quarter_batch([setup])
+        rows += [["derived.floor_peak_rh_mm", floor.peak_rh_mm], ["derived.floor_peak_czs_m2", floor.peak_czs_m2],
+                 ["derived.static_wheel_travel_mm", b.col("WS", 0)[0] / MM]]
+    return Report(f"{setup.name}: resolved configuration", ["key", "value"], rows, [], {"setup": setup.name}), warnings

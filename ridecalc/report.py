@@ -1,0 +1,287 @@
+"""Results as rows, and rows as a table, CSV or JSON.
+
+Each result becomes one :class:`Report` (columns with units in their names, rows of plain values,
+notes, a summary); the three formats are renderings of that one object, so they never disagree.
+Files are written whole or not at all (a temporary file beside the target, then a rename).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ridecalc.errors import InputError
+
+MM = 1e-3
+
+
+@dataclass
+class Report:
+    title: str
+    columns: list[str]
+    rows: list[list]
+    notes: list[str] = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+    marks: dict = field(default_factory=dict)   # row index -> label shown in the table only
+    digits: dict = field(default_factory=dict)  # column -> decimals in the table
+    table_columns: list[str] | None = None      # the table's subset (CSV and JSON carry every column)
+
+
+def _clean(v):
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating, float)):
+        v = float(v)
+        return None if not math.isfinite(v) else v
+    return v
+
+
+def _cell(v, col: str, digits: dict) -> str:
+    v = _clean(v)
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        d = digits.get(col, 3 if abs(v) < 10 else 2 if abs(v) < 1000 else 0)
+        return f"{v:.{d}f}"
+    return str(v)
+
+
+def to_csv(rep: Report) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(rep.columns)
+    for row in rep.rows:
+        out = []
+        for v in row:
+            v = _clean(v)
+            out.append("" if v is None else (str(v).lower() if isinstance(v, bool) else v))
+        w.writerow(out)
+    return buf.getvalue()
+
+
+def to_json(rep: Report) -> str:
+    doc = {"title": rep.title, "summary": {k: _clean(v) if not isinstance(v, (list, dict)) else v
+                                           for k, v in rep.summary.items()},
+           "notes": rep.notes,
+           "rows": [{c: _clean(v) for c, v in zip(rep.columns, row)} for row in rep.rows]}
+    return json.dumps(doc, indent=2, default=_clean) + "\n"
+
+
+def to_table(rep: Report, color: bool, width: int | None = None) -> str:
+    """A rich table rendered to text; never narrower than its widest row (numbers never wrap)."""
+    from rich.console import Console
+    from rich.table import Table
+    from rich import box
+
+    shown = rep.table_columns or rep.columns
+    idx = [rep.columns.index(c) for c in shown]
+    cells = [[_cell(row[i], rep.columns[i], rep.digits) for i in idx] for row in rep.rows]
+    mark_col = bool(rep.marks)
+    t = Table(title=rep.title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
+    if mark_col:
+        t.add_column("", no_wrap=True)
+    for i, c in enumerate(shown):
+        t.add_column(c, justify="right" if cells and _numeric(cells, i) else "left", no_wrap=True,
+                     min_width=len(c))
+    for k, row in enumerate(cells):
+        style = "bold" if k in rep.marks else None
+        t.add_row(*(([rep.marks.get(k, "")] if mark_col else []) + row), style=style)
+    buf = io.StringIO()
+    # the table takes its natural width; a wide console means numbers are never wrapped or cut
+    console = Console(file=buf, width=max(4000, width or 0), color_system="standard" if color else None,
+                      force_terminal=color, no_color=not color, highlight=False, soft_wrap=False)
+    console.print(t)
+    if rep.table_columns and len(rep.table_columns) < len(rep.columns):
+        console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --format csv or json gives all)")
+    for line in rep.notes:
+        console.print(line, soft_wrap=True)
+    return "\n".join(line.rstrip() for line in buf.getvalue().splitlines()) + "\n"
+
+
+def _numeric(cells, i) -> bool:
+    for r in cells:
+        s = r[i].lstrip("-+")
+        if s and s != "-" and not s.replace(".", "", 1).isdigit():
+            return False
+    return True
+
+
+def render(rep: Report, fmt: str, color: bool = False, width: int | None = None) -> str:
+    if fmt == "csv":
+        return to_csv(rep)
+    if fmt == "json":
+        return to_json(rep)
+    return to_table(rep, color, width)
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` whole or not at all."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder; expected an output file name")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.exists():
+        raise InputError(f"{path}: the folder {folder} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+# --- result -> report converters ---------------------------------------------------------------
+SOLVE_COLUMNS = ["speed_kph", "frh_mm", "rrh_mm", "rake_deg", "downforce_front_n", "downforce_rear_n",
+                 "downforce_n", "drag_n", "balance_front_pct", "efficiency", "czs_m2", "cds_m2",
+                 "tyre_load_front_n", "tyre_load_rear_n", "susp_travel_front_mm", "susp_travel_rear_mm",
+                 "tyre_defl_front_mm", "tyre_defl_rear_mm", "bump_front", "bump_rear", "outside_map",
+                 "plank_contact", "converged"]
+
+SOLVE_TABLE = ["speed_kph", "frh_mm", "rrh_mm", "rake_deg", "downforce_n", "downforce_front_n", "downforce_rear_n",
+               "drag_n", "balance_front_pct", "efficiency", "bump_front", "bump_rear", "outside_map",
+               "plank_contact"]
+
+
+def solve_report(name: str, batch, res, b: int = 0) -> Report:
+    """Quasi-static table of setup ``b`` (half car)."""
+    q = 0.5 * batch.col("RHO")[b] * (res.speed_kph / 3.6) ** 2
+    fz = res["aero_f"][b] + res["aero_r"][b]
+    fd = res["drag"][b]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        eff = np.where(fd > 0, fz / np.where(fd > 0, fd, 1), np.nan)
+        czs_eff = np.where(q > 0, fz / np.where(q > 0, q, 1), res["czs"][b])
+    ws = [batch.col("WS", 0)[b], batch.col("WS", 1)[b]]
+    cols = {
+        "speed_kph": res.speed_kph, "frh_mm": res["frh"][b] / MM, "rrh_mm": res["rrh"][b] / MM,
+        "rake_deg": res.rake_deg[b], "downforce_front_n": res["aero_f"][b], "downforce_rear_n": res["aero_r"][b],
+        "downforce_n": fz, "drag_n": fd, "balance_front_pct": 100 * res.balance_front[b], "efficiency": eff,
+        "czs_m2": czs_eff, "cds_m2": res["cds"][b], "tyre_load_front_n": res["tyre_f"][b],
+        "tyre_load_rear_n": res["tyre_r"][b], "susp_travel_front_mm": (res["w_f"][b] - ws[0]) / MM,
+        "susp_travel_rear_mm": (res["w_r"][b] - ws[1]) / MM, "tyre_defl_front_mm": res["dr_f"][b] / MM,
+        "tyre_defl_rear_mm": res["dr_r"][b] / MM, "bump_front": res.bump_engaged[b, :, 0],
+        "bump_rear": res.bump_engaged[b, :, 1], "outside_map": res.outside_map[b],
+        "plank_contact": res.plank_contact[b], "converged": res.converged[b],
+    }
+    rows = [list(r) for r in zip(*(cols[c] for c in SOLVE_COLUMNS))]
+    notes, summary = [], {}
+    for axle, label in ((0, "front"), (1, "rear")):
+        eng = res.bump_engaged[b, :, axle]
+        start = float(res.speed_kph[np.argmax(eng)]) if eng.any() else None
+        summary[f"bump_{label}_from_kph"] = start
+        notes.append(f"{label} bump stop: " + (f"touches from {start:g} kph" if start is not None
+                                               else "not reached"))
+    if res.outside_map[b].any():
+        first = float(res.speed_kph[np.argmax(res.outside_map[b])])
+        notes.append(f"warning: ride heights leave the aero map's domain from {first:g} kph "
+                     "(values there are extrapolated; rows flagged outside_map)")
+    if res.plank_contact[b].any():
+        first = float(res.speed_kph[np.argmax(res.plank_contact[b])])
+        notes.append(f"warning: the plank touches the ground from {first:g} kph (floor on its contact "
+                     "stiffness; rows flagged plank_contact)")
+    if res.fold[b].any():
+        first = float(res.speed_kph[np.argmax(res.fold[b])])
+        notes.append(f"warning: the equilibrium branch folds or is lost near {first:g} kph")
+    summary["setup"] = name
+    digits = {"speed_kph": 0, "downforce_front_n": 0, "downforce_rear_n": 0, "downforce_n": 0, "drag_n": 0,
+              "tyre_load_front_n": 0, "tyre_load_rear_n": 0, "balance_front_pct": 2, "efficiency": 3,
+              "rake_deg": 3, "frh_mm": 2, "rrh_mm": 2}
+    return Report(f"{name}: quasi-static ride heights and aero vs speed", SOLVE_COLUMNS, rows, notes, summary,
+                  digits=digits, table_columns=SOLVE_TABLE)
+
+
+QUARTER_COLUMNS = ["speed_kph", "rh_mm", "susp_travel_mm", "tyre_defl_mm", "tyre_load_n", "downforce_n",
+                   "converged"]
+
+
+def quarter_solve_report(name: str, batch, res, b: int = 0) -> Report:
+    r = res.raw[b]
+    rows = [[v, r[k, 0] / MM, (r[k, 1] - batch.col("WS", 0)[b]) / MM, r[k, 2] / MM, r[k, 3], r[k, 4],
+             bool(r[k, 5] > 0)] for k, v in enumerate(res.speed_kph)]
+    return Report(f"{name}: quarter car, quasi-static ride height vs speed", QUARTER_COLUMNS, rows,
+                  summary={"setup": name}, digits={"speed_kph": 0, "tyre_load_n": 0, "downforce_n": 0})
+
+
+def stability_report(name: str, st, b: int = 0) -> Report:
+    nm = st.freq_hz.shape[2]
+    cols = ["speed_kph"]
+    for m in range(nm):
+        cols += [f"mode{m + 1}", f"mode{m + 1}_hz", f"mode{m + 1}_zeta"]
+    cols += ["min_zeta", "stable"]
+    rows = []
+    for k, v in enumerate(st.speed_kph):
+        row = [v]
+        for m in range(nm):
+            kind = st.mode[b, k, m]
+            row += [st.names[kind] if kind >= 0 else "-", st.freq_hz[b, k, m], st.zeta[b, k, m]]
+        z = np.nanmin(st.zeta[b, k]) if np.isfinite(st.zeta[b, k]).any() else np.nan
+        row += [z, bool(z > 0 and st.max_real_eig[b, k] <= 0)]
+        rows.append(row)
+    onset = st.onset_kph[b]
+    notes = []
+    if np.isfinite(onset):
+        notes.append(f"onset: {onset:.0f} kph, {st.onset_hz[b]:.1f} Hz ({st.onset_mode[b]} mode loses its damping)")
+    else:
+        notes.append(f"onset: none up to {st.speed_kph[-1]:g} kph (every mode damped)")
+    if np.isfinite(st.divergence_kph[b]):
+        notes.append(f"static divergence (snap-down) from {st.divergence_kph[b]:g} kph")
+    summary = {"setup": name, "onset_kph": onset, "onset_hz": st.onset_hz[b], "onset_mode": st.onset_mode[b],
+               "divergence_kph": st.divergence_kph[b]}
+    digits = {c: 2 for c in cols if c.endswith("_hz")} | {c: 3 for c in cols if "zeta" in c} | {"speed_kph": 0}
+    return Report(f"{name}: modes vs speed (linearised about the quasi-static equilibrium)", cols, rows, notes,
+                  summary, digits=digits)
+
+
+VERDICT_FIELDS = ["porpoising", "onset_kph", "onset_s", "freq_hz", "frh_pp_mm", "rrh_pp_mm", "pitch_pp_deg",
+                  "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s175", "mtvv_m_s2"]
+
+
+def verdict_text(v, top_kph: float) -> str:
+    if v.porpoising:
+        return f"{v.onset_kph:.0f} kph, {v.freq_hz:.1f} Hz"
+    return f"none < {top_kph:.0f}"
+
+
+def simulate_report(name: str, outcome, b: int = 0) -> Report:
+    v = outcome.verdicts[b]
+    rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
+    top = float(outcome.sim.speed_kph.max())
+    verdict = ("PORPOISING from " + verdict_text(v, top)) if v.porpoising else f"no porpoising up to {top:.0f} kph"
+    notes = [f"verdict: {verdict}"]
+    summary = {"setup": name} | {f: getattr(v, f) for f in VERDICT_FIELDS}
+    return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary)
+
+
+TRACE_COLUMNS = ["time_s", "speed_kph", "frh_mm", "rrh_mm", "pitch_deg", "downforce_front_n",
+                 "downforce_rear_n", "accel_vertical_g", "susp_travel_front_mm", "susp_travel_rear_mm",
+                 "tyre_defl_front_mm", "tyre_defl_rear_mm", "tyre_load_front_n", "tyre_load_rear_n",
+                 "plank_force_n"]
+
+
+def trace_report(name: str, outcome, batch_ws, pitch_deg, b: int = 0) -> Report:
+    s = outcome.sim
+    cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["aero_f"][b], s["aero_r"][b],
+            s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM, (s["w_r"][b] - batch_ws[1]) / MM, s["dr_f"][b] / MM,
+            s["dr_r"][b] / MM, s["tyre_f"][b], s["tyre_r"][b], s["plank"][b]]
+    rows = [list(r) for r in zip(*cols)]
+    return Report(f"{name}: time histories", TRACE_COLUMNS, rows)
+
+
+def map_report(title: str, columns, rows, notes, summary) -> Report:
+    return Report(title, columns, rows, notes, summary)
