@@ -1,0 +1,110 @@
+"""The command line as a user runs it: exit codes, stdout vs stderr, files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+from typer.testing import CliRunner
+
+from ridecalc import __version__
+from ridecalc.cli import app
+
+from conftest import CONFIGS
+
+runner = CliRunner()
+S1 = str(CONFIGS / "setup1_baseline.yaml")
+S2 = str(CONFIGS / "setup2_porpoising.yaml")
+
+
+def test_solve_table_goes_to_stdout():
+    r = runner.invoke(app, ["solve", S1])
+    assert r.exit_code == 0
+    assert "frh_mm" in r.stdout and "balance_front_pct" in r.stdout
+    assert r.stdout.count("\n") > 30
+    assert r.stderr == ""
+
+
+def test_solve_csv_file_is_whole_and_readable(tmp_path):
+    out = tmp_path / "out.csv"
+    r = runner.invoke(app, ["solve", S2, "--format", "csv", "-o", str(out)])
+    assert r.exit_code == 0
+    assert r.stdout == ""
+    assert "wrote" in r.stderr
+    with out.open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 30 and rows[0]["speed_kph"] == "0.0" and rows[-1]["speed_kph"] == "290.0"
+    assert float(rows[-1]["frh_mm"]) < float(rows[0]["frh_mm"])
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+def test_solve_json_and_speed_list():
+    r = runner.invoke(app, ["solve", S1, "--speeds", "100,200", "-f", "json"])
+    doc = json.loads(r.stdout)
+    assert [row["speed_kph"] for row in doc["rows"]] == [100.0, 200.0]
+    assert doc["summary"]["bump_front_from_kph"] == 200.0
+
+
+def test_quiet_silences_messages(tmp_path):
+    r = runner.invoke(app, ["--quiet", "solve", S1, "-o", str(tmp_path / "x.json")])
+    assert r.exit_code == 0 and r.stderr == ""
+    assert json.loads((tmp_path / "x.json").read_text())["rows"]
+
+
+@pytest.mark.parametrize("args", [["solve", S1, "--speeds", "0:300:0"], ["solve", S1, "--speeds", "fast"],
+                                  ["solve", "nowhere.yaml"], ["solve", S1, "--format", "xml"],
+                                  ["map", str(CONFIGS / "../aero_maps/gp2_czs.csv"), "--at", "1"], ["bogus"]])
+def test_bad_usage_exits_2(args):
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2
+    assert "Traceback" not in r.output
+
+
+def test_no_output_file_is_left_on_failure(tmp_path):
+    out = tmp_path / "out.csv"
+    r = runner.invoke(app, ["solve", "nowhere.yaml", "-o", str(out)])
+    assert r.exit_code == 2 and not out.exists()
+
+
+def test_non_convergence_exits_3(monkeypatch):
+    from ridecalc import quasistatic
+
+    real = quasistatic.solve_batch
+
+    def broken(*args):
+        real(*args)
+        args[-1][..., quasistatic.C["converged"]] = 0.0
+
+    monkeypatch.setattr(quasistatic, "solve_batch", broken)
+    r = runner.invoke(app, ["solve", S1])
+    assert r.exit_code == 3
+    assert "did not converge" in r.stderr
+
+
+def test_internal_error_exits_70_without_traceback(monkeypatch):
+    from ridecalc import runs
+
+    monkeypatch.setattr(runs, "solve", lambda *a, **k: 1 / 0)
+    r = runner.invoke(app, ["solve", S1])
+    assert r.exit_code == 70
+    assert "internal error" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_check_and_map():
+    r = runner.invoke(app, ["check", S1])
+    assert r.exit_code == 0
+    assert "derived.front.static_tyre_load_n" in r.stdout
+    assert "missing value at FRH 5 mm, RRH 30 mm" in r.stderr
+    r = runner.invoke(app, ["map", S1, "--at", "14,35"])
+    assert r.exit_code == 0 and "value at FRH 14 RRH 35" in r.stdout
+
+
+def test_python_m_and_version():
+    out = subprocess.run([sys.executable, "-m", "ridecalc", "--version"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == f"ridecalc {__version__}"
+    out = subprocess.run([sys.executable, "-m", "ridecalc", "solve", S1, "--speeds", "0:20:10", "-f", "csv"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and out.stdout.startswith("speed_kph,frh_mm")
