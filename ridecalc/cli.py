@@ -223,6 +223,79 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
         raise CheckFailed("porpoising detected")
 
 
+@app.command()
+@guarded
+def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section gives the defaults)."),
+          front: Optional[str] = typer.Option(None, "--front", help="Front offsets START:STOP:STEP, mm."),
+          rear: Optional[str] = typer.Option(None, "--rear", help="Rear offsets START:STOP:STEP, mm."),
+          absolute: bool = typer.Option(False, "--absolute", help="--front/--rear are static heights, not offsets."),
+          ref: Optional[str] = typer.Option(None, "--ref-speeds", help="Reference speeds, kph, comma-separated."),
+          top: Optional[float] = typer.Option(None, "--top-speed", help="Top speed, kph (default: the setup's)."),
+          at: Optional[float] = typer.Option(None, "--at", help="Decision speed, kph (default: last reference)."),
+          tolerance: Optional[float] = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points."),
+          no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Stability only (fast)."),
+          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+    """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
+    from ridecalc import report, runs
+    from ridecalc import sweep as sweepmod
+
+    s = runs.require_half(_load(setup), "sweep")
+    cfg = s.sweep
+    fa = sweepmod.axis(_triple(front, "--front") if front else cfg.front_mm, "--front" if front else "sweep.front_mm")
+    ra = sweepmod.axis(_triple(rear, "--rear") if rear else cfg.rear_mm, "--rear" if rear else "sweep.rear_mm")
+    refs = cfg.reference_speeds_kph if ref is None else _floats(ref, "--ref-speeds")
+    top_kph = s.top_speed_kph if top is None else top
+    tol = cfg.balance_tolerance_pct if tolerance is None else tolerance
+    if top_kph <= 0 or tol < 0 or any(v <= 0 for v in refs) or (at is not None and at <= 0):
+        raise InputError("sweep: speeds must be > 0 kph and the balance tolerance >= 0")
+    grid = sweepmod.Grid(fa, ra, absolute or cfg.absolute)
+    with _progress(f"sweep of {fa.size * ra.size} setups") as tick:
+        res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick)
+    emit(report.sweep_report(res), fmt, output)
+
+
+def _triple(text: str, name: str) -> list[float]:
+    vals = _floats(text.replace(":", ","), name)
+    if len(vals) != 3:
+        raise InputError(f"{name} {text!r}: expected START:STOP:STEP in mm")
+    return vals
+
+
+def _floats(text: str, name: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"{name} {text!r}: expected numbers") from None
+
+
+class _progress:
+    """A rich progress bar on stderr, on a TTY only and never with --quiet."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self.bar = None
+
+    def __enter__(self):
+        if sys.stderr.isatty() and not STATE["quiet"]:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self.bar = Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                                console=Console(stderr=True), transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=1.0)
+        return self.tick
+
+    def tick(self, stage: str, frac: float) -> None:
+        if self.bar is not None:
+            self.bar.update(self.task, completed=frac, description=f"{self.label}: {stage}")
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.stop()
+        return False
+
+
 @app.command(name="map")
 @guarded
 def map_cmd(source: Path = typer.Argument(..., help="An aero-map CSV, or a setup YAML (its three maps)."),

@@ -104,9 +104,9 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
                       force_terminal=color, no_color=not color, highlight=False, soft_wrap=False)
     console.print(t)
     if rep.table_columns and len(rep.table_columns) < len(rep.columns):
-        console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --format csv or json gives all)")
+        console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --format csv or json gives all)", markup=False)
     for line in rep.notes:
-        console.print(line, soft_wrap=True)
+        console.print(line, soft_wrap=True, markup=False)
     return "\n".join(line.rstrip() for line in buf.getvalue().splitlines()) + "\n"
 
 
@@ -285,3 +285,93 @@ def trace_report(name: str, outcome, batch_ws, pitch_deg, b: int = 0) -> Report:
 
 def map_report(title: str, columns, rows, notes, summary) -> Report:
     return Report(title, columns, rows, notes, summary)
+
+
+def sweep_report(res) -> Report:
+    """One row per grid point; the base and the recommended points marked; a grid view in the notes."""
+    cols = ["point", "d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"]
+    for v in res.ref_kph:
+        cols += [f"downforce_{v:g}kph_n"]
+    d = res.decision_kph
+    cols += [f"drag_{d:g}kph_n", f"efficiency_{d:g}kph", f"balance_{d:g}kph_pct", "balance_shift_max_pct",
+             "stability_onset_kph", "stability_hz", "td_porpoising", "td_onset_kph", "td_hz", "td_peak_g",
+             "td_wk_rms_m_s2", "plank_contact", "onset", "eligible", "recommended", "base"]
+    k = res.ref_kph.index(d)
+    shift = np.abs(res.balance_shift_pct).max(axis=1)
+    rows = []
+    for i in range(res.frh_mm.size):
+        v = res.td[i]
+        stab = res.stab_onset_kph[i]
+        stab_in = np.isfinite(stab) and stab < res.top_kph
+        td_in = v is not None and v.porpoising and v.onset_kph < res.top_kph
+        if td_in or stab_in:
+            # the earlier of the two verdicts is what the driver meets first
+            if td_in and (not stab_in or v.onset_kph <= stab):
+                onset = f"{v.onset_kph:.0f} kph, {v.freq_hz:.1f} Hz"
+            else:
+                onset = f"{stab:.0f} kph, {res.stab_hz[i]:.1f} Hz (linear)"
+        else:
+            onset = f"none < {res.top_kph:.0f}"
+        fz, fd = res.downforce_n[i, k], res.drag_n[i, k]
+        row = [i, res.d_front_mm[i], res.d_rear_mm[i], res.frh_mm[i], res.rrh_mm[i]]
+        row += list(res.downforce_n[i])
+        row += [fd, fz / fd if fd > 0 else np.nan, res.balance_pct[i, k], shift[i], stab, res.stab_hz[i]]
+        if v is None:
+            row += [None, None, None, None, None]
+        else:
+            row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2]
+        row += [bool(res.plank[i]), onset, bool(res.eligible[i]), i == res.best, i == res.base_index]
+        rows.append(row)
+    marks = {}
+    for i in range(len(rows)):
+        label = " ".join(x for x, on in (("base", i == res.base_index), ("BEST", i == res.best)) if on)
+        if label:
+            marks[i] = label
+    notes = [_grid_view(res), ""]
+    if res.best >= 0:
+        b = res.best
+        notes.append(f"recommended: point {b}: static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
+                     f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm): {res.downforce_n[b, k]:.0f} N at {d:g} kph "
+                     f"vs {res.downforce_n[res.base_index, k]:.0f} N for the base")
+    else:
+        notes.append("recommended: none: every point porpoises below the top speed or moves the balance too far")
+    notes.append(f"rule: most downforce at {d:g} kph among points with no porpoising below {res.top_kph:g} kph "
+                 f"(stability and time domain) and balance within {res.tolerance_pct:g} % of the base at "
+                 f"{', '.join(f'{v:g}' for v in res.ref_kph)} kph; {int(res.eligible.sum())} of {len(rows)} qualify")
+    summary = {"setup": res.base.name, "points": len(rows), "recommended_point": res.best if res.best >= 0 else None,
+               "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
+               "balance_tolerance_pct": res.tolerance_pct}
+    if res.best >= 0:
+        summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
+    table = ["d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"] + \
+            [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
+            [f"efficiency_{d:g}kph", "balance_shift_max_pct", "onset", "td_peak_g"]
+    digits = {"d_front_mm": 0, "d_rear_mm": 0, "frh_static_mm": 1, "rrh_static_mm": 1, "balance_shift_max_pct": 2,
+              "td_peak_g": 2, f"efficiency_{d:g}kph": 3} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
+    return Report(f"{res.base.name}: static ride-height sweep ({len(rows)} points)", cols, rows, notes, summary,
+                  marks, digits, table)
+
+
+def _grid_view(res) -> str:
+    """Porpoising onset over the static FRH (rows) x RRH (columns) grid, in kph; '-' for none."""
+    nf, nr = res.shape
+    frh = res.frh_mm.reshape(nf, nr)[:, 0]
+    rrh = res.rrh_mm.reshape(nf, nr)[0]
+    lines = ["onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none below "
+             f"{res.top_kph:g}; * recommended, [ ] base"]
+    lines.append("FRH\\RRH " + "".join(f"{r:>8g}" for r in rrh))
+    for a in range(nf):
+        cells = []
+        for c in range(nr):
+            i = a * nr + c
+            v = res.td[i]
+            on = [x for x in (res.stab_onset_kph[i], v.onset_kph if v is not None and v.porpoising else np.nan)
+                  if np.isfinite(x) and x < res.top_kph]
+            txt = f"{min(on):.0f}" if on else "-"
+            if i == res.best:
+                txt = "*" + txt
+            if i == res.base_index:
+                txt = f"[{txt}]"
+            cells.append(f"{txt:>8}")
+        lines.append(f"{frh[a]:>7g} " + "".join(cells))
+    return "\n".join(lines)
