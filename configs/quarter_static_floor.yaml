@@ -11,6 +11,6 @@ aero:
   upper_czs_m2: 0.45
   floor: {file: ../aero_maps/quarter_floor.csv}
 static_ride_height_mm: 40
-top_speed_kph: 300
-speeds_kph: [0, 300, 10]
-manoeuvre: {type: ramp, from_kph: 100, to_kph: 300, duration_s: 15}
+top_speed_kph: 250
+speeds_kph: [0, 250, 10]
+manoeuvre: {type: ramp, from_kph: 100, to_kph: 250, duration_s: 15}

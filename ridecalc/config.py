@@ -219,9 +219,11 @@ class Roughness(_Model):
 
 
 class Road(_Model):
+    """Flat plus bumps, a profile file, and roughness (on by default; ``roughness: null`` turns it off)."""
+
     bumps: list[Bump] = []
     file: str | None = None
-    roughness: Roughness | None = None
+    roughness: Roughness | None = Roughness()
 
 
 class Porpoising(_Model):

@@ -103,6 +103,7 @@ class Verdict:
     vdv_m_s175: float
     mtvv_m_s2: float
     cycles: int
+    sustained: bool = False   # still over the thresholds in the last cycles of the run
 
 
 def _band(x: np.ndarray, fs: float) -> np.ndarray:
@@ -142,7 +143,9 @@ def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, t
         pi_pp = np.ptp(p[seg])
         acc = np.max(np.abs(a[seg]))
         second = acc >= thr.accel_g if quarter else (pi_pp >= thr.pitch_pp_deg or acc >= thr.accel_g)
-        flags.append(rh_pp >= thr.rh_pp_mm and second)
+        # a "cycle" longer than the band's longest period is a quiet stretch, not an oscillation
+        short = t_s[s1] - t_s[s0] <= 1.0 / BAND_HZ[0]
+        flags.append(rh_pp >= thr.rh_pp_mm and second and short)
         pp.append((np.ptp(f[seg]), np.ptp(r[seg]), pi_pp))
     flags = np.array(flags, dtype=bool)
     onset_i = -1
@@ -166,4 +169,4 @@ def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, t
     after = np.array(pp)[onset_i:]
     return Verdict(True, float(speed_kph[i0]), float(t_s[i0]), float(1.0 / np.median(durations)),
                    float(after[:, 0].max()), float(after[:, 1].max()), float(after[:, 2].max()),
-                   cycles=int(flags[onset_i:].sum()), **common)
+                   cycles=int(flags[onset_i:].sum()), sustained=bool(flags[-thr.cycles:].all()), **common)

@@ -249,7 +249,8 @@ def stability_report(name: str, st, b: int = 0) -> Report:
 
 
 VERDICT_FIELDS = ["porpoising", "onset_kph", "onset_s", "freq_hz", "frh_pp_mm", "rrh_pp_mm", "pitch_pp_deg",
-                  "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s175", "mtvv_m_s2"]
+                  "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s175", "mtvv_m_s2", "cycles",
+                  "sustained"]
 
 
 def verdict_text(v, top_kph: float) -> str:
@@ -263,6 +264,9 @@ def simulate_report(name: str, outcome, b: int = 0) -> Report:
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
     top = float(outcome.sim.speed_kph.max())
     verdict = ("PORPOISING from " + verdict_text(v, top)) if v.porpoising else f"no porpoising up to {top:.0f} kph"
+    if v.porpoising:
+        verdict += f", {v.cycles} cycles over the thresholds, " + (
+            "still going at the end of the run" if v.sustained else "dying out before the end of the run")
     notes = [f"verdict: {verdict}"]
     summary = {"setup": name} | {f: getattr(v, f) for f in VERDICT_FIELDS}
     return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary)
