@@ -1,0 +1,162 @@
+"""Time-domain models: the fixed-step integrator against scipy, step halving, equilibrium."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from ridecalc import car as carmod
+from ridecalc import inputs, quasistatic as qs, simulation
+from ridecalc.config import load_setup
+from ridecalc.dynamics import NX_HALF, O, rhs_one
+
+from conftest import CONFIGS
+
+FLOOR0 = (np.zeros(2), np.zeros((4, 1)))
+
+
+def _bump_road(v_kph, at_s=0.3, h_m=0.004, length_m=1.0):
+    return inputs.RoadSpec(bumps=(inputs.Bump(h_m, length_m, None, at_s),))
+
+
+def _bump_height(s, start, h, length):
+    u = s - start
+    return np.where((u >= 0) & (u <= length), 0.5 * h * (1 - np.cos(2 * np.pi * u / length)), 0.0)
+
+
+def _bump_rate(s, start, h, length, v):
+    u = s - start
+    return np.where((u >= 0) & (u <= length), 0.5 * h * np.sin(2 * np.pi * u / length) * 2 * np.pi / length * v, 0.0)
+
+
+def _reference(b, setup, v_kph, duration, x0, model=0, floor=FLOOR0, at_s=0.3, h=0.004, length=1.0):
+    """scipy's DOP853 at tight tolerance on the same right-hand side, analytic road input."""
+    v = v_kph / 3.6
+    start = at_s * v
+    L = setup.wheelbase_m if model == 0 else 0.0
+    s0, s1, s2 = qs.surfaces(b)
+
+    def f(t, x):
+        d = v * t
+        zf, zr = _bump_height(d, start, h, length), _bump_height(d - L, start, h, length)
+        vzf, vzr = _bump_rate(d, start, h, length, v), _bump_rate(d - L, start, h, length, v)
+        dx, _ = rhs_one(model, b.p, 0, b.dtab, s0, s1, s2, floor[0], floor[1], x, v, 0.0, float(zf), float(zr),
+                        float(vzf), float(vzr))
+        return dx
+
+    t_eval = np.arange(0, duration + 1e-12, 0.005)
+    sol = solve_ivp(f, (0, duration), x0, method="DOP853", rtol=1e-11, atol=1e-13, t_eval=t_eval)
+    assert sol.success, sol.message
+    return sol
+
+
+def _ours(b, setup, v_kph, duration, step, x0, model=0, floor=None, at_s=0.3, h=0.004, length=1.0):
+    road = inputs.RoadSpec(bumps=(inputs.Bump(h, length, None, at_s),))
+    L = setup.wheelbase_m if model == 0 else 0.0
+    drv = inputs.drive(inputs.constant(v_kph, duration), road, L, step, duration)
+    return simulation.run(b, drv, 0.005, model, floor, x0[None, :].copy())
+
+
+@pytest.fixture(scope="module")
+def setup2():
+    s = load_setup(CONFIGS / "setup2_porpoising.yaml")
+    return s, carmod.batch([s])
+
+
+def test_half_car_matches_solve_ivp(setup2):
+    s, b = setup2
+    x0 = qs.equilibrium_states(b, qs.solve(b, [230.0]))[0, 0]
+    ref = _reference(b, s, 230.0, 1.5, x0)
+    ours = _ours(b, s, 230.0, 1.5, 0.0005, x0)
+    zb_f = ref.y[0] + b.col("A")[0] * ref.y[1]
+    frh_ref = b.col("RHS", 0)[0] + zb_f - _bump_height(230 / 3.6 * ref.t, 0.3 * 230 / 3.6, 0.004, 1.0)
+    err = np.abs(ours["frh"][0] - frh_ref).max()
+    swing = np.ptp(frh_ref)
+    assert swing > 1e-3                 # the bump really moved the car
+    assert err < 1e-6                   # < 0.001 mm over the run
+    # the lagged aero state too
+    assert np.abs(ours["aero_f"][0] - ref.y[8]).max() < 1e-3 * np.abs(ref.y[8]).max()
+
+
+def test_halving_the_step_shows_fourth_order(setup2):
+    s, b = setup2
+    x0 = qs.equilibrium_states(b, qs.solve(b, [230.0]))[0, 0]
+    ref = _reference(b, s, 230.0, 1.0, x0)
+    zb_f = ref.y[0] + b.col("A")[0] * ref.y[1]
+    frh_ref = b.col("RHS", 0)[0] + zb_f - _bump_height(230 / 3.6 * ref.t, 0.3 * 230 / 3.6, 0.004, 1.0)
+    errs = [np.abs(_ours(b, s, 230.0, 1.0, h, x0)["frh"][0] - frh_ref).max() for h in (0.0025, 0.00125)]
+    # bump-stop contact and the bump/rebound damper kink are not smooth, so RK4 loses some of its
+    # order there; halving the step must still cut the error several times
+    assert errs[1] < errs[0] / 3
+    assert errs[1] < 2e-7
+
+
+def test_halving_the_step_on_a_smooth_quarter_car_is_fourth_order():
+    # flat road, symmetric damper, no bump stop, C2 floor spline, released 2 mm off equilibrium:
+    # nothing non-smooth on the path, so the error must fall by 2^4
+    s = load_setup(CONFIGS / "quarter_dynamic.yaml")
+    b, floor = carmod.quarter_batch([s])
+    res = qs.solve_quarter(b, floor, [200.0])
+    x0 = qs.quarter_states(b, res, [200.0])[0, 0]
+    x0[0] += 0.002
+    fl = (floor.rh_mm, floor.coeffs)
+    ref = _reference(b, s, 200.0, 1.0, x0, model=1, floor=fl, h=0.0)
+    rh_ref = b.col("RHS", 0)[0] + ref.y[0]
+    errs = [np.abs(_ours(b, s, 200.0, 1.0, h, x0, model=1, floor=fl, h=0.0)["frh"][0] - rh_ref).max()
+            for h in (0.0025, 0.00125)]
+    assert 12 < errs[0] / errs[1] < 20
+
+
+def test_quarter_car_with_unsteady_aero_matches_solve_ivp():
+    s = load_setup(CONFIGS / "quarter_dynamic.yaml")
+    b, floor = carmod.quarter_batch([s])
+    res = qs.solve_quarter(b, floor, [200.0])
+    x0 = qs.quarter_states(b, res, [200.0])[0, 0]
+    fl = (floor.rh_mm, floor.coeffs)
+    ref = _reference(b, s, 200.0, 1.5, x0, model=1, floor=fl, h=0.01)
+    ours = _ours(b, s, 200.0, 1.5, 0.0005, x0, model=1, floor=fl, h=0.01)
+    rh_ref = b.col("RHS", 0)[0] + ref.y[0] - _bump_height(200 / 3.6 * ref.t, 0.3 * 200 / 3.6, 0.01, 1.0)
+    assert np.ptp(rh_ref) > 5e-3
+    assert np.abs(ours["frh"][0] - rh_ref).max() < 1e-6
+
+
+def test_constant_speed_settles_on_the_quasi_static_solution():
+    s = load_setup(CONFIGS / "setup1_baseline.yaml")
+    b = carmod.batch([s])
+    x_start = qs.equilibrium_states(b, qs.solve(b, [150.0]))[0, 0]   # from another speed's equilibrium
+    target = qs.solve(b, [200.0])
+    drv = inputs.drive(inputs.constant(200.0, 14.0), inputs.RoadSpec(), s.wheelbase_m, 0.001, 14.0)
+    out = simulation.run(b, drv, 0.005, 0, None, x_start[None, :].copy())
+    assert abs(out["frh"][0, 0] - target["frh"][0, 0]) > 1e-4         # it had somewhere to go
+    assert abs(out["frh"][0, -1] - target["frh"][0, 0]) < 1e-9        # 1e-6 mm
+    assert abs(out["rrh"][0, -1] - target["rrh"][0, 0]) < 1e-9
+    assert out["aero_f"][0, -1] == pytest.approx(target["aero_f"][0, 0], rel=1e-9)
+
+
+def test_batch_runs_each_setup_as_if_alone(setup2):
+    s, _ = setup2
+    other = carmod.with_static_heights(s, 19.0, 45.0)
+    drv = inputs.drive(inputs.ramp(200, 260, 3.0), inputs.RoadSpec(rough_gd_m3=16e-6, rough_scale=0.02),
+                       s.wheelbase_m, 0.001, 3.0)
+    both = simulation.run(carmod.batch([s, other]), drv, 0.005)
+    alone = simulation.run(carmod.batch([other]), drv, 0.005)
+    np.testing.assert_array_equal(both.data[1], alone.data[0])
+
+
+def test_inertial_pitch_under_acceleration():
+    s = load_setup(CONFIGS / "setup1_baseline.yaml")
+    b = carmod.batch([s])
+    x = qs.equilibrium_states(b, qs.solve(b, [150.0]))[0, 0]
+    s0, s1, s2 = qs.surfaces(b)
+    still, _ = rhs_one(0, b.p, 0, b.dtab, s0, s1, s2, *FLOOR0, x, 150 / 3.6, 0.0, 0.0, 0.0, 0.0, 0.0)
+    accel, _ = rhs_one(0, b.p, 0, b.dtab, s0, s1, s2, *FLOOR0, x, 150 / 3.6, 5.0, 0.0, 0.0, 0.0, 0.0)
+    expected = s.mass.total_kg * 5.0 * s.mass.cg_height_m / s.mass.sprung_pitch_inertia_kg_m2
+    assert accel[5] - still[5] == pytest.approx(expected)   # nose-up pitch acceleration
+
+
+def test_tyre_lifts_off_instead_of_pulling():
+    from ridecalc.elements import tyre_force
+
+    assert tyre_force(-0.001, 50.0, 320e3, 12.5, 0.0, -2.2e-7, 0.0) == 0.0
+    assert tyre_force(0.005, 0.0, 320e3, 12.5, 0.0, -2.2e-7, 0.0) == pytest.approx(1600.0)

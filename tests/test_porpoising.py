@@ -1,0 +1,156 @@
+"""Porpoising detection, the ISO 2631-1 Wk weighting, and the bundled cases in the time domain."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ridecalc import porpoising, runs
+from ridecalc.cli import app
+from ridecalc.config import load_setup
+
+from conftest import CONFIGS
+
+# ISO 2631-1:1997 Table 3, Wk weighting factors (x1000) at one-third octave band centres
+WK_TABLE = {0.5: 418, 0.63: 459, 0.8: 477, 1.0: 482, 1.25: 484, 1.6: 494, 2.0: 531, 2.5: 631, 3.15: 804,
+            4.0: 967, 5.0: 1039, 6.3: 1054, 8.0: 1036, 10.0: 988, 12.5: 902, 16.0: 768, 20.0: 636, 25.0: 513,
+            31.5: 405, 40.0: 314}
+
+
+def test_wk_analog_matches_the_standard_table():
+    f = np.array(list(WK_TABLE))
+    np.testing.assert_allclose(porpoising.wk_analog(f), np.array(list(WK_TABLE.values())) / 1000, rtol=0.02)
+
+
+def test_wk_digital_filter_at_the_output_rate():
+    from scipy import signal
+
+    fs = 200.0
+    f = np.array([1.0, 2.0, 4.0, 6.3, 8.0, 12.5, 20.0])
+    _, h = signal.sosfreqz(porpoising.wk_filter(fs), worN=f, fs=fs)
+    np.testing.assert_allclose(np.abs(h), [WK_TABLE[x] / 1000 for x in f], rtol=0.03)
+
+
+def test_driver_metrics_of_a_pure_sine():
+    fs, f, a = 200.0, 6.3, 2.0
+    t = np.arange(0, 20, 1 / fs)
+    m = porpoising.driver_metrics(a * np.sin(2 * np.pi * f * t), fs)
+    expected = a / np.sqrt(2) * WK_TABLE[6.3] / 1000
+    assert m.wk_rms_m_s2 == pytest.approx(expected, rel=0.03)
+    assert m.mtvv_m_s2 == pytest.approx(expected, rel=0.05)
+    # VDV of a sine: (3/8 a_w^4 T)^(1/4)
+    assert m.vdv_m_s175 == pytest.approx((3 / 8 * (a * WK_TABLE[6.3] / 1000) ** 4 * 20) ** 0.25, rel=0.05)
+
+
+def _synthetic(onset_s, grow=True):
+    fs = 200.0
+    t = np.arange(0, 10, 1 / fs)
+    amp = np.where(t < onset_s, 0.2, 0.2 + 3.0 * (t - onset_s)) if grow else np.full_like(t, 0.2)
+    osc = amp * np.sin(2 * np.pi * 7.0 * t)
+    speed = 150 + 10 * t
+    trend = np.vstack([10 - 0.5 * t, 25 - 0.5 * t, np.zeros_like(t)])
+    frh, rrh = trend[0] + 0.5 * osc, trend[1] + osc
+    pitch = np.degrees(np.arctan((rrh - frh) / 3120.0))
+    trend[2] = np.degrees(np.arctan((trend[1] - trend[0]) / 3120.0))
+    accel = -(2 * np.pi * 7.0) ** 2 * osc * 1e-3 / 9.80665
+    z = np.zeros_like(t)
+    return t, speed, frh, rrh, pitch, accel, trend, z, z + 1000, z + 1000
+
+
+def test_detection_finds_a_growing_oscillation_and_its_onset():
+    v = porpoising.detect(*_synthetic(5.0), porpoising.Thresholds())
+    assert v.porpoising
+    # rrh pp reaches 2 mm when 2 * (0.2 + 3 (t - 5)) = 2, t = 5.27 s; then 3 cycles in a row
+    assert 5.1 < v.onset_s < 5.6
+    assert v.onset_kph == pytest.approx(150 + 10 * v.onset_s)
+    assert v.freq_hz == pytest.approx(7.0, rel=0.05)
+    assert v.sustained
+
+
+def test_small_steady_oscillation_is_not_porpoising():
+    v = porpoising.detect(*_synthetic(5.0, grow=False), porpoising.Thresholds())
+    assert not v.porpoising and v.rrh_pp_mm == pytest.approx(0.4, rel=0.1)
+
+
+@pytest.fixture(scope="module")
+def verdicts():
+    names = ["setup1_baseline", "setup2_porpoising", "setup3_raised_5_10", "setup4_raised_10_20",
+             "setup2_damping_x2"]
+    out = {}
+    for n in names:
+        s = load_setup(CONFIGS / f"{n}.yaml")
+        out[n] = runs.simulate([s])
+    return out
+
+
+def test_setup1_does_not_porpoise_on_the_default_road(verdicts):
+    assert not verdicts["setup1_baseline"].verdicts[0].porpoising
+
+
+def test_setup2_porpoises_near_its_stability_onset(verdicts):
+    v = verdicts["setup2_porpoising"].verdicts[0]
+    st, _ = runs.stability_of([load_setup(CONFIGS / "setup2_porpoising.yaml")], np.arange(150, 291, 5.0))
+    assert v.porpoising and 200 <= v.onset_kph <= 275
+    assert abs(v.onset_kph - st.onset_kph[0]) <= 15
+    assert 5 <= v.freq_hz <= 10
+    assert v.pitch_pp_deg > 0.1
+
+
+def test_setup2_has_less_average_downforce_than_setup1(verdicts):
+    o1, o2 = verdicts["setup1_baseline"], verdicts["setup2_porpoising"]
+    fz = lambda o: (o.sim["aero_f"][0] + o.sim["aero_r"][0]).mean()  # noqa: E731
+    assert fz(o2) < fz(o1)
+
+
+def test_raised_setups_and_damping(verdicts):
+    v2 = verdicts["setup2_porpoising"].verdicts[0]
+    for n in ("setup3_raised_5_10", "setup4_raised_10_20"):
+        v = verdicts[n].verdicts[0]
+        assert not v.porpoising or v.onset_kph >= v2.onset_kph + 30
+
+
+QUARTER = ["quarter_static_floor", "quarter_dynamic", "quarter_damping_up", "quarter_damping_far_up",
+           "quarter_damping_up_bump"]
+
+
+@pytest.fixture(scope="module")
+def quarter():
+    return {n: runs.simulate([load_setup(CONFIGS / f"{n}.yaml")]) for n in QUARTER}
+
+
+def test_quarter_car_cases_of_the_article(quarter):
+    v = {n: quarter[n].verdicts[0] for n in QUARTER}
+    assert not v["quarter_static_floor"].porpoising            # static map alone: no porpoising
+    assert v["quarter_dynamic"].porpoising and v["quarter_dynamic"].sustained
+    assert not v["quarter_damping_up"].porpoising              # more damping removes it
+    assert v["quarter_damping_far_up"].porpoising              # far more brings it back
+    assert v["quarter_damping_up_bump"].porpoising             # a bump sets it off again
+    assert v["quarter_damping_up_bump"].onset_s >= 9.9
+
+
+def test_far_more_damping_bounces_on_the_tyres(quarter):
+    o = quarter["quarter_damping_far_up"]
+    late = o.sim.t_s > o.verdicts[0].onset_s
+    susp = np.ptp(o.sim["w_f"][0][late])
+    tyre = np.ptp(o.sim["dr_f"][0][late])
+    assert tyre > 2 * susp
+    o = quarter["quarter_dynamic"]
+    late = o.sim.t_s > o.verdicts[0].onset_s
+    assert np.ptp(o.sim["w_f"][0][late]) > np.ptp(o.sim["dr_f"][0][late])
+
+
+def test_simulate_cli_trace_and_fail_on_porpoising(tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "trace.csv"
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "-o", str(out),
+                            "--fail-on-porpoising"])
+    assert r.exit_code == 1
+    assert "PORPOISING from" in r.stdout
+    head = out.read_text().splitlines()
+    for col in ("time_s", "speed_kph", "frh_mm", "rrh_mm", "pitch_deg", "downforce_front_n", "downforce_rear_n",
+                "accel_vertical_g"):
+        assert col in head[0].split(",")
+    assert len(head) == 4002
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "setup1_baseline.yaml"), "--fail-on-porpoising", "-f", "json"])
+    assert r.exit_code == 0 and '"porpoising": false' in r.stdout
