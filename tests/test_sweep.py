@@ -1,0 +1,89 @@
+"""The sweep: per-point figures equal single runs; the recommendation obeys its rule; bad options."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ridecalc import car as carmod
+from ridecalc import runs, sweep
+from ridecalc.cli import app
+from ridecalc.config import load_setup
+
+from conftest import CONFIGS
+
+S2 = CONFIGS / "setup2_porpoising.yaml"
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def small():
+    base = load_setup(S2)
+    grid = sweep.Grid(np.array([0.0, 5.0]), np.array([0.0, 10.0]))
+    return base, sweep.run(base, grid, [150.0, 250.0], 290.0, 1.0)
+
+
+def test_points_equal_single_runs(small):
+    base, res = small
+    i = 3  # +5 / +10: setup #3
+    s3 = load_setup(CONFIGS / "setup3_raised_5_10.yaml")
+    assert (res.frh_mm[i], res.rrh_mm[i]) == (19.0, 45.0)
+    _, alone, _ = runs.solve([s3], res.ref_kph)
+    np.testing.assert_allclose(res.downforce_n[i], alone["aero_f"][0] + alone["aero_r"][0], rtol=1e-12)
+    st, _ = runs.stability_of([carmod.with_static_heights(base, 14.0, 35.0)],
+                              np.arange(0.0, 290.0 + 1e-9, sweep.STABILITY_STEP_KPH))
+    assert res.stab_onset_kph[0] == pytest.approx(st.onset_kph[0], abs=1e-9)
+    v_alone = runs.simulate([s3]).verdicts[0]
+    v = res.td[i]
+    assert v.porpoising == v_alone.porpoising and v.peak_g == pytest.approx(v_alone.peak_g, rel=1e-12)
+    assert res.base_index == 0
+
+
+def test_recommendation_rule_on_a_hand_made_grid():
+    downforce = np.array([100.0, 120.0, 130.0, 110.0])
+    porpoises = np.array([False, False, True, False])
+    shift = np.array([0.0, 1.5, 0.2, 0.9])
+    eligible, best = sweep.recommend(downforce, porpoises, shift, 1.0)
+    assert list(eligible) == [True, False, False, True]
+    assert best == 3     # 130 porpoises, 120 moves the balance too far
+    eligible, best = sweep.recommend(downforce, np.ones(4, bool), shift, 1.0)
+    assert best == -1 and not eligible.any()
+
+
+def test_sweep_recommends_setup3_on_the_papers_grid(small):
+    _, res = small
+    assert res.best == 3
+    assert res.porpoises()[0]           # the base porpoises
+
+
+def test_sweep_cli_marks_base_and_best_and_exports(tmp_path):
+    out = tmp_path / "sweep.csv"
+    args = ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0
+    assert "base" in r.stdout and "BEST" in r.stdout and "recommended: point" in r.stdout
+    r = runner.invoke(app, args + ["-o", str(out)])
+    assert r.exit_code == 0 and out.read_text().count("\n") == 10
+    r = runner.invoke(app, args + ["-f", "json"])
+    doc = json.loads(r.stdout)
+    assert doc["summary"]["recommended_frh_mm"] == 19.0 and doc["summary"]["recommended_rrh_mm"] == 45.0
+
+
+@pytest.mark.parametrize("opts, text", [(["--front", "0:10"], "START:STOP:STEP"),
+                                         (["--front", "10:0:2"], "STOP >= START"),
+                                         (["--rear", "a:b:c"], "expected numbers"),
+                                         (["--front", "-20:0:5"], "<= 0 mm"),
+                                         (["--front", "0:100:1"], "more than the 60"),
+                                         (["--balance-tolerance", "-1"], "tolerance")])
+def test_bad_grid_options(opts, text):
+    r = runner.invoke(app, ["sweep", str(S2), "--no-time-domain"] + opts)
+    assert r.exit_code == 2
+    assert text in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sweep_refuses_a_quarter_car():
+    r = runner.invoke(app, ["sweep", str(CONFIGS / "quarter_dynamic.yaml")])
+    assert r.exit_code == 2 and "half-car" in r.stderr
