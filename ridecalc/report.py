@@ -340,7 +340,7 @@ def sweep_report(res) -> Report:
     else:
         notes.append("recommended: none: every point porpoises below the top speed or moves the balance too far")
     notes.append(f"rule: most downforce at {d:g} kph among points with no porpoising below {res.top_kph:g} kph "
-                 f"(stability and time domain) and balance within {res.tolerance_pct:g} % of the base at "
+                 f"(stability and time domain) and balance within {res.tolerance_pct:g} %-points of the base at "
                  f"{', '.join(f'{v:g}' for v in res.ref_kph)} kph; {int(res.eligible.sum())} of {len(rows)} qualify")
     summary = {"setup": res.base.name, "points": len(rows), "recommended_point": res.best if res.best >= 0 else None,
                "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
