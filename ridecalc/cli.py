@@ -92,6 +92,7 @@ def main_options(
 
 FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")
 OutOpt = typer.Option(None, "--output", "-o", help="Write the results to this file (whole or not at all).")
+PlotOpt = typer.Option(None, "--plot", help="Also draw a picture to this .png/.pdf/.svg (needs the plot extra).")
 
 
 def _fmt(fmt: Optional[Format], out: Optional[Path]) -> str:
@@ -155,7 +156,8 @@ def _load(path: Path):
 @guarded
 def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
           speeds: Optional[str] = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph."),
-          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
+          plot: Optional[Path] = PlotOpt):
     """Quasi-static ride heights, loads, balance and efficiency vs speed."""
     from ridecalc import report, runs
 
@@ -167,6 +169,12 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
     else:
         rep = report.solve_report(s.name, batch, res)
     emit(rep, fmt, output)
+    if plot is not None:
+        from ridecalc import plots
+
+        runs.require_half(s, "solve --plot")
+        plots.solve_plot(s.name, res, plot)
+        info(f"wrote {plot}")
     if not res.converged.all():
         bad = [f"{v:g}" for v, ok in zip(res.speed_kph, res.converged[0]) if not ok]
         _err(f"error: the quasi-static solve did not converge at {', '.join(bad)} kph")
@@ -193,7 +201,8 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
              fmt: Optional[Format] = typer.Option(None, "--format", "-f", help="Verdict as table | csv | json."),
              fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
                                                      help="Exit 1 when the run porpoises."),
-             duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this many seconds.")):
+             duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this many seconds."),
+             plot: Optional[Path] = PlotOpt):
     """Time-domain run of the setup's manoeuvre: porpoising verdict, onset, frequency, driver metrics."""
     import numpy as np
 
@@ -205,15 +214,16 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
     outcome = runs.simulate([s], duration_s=duration)
     rep = report.simulate_report(s.name, outcome)
     sys.stdout.write(report.render(rep, fmt.value if fmt else "table", color=_color()))
+    pitch = np.zeros(outcome.sim.t_s.size) if runs.is_quarter(s) else runs.rake_deg(outcome.sim, 0, s.wheelbase_m)
+    if plot is not None:
+        from ridecalc import plots
+
+        plots.trace_plot(s.name, outcome, pitch, plot)
+        info(f"wrote {plot}")
     if output is not None:
         from ridecalc import car as carmod
 
-        if runs.is_quarter(s):
-            b, _ = carmod.quarter_batch([s])
-            pitch = np.zeros(outcome.sim.t_s.size)
-        else:
-            b = carmod.batch([s])
-            pitch = runs.rake_deg(outcome.sim, 0, s.wheelbase_m)
+        b = carmod.quarter_batch([s])[0] if runs.is_quarter(s) else carmod.batch([s])
         ws = (b.col("WS", 0)[0], b.col("WS", 1)[0])
         tr = report.trace_report(s.name, outcome, ws, pitch)
         kind = "json" if output.suffix.lower() == ".json" else "csv"
@@ -234,7 +244,8 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
           at: Optional[float] = typer.Option(None, "--at", help="Decision speed, kph (default: last reference)."),
           tolerance: Optional[float] = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points."),
           no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Stability only (fast)."),
-          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+          fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
+          plot: Optional[Path] = PlotOpt):
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
     from ridecalc import report, runs
     from ridecalc import sweep as sweepmod
@@ -252,6 +263,11 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
     with _progress(f"sweep of {fa.size * ra.size} setups") as tick:
         res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick)
     emit(report.sweep_report(res), fmt, output)
+    if plot is not None:
+        from ridecalc import plots
+
+        plots.sweep_plot(res, plot)
+        info(f"wrote {plot}")
 
 
 def _triple(text: str, name: str) -> list[float]:
@@ -294,6 +310,35 @@ class _progress:
         if self.bar is not None:
             self.bar.stop()
         return False
+
+
+@app.command()
+@guarded
+def compare(a: Path = typer.Argument(..., help="Setup A (the reference)."),
+            b: Path = typer.Argument(..., help="Setup B."),
+            speeds: Optional[str] = typer.Option(None, "--speeds", help="Speeds for the quasi-static figures, kph "
+                                                 "(default: A's reference speeds and top speed)."),
+            time_domain: bool = typer.Option(True, "--time-domain/--no-time-domain", help="Include the time domain."),
+            fail_if: Optional[list[str]] = typer.Option(None, "--fail-if", help="e.g. 'delta.downforce_250kph_n < -100'; "
+                                                       "exit 1 when one holds (repeatable)."),
+            fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+    """Side-by-side figures of two setups and their deltas (b - a); --fail-if for CI."""
+    from ridecalc import compare as comparemod
+    from ridecalc import report
+
+    conditions = list(fail_if or [])
+    for c in conditions:
+        comparemod.parse_condition(c)  # bad conditions are bad usage, before any work
+    sa, sb = _load(a), _load(b)
+    if speeds is None:
+        sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
+    else:
+        sp = parse_speeds(speeds, sa)
+    cmp = comparemod.compare(sa, sb, sp, time_domain)
+    emit(report.compare_report(cmp), fmt, output)
+    held = comparemod.failing(cmp, conditions)
+    if held:
+        raise CheckFailed("; ".join(f"--fail-if holds: {h}" for h in held))
 
 
 @app.command(name="map")

@@ -47,6 +47,8 @@ def _clean(v):
 
 
 def _cell(v, col: str, digits: dict) -> str:
+    if isinstance(v, (float, np.floating)) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
     v = _clean(v)
     if v is None:
         return "-"
@@ -89,7 +91,7 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     idx = [rep.columns.index(c) for c in shown]
     cells = [[_cell(row[i], rep.columns[i], rep.digits) for i in idx] for row in rep.rows]
     mark_col = bool(rep.marks)
-    t = Table(title=rep.title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
+    t = Table(box=box.SIMPLE_HEAD, pad_edge=False)
     if mark_col:
         t.add_column("", no_wrap=True)
     for i, c in enumerate(shown):
@@ -102,6 +104,7 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     # the table takes its natural width; a wide console means numbers are never wrapped or cut
     console = Console(file=buf, width=max(4000, width or 0), color_system="standard" if color else None,
                       force_terminal=color, no_color=not color, highlight=False, soft_wrap=False)
+    console.print(rep.title, markup=False, soft_wrap=True)
     console.print(t)
     if rep.table_columns and len(rep.table_columns) < len(rep.columns):
         console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --format csv or json gives all)", markup=False)
@@ -379,3 +382,13 @@ def _grid_view(res) -> str:
             cells.append(f"{txt:>8}")
         lines.append(f"{frh[a]:>7g} " + "".join(cells))
     return "\n".join(lines)
+
+
+def compare_report(cmp) -> Report:
+    rows = []
+    for name, a, b in cmp.figures:
+        delta = b - a if np.isfinite(a) and np.isfinite(b) else (0.0 if a == b else np.nan)
+        rows.append([name, a, b, delta])
+    notes = ["onsets: inf = no porpoising up to the top speed"]
+    return Report(f"compare: a = {cmp.name_a}, b = {cmp.name_b}", ["figure", "a", "b", "delta"], rows, notes,
+                  {"a": cmp.name_a, "b": cmp.name_b})

@@ -1,0 +1,100 @@
+"""Side-by-side figures of two setups, and the ``--fail-if`` conditions scripts check them with.
+
+Each figure has a name with its unit (``downforce_250kph_n``, ``stability_onset_kph``); a condition
+is ``WHICH.NAME OP NUMBER`` with WHICH one of ``a``, ``b``, ``delta`` (b - a) and OP one of
+``< <= > >= == !=``, e.g. ``delta.downforce_250kph_n < -100`` or ``b.td_onset_kph < 260``.
+A missing value (no onset) compares as +infinity for onsets: "no porpoising" is the highest.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from ridecalc import runs
+from ridecalc.errors import InputError
+
+OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq,
+       "!=": operator.ne}
+_COND = re.compile(r"^\s*(a|b|delta)\.([a-z0-9_]+)\s*(<=|>=|==|!=|<|>)\s*([-+0-9.eE]+)\s*$")
+
+
+@dataclass
+class Comparison:
+    name_a: str
+    name_b: str
+    figures: list[tuple[str, float, float]]   # name, a, b
+
+    def value(self, which: str, name: str) -> float:
+        for n, a, b in self.figures:
+            if n == name:
+                if which == "a":
+                    return a
+                if which == "b":
+                    return b
+                return b - a
+        raise InputError(f"--fail-if: no figure named '{name}' (there are: {', '.join(n for n, _, _ in self.figures)})")
+
+
+def _onset(x: float) -> float:
+    return math.inf if x is None or not np.isfinite(x) else float(x)
+
+
+def figures_of(setup, speeds_kph: list[float], time_domain: bool) -> dict[str, float]:
+    """The figures of one setup: quasi-static at each speed, stability onset, time-domain onset."""
+    out: dict[str, float] = {}
+    st, res = runs.stability_of([setup], np.arange(0.0, setup.top_speed_kph + 1e-9, 5.0))
+    _, qs, _ = runs.solve([setup], speeds_kph)
+    quarter = runs.is_quarter(setup)
+    for k, v in enumerate(speeds_kph):
+        tag = f"{v:g}kph"
+        if quarter:
+            out[f"rh_{tag}_mm"] = qs.raw[0, k, 0] * 1e3
+            out[f"downforce_{tag}_n"] = qs.raw[0, k, 4]
+            continue
+        fz = qs["aero_f"][0, k] + qs["aero_r"][0, k]
+        out[f"frh_{tag}_mm"] = qs["frh"][0, k] * 1e3
+        out[f"rrh_{tag}_mm"] = qs["rrh"][0, k] * 1e3
+        out[f"downforce_{tag}_n"] = fz
+        out[f"drag_{tag}_n"] = qs["drag"][0, k]
+        out[f"balance_{tag}_pct"] = 100 * qs.balance_front[0, k]
+        out[f"efficiency_{tag}"] = fz / qs["drag"][0, k] if qs["drag"][0, k] > 0 else math.nan
+    out["stability_onset_kph"] = _onset(st.onset_kph[0])
+    out["stability_hz"] = float(st.onset_hz[0])
+    if time_domain:
+        v = runs.simulate([setup]).verdicts[0]
+        out["td_onset_kph"] = _onset(v.onset_kph if v.porpoising else None)
+        out["td_hz"] = v.freq_hz
+        out["td_peak_g"] = v.peak_g
+        out["td_wk_rms_m_s2"] = v.wk_rms_m_s2
+    return out
+
+
+def compare(a, b, speeds_kph: list[float], time_domain: bool) -> Comparison:
+    if runs.is_quarter(a) != runs.is_quarter(b):
+        raise InputError("compare: both setups must be half cars, or both quarter cars")
+    fa, fb = figures_of(a, speeds_kph, time_domain), figures_of(b, speeds_kph, time_domain)
+    return Comparison(a.name, b.name, [(n, fa[n], fb[n]) for n in fa])
+
+
+def parse_condition(text: str) -> tuple[str, str, str, float]:
+    m = _COND.match(text)
+    if not m:
+        raise InputError(f"--fail-if {text!r}: expected WHICH.NAME OP NUMBER, e.g. 'delta.downforce_250kph_n < -100' "
+                         "(WHICH: a, b or delta; OP: < <= > >= == !=)")
+    return m.group(1), m.group(2), m.group(3), float(m.group(4))
+
+
+def failing(cmp: Comparison, conditions: list[str]) -> list[str]:
+    """The conditions that hold (each one a reason to fail)."""
+    held = []
+    for text in conditions:
+        which, name, op, number = parse_condition(text)
+        value = cmp.value(which, name)
+        if OPS[op](value, number):
+            held.append(f"{text.strip()} (it is {value:g})")
+    return held

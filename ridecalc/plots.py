@@ -1,0 +1,130 @@
+"""Pictures where they help (optional: ``pip install -e ".[plot]"``).
+
+Each function takes a result object and a file name and writes one PNG/PDF/SVG (by extension);
+nothing here computes physics.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ridecalc.errors import InputError
+
+MM = 1e-3
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise InputError("plots need matplotlib: pip install -e \".[plot]\"") from None
+    return plt
+
+
+def _save(fig, path: Path) -> None:
+    """Whole or not at all, like every output file: a temporary file beside the target, renamed."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    if path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise InputError(f"{path}: a plot is written as .png, .pdf or .svg")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent if str(path.parent) else ".")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=130, bbox_inches="tight")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def solve_plot(name: str, res, path: Path, b: int = 0) -> None:
+    """Paper Figure 11(b)-style: FRH vs RRH with speed, and balance / efficiency vs speed."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    f, r = res["frh"][b] / MM, res["rrh"][b] / MM
+    ax[0].plot(f, r, "o-", ms=3)
+    for k in range(0, res.speed_kph.size, max(1, res.speed_kph.size // 6)):
+        ax[0].annotate(f"{res.speed_kph[k]:g}", (f[k], r[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    eng = res.bump_engaged[b].any(axis=1)
+    if eng.any():
+        k = int(np.argmax(eng))
+        ax[0].plot(f[k], r[k], "s", color="goldenrod", label="bump stop touches")
+        ax[0].legend(fontsize=8)
+    ax[0].set(xlabel="FRH [mm]", ylabel="RRH [mm]", title="ride heights with speed [kph]")
+    ax[1].plot(res.speed_kph, 100 * res.balance_front[b])
+    ax[1].set(xlabel="speed [kph]", ylabel="front balance [%]", title="aero balance")
+    fz = res["aero_f"][b] + res["aero_r"][b]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ax[2].plot(res.speed_kph, fz / res["drag"][b])
+    ax[2].set(xlabel="speed [kph]", ylabel="Fz / Fd", title="efficiency")
+    fig.suptitle(name)
+    for a in ax:
+        a.grid(alpha=0.3)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0) -> None:
+    """Paper Figure 16-style: FRH, RRH, pitch and vertical acceleration vs time (speed on top)."""
+    plt = _pyplot()
+    s = outcome.sim
+    fig, ax = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+    for a, y, label in zip(ax, (s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["accel"][b]),
+                           ("FRH [mm]", "RRH [mm]", "pitch [deg]", "vertical accel [g]")):
+        a.plot(s.t_s, y, lw=0.7)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    v = outcome.verdicts[b]
+    if v.porpoising:
+        for a in ax:
+            a.axvline(v.onset_s, color="red", lw=0.8, ls="--")
+    top = ax[0].twiny()
+    top.set_xlim(ax[0].get_xlim())
+    ticks = ax[0].get_xticks()
+    top.set_xticks(ticks)
+    top.set_xticklabels([f"{np.interp(t, s.t_s, s.speed_kph):.0f}" for t in ticks])
+    top.set_xlabel("speed [kph]")
+    ax[-1].set_xlabel("time [s]")
+    fig.suptitle(name + (f": porpoising from {v.onset_kph:.0f} kph, {v.freq_hz:.1f} Hz" if v.porpoising else
+                         ": no porpoising"))
+    _save(fig, path)
+    plt.close(fig)
+
+
+def sweep_plot(res, path: Path) -> None:
+    """Onset speed and downforce at the decision speed over the static FRH x RRH grid."""
+    plt = _pyplot()
+    nf, nr = res.shape
+    frh = res.frh_mm.reshape(nf, nr)[:, 0]
+    rrh = res.rrh_mm.reshape(nf, nr)[0]
+    onset = np.full(res.frh_mm.size, res.top_kph)
+    for i in range(onset.size):
+        cands = [res.stab_onset_kph[i]]
+        v = res.td[i]
+        if v is not None and v.porpoising:
+            cands.append(v.onset_kph)
+        cands = [c for c in cands if np.isfinite(c)]
+        if cands:
+            onset[i] = min(min(cands), res.top_kph)
+    k = res.ref_kph.index(res.decision_kph)
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for a, z, title, cmap in ((ax[0], onset, f"porpoising onset [kph] ({res.top_kph:g} = none)", "RdYlGn"),
+                              (ax[1], res.downforce_n[:, k], f"downforce at {res.decision_kph:g} kph [N]", "viridis")):
+        m = a.pcolormesh(rrh, frh, z.reshape(nf, nr), shading="nearest", cmap=cmap)
+        fig.colorbar(m, ax=a)
+        a.plot(res.rrh_mm[res.base_index], res.frh_mm[res.base_index], "ks", mfc="none", ms=12, label="base")
+        if res.best >= 0:
+            a.plot(res.rrh_mm[res.best], res.frh_mm[res.best], "w*", ms=14, mec="k", label="recommended")
+        a.set(xlabel="static RRH [mm]", ylabel="static FRH [mm]", title=title)
+        a.legend(fontsize=8, loc="lower right")
+    fig.suptitle(res.base.name)
+    _save(fig, path)
+    plt.close(fig)

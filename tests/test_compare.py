@@ -1,0 +1,51 @@
+"""compare: deltas of two setups and --fail-if for CI scripts."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from ridecalc import compare
+from ridecalc.cli import app
+from ridecalc.errors import InputError
+
+from conftest import CONFIGS
+
+runner = CliRunner()
+S2, S3, S4 = (str(CONFIGS / f) for f in ("setup2_porpoising.yaml", "setup3_raised_5_10.yaml",
+                                         "setup4_raised_10_20.yaml"))
+
+
+def test_compare_json_deltas_are_b_minus_a():
+    r = runner.invoke(app, ["compare", S2, S4, "--no-time-domain", "-f", "json"])
+    assert r.exit_code == 0
+    rows = {row["figure"]: row for row in json.loads(r.stdout)["rows"]}
+    d = rows["downforce_250kph_n"]
+    assert d["delta"] == pytest.approx(d["b"] - d["a"])
+    assert d["delta"] < 0                       # #4 buys stability with downforce
+    assert rows["rrh_250kph_mm"]["b"] > rows["rrh_250kph_mm"]["a"]
+    assert rows["stability_onset_kph"]["b"] is None   # no onset: infinite, null in JSON
+
+
+def test_fail_if_exits_1_only_when_a_condition_holds():
+    r = runner.invoke(app, ["compare", S2, S3, "--no-time-domain", "--fail-if", "delta.downforce_250kph_n < 0"])
+    assert r.exit_code == 0
+    r = runner.invoke(app, ["compare", S2, S4, "--no-time-domain", "--fail-if", "delta.downforce_250kph_n < 0"])
+    assert r.exit_code == 1 and "--fail-if holds" in r.stderr
+    r = runner.invoke(app, ["compare", S4, S2, "--no-time-domain", "--fail-if", "b.stability_onset_kph < 290"])
+    assert r.exit_code == 1
+
+
+@pytest.mark.parametrize("cond", ["downforce > 3", "delta.downforce_250kph_n ~ 3", "c.frh_150kph_mm < 1"])
+def test_bad_conditions_are_bad_usage(cond):
+    r = runner.invoke(app, ["compare", S2, S3, "--no-time-domain", "--fail-if", cond])
+    assert r.exit_code == 2 and "expected WHICH.NAME OP NUMBER" in r.stderr
+
+
+def test_unknown_figure_names_the_known_ones():
+    cmp = compare.Comparison("a", "b", [("x_n", 1.0, 2.0)])
+    with pytest.raises(InputError, match="there are: x_n"):
+        compare.failing(cmp, ["a.y_n > 0"])
+    assert compare.failing(cmp, ["delta.x_n >= 1"]) == ["delta.x_n >= 1 (it is 1)"]

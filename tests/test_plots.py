@@ -1,0 +1,31 @@
+"""Plots: a file is written, whole, for each command that draws one (needs the plot extra)."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from ridecalc.cli import app
+
+from conftest import CONFIGS
+
+pytest.importorskip("matplotlib")
+runner = CliRunner()
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args", [["solve", str(CONFIGS / "setup1_baseline.yaml")],
+                                  ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--duration", "3"],
+                                  ["sweep", str(CONFIGS / "setup2_porpoising.yaml"), "--front", "0:5:5",
+                                   "--rear", "0:10:10", "--no-time-domain"]])
+def test_plot_files(tmp_path, args):
+    out = tmp_path / "p.png"
+    r = runner.invoke(app, args + ["--plot", str(out)])
+    assert r.exit_code == 0, r.stderr
+    assert out.read_bytes()[:8] == PNG and out.stat().st_size > 10_000
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_plot_needs_a_picture_format(tmp_path):
+    r = runner.invoke(app, ["solve", str(CONFIGS / "setup1_baseline.yaml"), "--plot", str(tmp_path / "p.txt")])
+    assert r.exit_code == 2 and ".png, .pdf or .svg" in r.stderr
