@@ -107,6 +107,8 @@ def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
     from ridecalc import report
 
     kind = _fmt(fmt, out)
+    for w in rep.warnings:
+        info(f"warning: {w}")
     if out is not None:
         report.write_atomic(out, report.render(rep, kind, color=False))
         info(f"wrote {out} ({len(rep.rows)} rows, {kind})")

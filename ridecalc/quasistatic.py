@@ -194,11 +194,27 @@ class QSResult:
 
     @property
     def fold(self) -> np.ndarray:
-        """Speeds where the branch ends: the Jacobian's determinant changes sign, or no solution."""
+        """Speeds where the branch ends: the Jacobian's determinant changes sign, the solution
+        jumps to another branch (snap-down), or there is none."""
         det = self["det"]
         flip = np.zeros_like(det, dtype=bool)
         flip[:, 1:] = np.sign(det[:, 1:]) != np.sign(det[:, :-1])
-        return flip | ~self.converged
+        return flip | ~self.converged | jumps(self["frh"]) | jumps(self["rrh"])
+
+
+def jumps(rh_m: np.ndarray) -> np.ndarray:
+    """Steps between consecutive speeds that are a jump between branches, not a slope: more than
+    JUMP_MM and more than four times the steps on either side (B, K boolean, True at the speed
+    after the jump)."""
+    d = np.abs(np.diff(rh_m, axis=-1)) / MM
+    out = np.zeros(rh_m.shape, dtype=bool)
+    if d.shape[-1] == 0:
+        return out
+    prev = np.concatenate([np.full(d.shape[:-1] + (1,), np.inf), d[..., :-1]], axis=-1)
+    nxt = np.concatenate([d[..., 1:], np.full(d.shape[:-1] + (1,), np.inf)], axis=-1)
+    near = np.minimum(np.where(np.isinf(prev), nxt, prev), np.where(np.isinf(nxt), prev, nxt))
+    out[..., 1:] = (d > JUMP_MM) & (d > 4 * near)
+    return out
 
 
 def surfaces(batch: CarBatch):

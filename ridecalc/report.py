@@ -33,6 +33,7 @@ class Report:
     marks: dict = field(default_factory=dict)   # row index -> label shown in the table only
     digits: dict = field(default_factory=dict)  # column -> decimals in the table
     table_columns: list[str] | None = None      # the table's subset (CSV and JSON carry every column)
+    warnings: list[str] = field(default_factory=list)  # said once on stderr, whatever the format
 
 
 def _clean(v):
@@ -190,23 +191,25 @@ def solve_report(name: str, batch, res, b: int = 0) -> Report:
         summary[f"bump_{label}_from_kph"] = start
         notes.append(f"{label} bump stop: " + (f"touches from {start:g} kph" if start is not None
                                                else "not reached"))
+    warnings = []
     if res.outside_map[b].any():
         first = float(res.speed_kph[np.argmax(res.outside_map[b])])
-        notes.append(f"warning: ride heights leave the aero map's domain from {first:g} kph "
-                     "(values there are extrapolated; rows flagged outside_map)")
+        warnings.append(f"{name}: ride heights leave the aero map's domain from {first:g} kph "
+                        "(values there are extrapolated; rows flagged outside_map)")
     if res.plank_contact[b].any():
         first = float(res.speed_kph[np.argmax(res.plank_contact[b])])
-        notes.append(f"warning: the plank touches the ground from {first:g} kph (floor on its contact "
-                     "stiffness; rows flagged plank_contact)")
+        warnings.append(f"{name}: the plank touches the ground from {first:g} kph (floor on its contact "
+                        "stiffness; rows flagged plank_contact)")
     if res.fold[b].any():
         first = float(res.speed_kph[np.argmax(res.fold[b])])
-        notes.append(f"warning: the equilibrium branch folds or is lost near {first:g} kph")
+        warnings.append(f"{name}: the equilibrium branch folds or is lost near {first:g} kph")
+    summary["warnings"] = warnings
     summary["setup"] = name
     digits = {"speed_kph": 0, "downforce_front_n": 0, "downforce_rear_n": 0, "downforce_n": 0, "drag_n": 0,
               "tyre_load_front_n": 0, "tyre_load_rear_n": 0, "balance_front_pct": 2, "efficiency": 3,
               "rake_deg": 3, "frh_mm": 2, "rrh_mm": 2}
     return Report(f"{name}: quasi-static ride heights and aero vs speed", SOLVE_COLUMNS, rows, notes, summary,
-                  digits=digits, table_columns=SOLVE_TABLE)
+                  digits=digits, table_columns=SOLVE_TABLE, warnings=warnings)
 
 
 QUARTER_COLUMNS = ["speed_kph", "rh_mm", "susp_travel_mm", "tyre_defl_mm", "tyre_load_n", "downforce_n",
@@ -217,8 +220,14 @@ def quarter_solve_report(name: str, batch, res, b: int = 0) -> Report:
     r = res.raw[b]
     rows = [[v, r[k, 0] / MM, (r[k, 1] - batch.col("WS", 0)[b]) / MM, r[k, 2] / MM, r[k, 3], r[k, 4],
              bool(r[k, 5] > 0)] for k, v in enumerate(res.speed_kph)]
+    warnings = []
+    for flag, text in ((res.plank_contact[b], "the plank touches the ground"),
+                       (res.fold[b], "the equilibrium jumps to another branch (snap-down) or is lost")):
+        if flag.any():
+            warnings.append(f"{name}: {text} from {res.speed_kph[np.argmax(flag)]:g} kph")
     return Report(f"{name}: quarter car, quasi-static ride height vs speed", QUARTER_COLUMNS, rows,
-                  summary={"setup": name}, digits={"speed_kph": 0, "tyre_load_n": 0, "downforce_n": 0})
+                  summary={"setup": name, "warnings": warnings},
+                  digits={"speed_kph": 0, "tyre_load_n": 0, "downforce_n": 0}, warnings=warnings)
 
 
 def stability_report(name: str, st, b: int = 0) -> Report:

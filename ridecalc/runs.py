@@ -34,6 +34,14 @@ class QuarterQS:
     def converged(self):
         return self.raw[..., 5] > 0
 
+    @property
+    def fold(self):
+        return ~self.converged | qs.jumps(self.raw[..., 0])
+
+    @property
+    def plank_contact(self):
+        return self.raw[..., 0] <= 0
+
 
 def solve(setups: list[Setup], speed_kph, maps=None):
     """Quasi-static results of a batch of setups of one kind."""
@@ -55,15 +63,24 @@ def check_converged(res, setups) -> None:
 
 # --- stability --------------------------------------------------------------------------------
 def stability_of(setups: list[Setup], speed_kph, maps=None):
+    """Modes about each quasi-static equilibrium; a jump of the equilibrium to another branch
+    (snap-down) counts as a static divergence from that speed."""
     b, res, floor = solve(setups, speed_kph, maps)
     check_converged(res, setups)
+    sp = np.asarray(speed_kph, float)
     if floor is not None:
         x = qs.quarter_states(b, res.raw, speed_kph)
-        return stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x,
-                                 np.asarray(speed_kph, float)), res
-    x = qs.equilibrium_states(b, res)
-    return stability.analyse(0, b.p, b.dtab, qs.surfaces(b), (np.zeros(2), np.zeros((4, 1))), x,
-                             np.asarray(speed_kph, float)), res
+        st = stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x, sp)
+    else:
+        x = qs.equilibrium_states(b, res)
+        st = stability.analyse(0, b.p, b.dtab, qs.surfaces(b), (np.zeros(2), np.zeros((4, 1))), x, sp)
+    fold = res.fold
+    for i in range(len(setups)):
+        if fold[i].any():
+            k = int(np.argmax(fold[i]))
+            if not np.isfinite(st.divergence_kph[i]) or sp[k] < st.divergence_kph[i]:
+                st.divergence_kph[i] = sp[k]
+    return st, res
 
 
 # --- time domain ------------------------------------------------------------------------------

@@ -1,0 +1,121 @@
+"""Element laws and the options that exercise them through the whole solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ridecalc import car as carmod
+from ridecalc import quasistatic as qs
+from ridecalc import runs
+from ridecalc.config import load_setup
+from ridecalc.elements import (G, MotionRatio, bump_force, damper_force, motion_ratio_map, spring_unit_force,
+                               third_element_force)
+
+from conftest import CONFIGS
+
+
+def test_bump_stop_polynomial_and_rate():
+    e = (500e3, 1000e6, 100e9, 0.0)  # 500 N/mm, 1000 N/mm^2, 100 N/mm^3
+    f, k = bump_force(0.002, *e)
+    assert f == pytest.approx(500 * 2 + 1000 * 4 + 100 * 8)
+    assert k == pytest.approx((500 + 2 * 1000 * 2 + 3 * 100 * 4) * 1e3)
+    assert bump_force(-0.001, *e) == (0.0, 0.0)
+
+
+def test_spring_unit_preload_and_droop_stop():
+    f, k = spring_unit_force(0.001, 450.0, 700e3, 1.0, 0, 0, 0, 0, 1e7)
+    assert f == pytest.approx(450 + 700) and k == 700e3
+    f, k = spring_unit_force(-1e-5, 450.0, 700e3, 1.0, 0, 0, 0, 0, 1e7)
+    assert f == pytest.approx(450 - 100) and k == 1e7
+
+
+def test_damper_slopes_knee_and_multiplier():
+    args = (8e3, 12e3, 0.05, 2e3, 3e3, 2.0)
+    assert damper_force(0.02, *args) == pytest.approx(2 * 8e3 * 0.02)
+    assert damper_force(0.10, *args) == pytest.approx(2 * (8e3 * 0.05 + 2e3 * 0.05))
+    assert damper_force(-0.10, *args) == pytest.approx(2 * (-12e3 * 0.05 - 3e3 * 0.05))
+
+
+def test_motion_ratio_table_integrates_dw_over_mr():
+    mr = MotionRatio(((0.0, 1.5), (20.0, 2.0)))
+    tab = mr.deflection_table()
+    w = 0.010
+    d, s = motion_ratio_map(w, tab)
+    # integral of dw / (1.5 + 0.025 w_mm) from 0 to 10 mm
+    exact = np.log((1.5 + 0.025 * 10) / 1.5) / 0.025 * 1e-3
+    assert d == pytest.approx(exact, rel=1e-5)
+    assert 1 / s == pytest.approx(1.75, rel=2e-3)  # within one 0.25 mm grid step
+
+
+def test_third_element_closed_form(simple_car):
+    extra = ""
+    path = simple_car()
+    text = path.read_text().replace("gas_preload_n: 0.0}", "gas_preload_n: 0.0, third_element: "
+                                    "{spring_n_per_mm: 60, motion_ratio: 1.0, gap_mm: 2.0}}", 1)
+    path.write_text(text + extra)
+    s = load_setup(path)
+    speeds = np.arange(0, 301, 25.0)
+    res = qs.solve(carmod.batch([s]), speeds)
+    dfw = 0.5 * 1.2 * (speeds / 3.6) ** 2 * 1.5 * 0.40 / 2            # per front wheel [N]
+    kw, k3, gap = 100.0, 60.0, 2.0                                     # N/mm, N/mm, mm
+    dw = np.where(dfw / kw <= gap, dfw / kw, (dfw + 0.5 * k3 * gap) / (kw + 0.5 * k3))
+    np.testing.assert_allclose((res["w_f"][0] - res["w_f"][0, 0]) * 1e3, dw, atol=1e-6)
+    assert (dw > gap).any() and (dw < gap).any()
+    assert third_element_force(0.0, 1.0, 0.0, 60e3, 0.001, 1.0, 0, 0, 0, 0, 1e7) == (0.0, 0.0)
+
+
+def test_decay_reference_in_mm(tmp_path):
+    p = tmp_path / "ref.yaml"
+    p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\n"
+                 "aero: {decay: {exponent: 7, reference: {front_mm: 30, rear_mm: 60}}}\n")
+    s = load_setup(p)
+    b = carmod.batch([s])
+    res = qs.solve(b, [0.0, 200.0])
+    q = 0.5 * 1.2 * (200 / 3.6) ** 2
+    frh, rrh = res["frh"][0, 1] * 1e3, res["rrh"][0, 1] * 1e3
+    cz, ab = float(b.maps.czs(frh, rrh)), float(b.maps.balance(frh, rrh))
+    assert res["aero_f"][0, 1] == pytest.approx(q * cz * ab * (frh / 30) ** (1 / 7), rel=1e-9)
+    assert res["aero_r"][0, 1] == pytest.approx(q * cz * (1 - ab) * (rrh / 60) ** (1 / 7), rel=1e-9)
+
+
+@pytest.mark.parametrize("fit", ["cubic", "linear"])
+def test_interpolated_maps_through_the_solver(tmp_path, fit):
+    p = tmp_path / "fit.yaml"
+    p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\naero: {{fit: {fit}}}\n")
+    s = load_setup(p)
+    res = qs.solve(carmod.batch([s]), np.arange(0, 291, 10.0))
+    poly = qs.solve(carmod.batch([load_setup(CONFIGS / "setup1_baseline.yaml")]), np.arange(0, 291, 10.0))
+    assert res.converged.all()
+    # another fit of the same map: the same car within a fraction of a millimetre
+    assert np.abs(res["frh"] - poly["frh"]).max() < 0.3e-3
+
+
+def test_convective_lag_time_constant(tmp_path):
+    p = tmp_path / "conv.yaml"
+    p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\n"
+                 "aero: {decay: {exponent: 7}, unsteady: {convective_lengths: 1.0}}\n")
+    s = load_setup(p)
+    b = carmod.batch([s])
+    from ridecalc.dynamics import _tau
+
+    assert _tau(b.p, 0, 70.0) == pytest.approx(2.5 / 70.0)
+    st, _ = runs.stability_of([s], np.arange(150, 291, 10.0))
+    assert np.isfinite(st.zeta).any()
+
+
+def test_static_divergence_of_a_strong_ground_effect(tmp_path):
+    """Downforce rising steeply as the car drops beats the springs: a real root crosses zero."""
+    (tmp_path / "floor.csv").write_text("rh_mm,czs_m2\n0,4.0\n20,3.0\n40,2.0\n60,1.0\n80,0.0\n")
+    p = tmp_path / "q.yaml"
+    p.write_text("model: quarter_car\nname: sucker\nmass: {sprung_kg: 150, unsprung_kg: 20}\n"
+                 "suspension: {spring_n_per_mm: 40, damper: {bump_n_s_per_mm: 3, rebound_n_s_per_mm: 3}}\n"
+                 "tyre: {vertical_stiffness_n_per_mm: 300}\n"
+                 "aero: {upper_czs_m2: 0.0, floor: {file: floor.csv}}\nstatic_ride_height_mm: 60\n")
+    s = load_setup(p)
+    # between 100 and 110 kph the equilibrium snaps from 22 mm onto the plank
+    st, res = runs.stability_of([s], np.arange(0, 251, 10.0))
+    assert st.divergence_kph[0] == 110.0
+    assert res.plank_contact[0, 11] and not res.plank_contact[0, 10]
+    st, _ = runs.stability_of([s], np.arange(0, 101, 10.0))
+    assert np.isnan(st.divergence_kph[0])
