@@ -111,6 +111,20 @@ def _band(x: np.ndarray, fs: float) -> np.ndarray:
     return signal.sosfiltfilt(sos, x)
 
 
+def _upward_crossings(x: np.ndarray, eps: float) -> list[int]:
+    """Indices where ``x`` crosses zero upwards after having been below ``-eps`` (hysteresis)."""
+    cross = np.flatnonzero((x[1:] >= 0) & (x[:-1] < 0)) + 1
+    below = np.flatnonzero(x < -eps)
+    out = []
+    last = 0
+    for i in cross:  # one pass over the crossings (tens to hundreds), not the samples
+        j = np.searchsorted(below, last)
+        if j < below.size and below[j] < i:
+            out.append(int(i))
+            last = i
+    return out
+
+
 def _events(flag: np.ndarray) -> int:
     return int(np.count_nonzero(flag[1:] & ~flag[:-1]) + (1 if flag.size and flag[0] else 0))
 
@@ -125,14 +139,7 @@ def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, t
     a = _band(accel_g, fs)
     ref = r if np.std(r) >= np.std(f) else f
     eps = 0.05 * thr.rh_pp_mm / 2
-    ups = []
-    armed = False
-    for i in range(1, ref.size):
-        if ref[i] < -eps:
-            armed = True
-        elif armed and ref[i] >= 0 and ref[i - 1] < 0:
-            ups.append(i)
-            armed = False
+    ups = _upward_crossings(ref, eps)
     starts = np.array(ups[:-1], dtype=int)
     ends = np.array(ups[1:], dtype=int)
     flags = []

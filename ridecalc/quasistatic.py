@@ -20,7 +20,7 @@ from numba import njit
 
 from ridecalc.car import AX, GL, NA, CarBatch
 from ridecalc.aero import eval_floor
-from ridecalc.elements import G, MM, tyre_growth, tyre_rate
+from ridecalc.elements import G, MM, motion_ratio_map, tyre_growth, tyre_rate
 from ridecalc.forces import axle_aero, wheel_force
 
 TOL_M = 1e-9          # 1e-6 mm
@@ -95,6 +95,8 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
     res[C_PR] = pl[1]
     res[C_KWF] = kw[0]
     res[C_KWR] = kw[1]
+    res[C_SF] = motion_ratio_map(w_f, dtab[b, 0])[0]
+    res[C_SR] = motion_ratio_map(w_r, dtab[b, 1])[0]
     return g0, g1, j00, j01, j10, j11
 
 
@@ -102,6 +104,7 @@ C_FRH, C_RRH, C_WF, C_WR, C_DRF, C_DRR = (C[k] for k in ("frh", "rrh", "w_f", "w
 C_TF, C_TR, C_AF, C_AR, C_DRAG = (C[k] for k in ("tyre_f", "tyre_r", "aero_f", "aero_r", "drag"))
 C_CZS, C_CDS, C_AB, C_PF, C_PR = (C[k] for k in ("czs", "cds", "ab_map", "plank_f", "plank_r"))
 C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", "det", "converged", "kw_f", "kw_r"))
+C_SF, C_SR = C["spring_f"], C["spring_r"]
 
 
 @njit(cache=True)
@@ -224,8 +227,6 @@ def surfaces(batch: CarBatch):
 
 def solve(batch: CarBatch, speed_kph) -> QSResult:
     """Quasi-static solution of every setup of ``batch`` at every speed (sorted ascending)."""
-    from ridecalc.elements import motion_ratio_map
-
     v_kph = np.asarray(speed_kph, dtype=float)
     order = np.argsort(v_kph, kind="stable")
     v = v_kph[order] / 3.6
@@ -233,11 +234,7 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
     solve_batch(batch.p, batch.dtab, *surfaces(batch), v, out)
     raw = np.empty_like(out)
     raw[:, order] = out
-    d = np.empty(raw.shape[:2] + (2,))
-    for b in range(batch.size):
-        for ax in range(2):
-            w = raw[b, :, C_WF + ax]
-            d[b, :, ax] = [motion_ratio_map(x, batch.dtab[b, ax])[0] for x in w]
+    d = raw[..., [C_SF, C_SR]]
     m = batch.maps.czs
     return QSResult(v_kph, raw, batch.col("L"), np.stack([batch.col("DBS", 0), batch.col("DBS", 1)], 1), d,
                     m.domain)
