@@ -119,3 +119,47 @@ def test_static_divergence_of_a_strong_ground_effect(tmp_path):
     assert res.plank_contact[0, 11] and not res.plank_contact[0, 10]
     st, _ = runs.stability_of([s], np.arange(0, 101, 10.0))
     assert np.isnan(st.divergence_kph[0])
+
+
+def test_drag_height_moves_load_to_the_rear(simple_car):
+    base = load_setup(simple_car())
+    high = load_setup(simple_car(extra=""))
+    high = high.model_copy(update={"aero": high.aero.model_copy(update={"drag_height_m": 0.3})})
+    v = 250.0
+    r0 = qs.solve(carmod.batch([base]), [v])
+    r1 = qs.solve(carmod.batch([high]), [v])
+    fd = 0.5 * 1.2 * (v / 3.6) ** 2 * 1.0                       # CdS 1 m^2
+    transfer = fd * 0.3 / 3.0 / 2                                # per wheel
+    assert r0["tyre_f"][0, 0] - r1["tyre_f"][0, 0] == pytest.approx(transfer, rel=1e-9)
+    assert r1["tyre_r"][0, 0] - r0["tyre_r"][0, 0] == pytest.approx(transfer, rel=1e-9)
+
+
+def test_wing_delta_adds_to_the_map(simple_car):
+    extra = "  wings: [{quantity: czs, angle_deg: 2.0, b: [0.01, 0.05, 0.0], c: 0.02}]\n"
+    path = simple_car()
+    text = path.read_text().replace("  fit: polynomial\n", "  fit: polynomial\n" + extra)
+    path.write_text(text)
+    s = load_setup(path)
+    b = carmod.batch([s])
+    assert float(b.maps.czs(10.0, 30.0)) == pytest.approx(1.5 + 0.04 + 0.10 + 0.02)
+
+
+def test_road_profile_file_and_bump_at_distance(tmp_path):
+    from ridecalc import inputs
+
+    (tmp_path / "road.csv").write_text("distance_m,height_mm\n0,0\n100,0\n101,10\n102,0\n500,0\n")
+    p = tmp_path / "s.yaml"
+    p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\n"
+                 "manoeuvre: {type: constant, speed_kph: 180, duration_s: 4}\n"
+                 "road: {file: road.csv, roughness: null, bumps: [{at_m: 150, height_mm: 4, length_m: 2}]}\n")
+    s = load_setup(p)
+    drv = inputs.drive(runs.speed_trace(s), runs.road_spec(s), s.wheelbase_m, 0.001, 4.0)
+    v = 50.0
+    i = np.argmin(np.abs(drv.t - 101 / v))
+    assert drv.z_front[i] == pytest.approx(0.010, abs=1e-4)          # the profile's peak at 101 m
+    j = np.argmin(np.abs(drv.t - (101 + s.wheelbase_m) / v))
+    assert drv.z_rear[j] == pytest.approx(0.010, abs=1e-4)           # the rear meets it a wheelbase later
+    k = np.argmin(np.abs(drv.t - 151 / v))
+    assert drv.z_front[k] == pytest.approx(0.004, abs=1e-5)          # the raised cosine's crest
+    out = runs.simulate([s])
+    assert np.ptp(out.sim["frh"][0]) > 1e-3

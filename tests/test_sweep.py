@@ -87,3 +87,12 @@ def test_bad_grid_options(opts, text):
 def test_sweep_refuses_a_quarter_car():
     r = runner.invoke(app, ["sweep", str(CONFIGS / "quarter_dynamic.yaml")])
     assert r.exit_code == 2 and "half-car" in r.stderr
+
+
+def test_absolute_grid():
+    r = runner.invoke(app, ["sweep", str(S2), "--front", "14:19:5", "--rear", "35:45:10", "--absolute",
+                            "--no-time-domain", "-f", "json"])
+    assert r.exit_code == 0
+    rows = json.loads(r.stdout)["rows"]
+    assert [(row["frh_static_mm"], row["rrh_static_mm"]) for row in rows] == [(14, 35), (14, 45), (19, 35), (19, 45)]
+    assert rows[0]["base"] and rows[3]["recommended"]
