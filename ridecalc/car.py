@@ -12,7 +12,7 @@ A batch of B setups sharing one set of aero maps is a ``CarBatch``: one row of `
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 import numpy as np
 
 from ridecalc import aero
@@ -34,13 +34,8 @@ NA = len(AXLE_FIELDS)
 GLOBAL_FIELDS = ("MS", "A", "B", "L", "IYY", "HCG", "HD", "RHO", "INV_A", "TAU", "TAU_L", "KPL", "CPL",
                  "MTOT", "LAG_ON", "US_CZS")
 NP = 2 * NA + len(GLOBAL_FIELDS)
-AX = {name: i for i, name in enumerate(AXLE_FIELDS)}
+AX = {name: i for i, name in enumerate(AXLE_FIELDS)}   # column within an axle's block
 GL = {name: 2 * NA + i for i, name in enumerate(GLOBAL_FIELDS)}
-# module constants for the compiled kernels (numba freezes globals at compile time)
-for _n, _i in AX.items():
-    globals()[f"A_{_n}"] = _i
-for _n, _i in GL.items():
-    globals()[f"G_{_n}"] = _i
 
 
 @dataclass(frozen=True)
@@ -150,7 +145,6 @@ def half_car(setup: HalfCarSetup) -> HalfCar:
 class CarBatch:
     p: np.ndarray            # (B, NP)
     dtab: np.ndarray         # (B, 2, W_GRID_N) spring deflection on the wheel-travel grid
-    t_dtab: np.ndarray       # (B, 2) unused placeholder for symmetry of signatures
     maps: Maps
     setups: list
 
@@ -233,7 +227,7 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
                     CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=m.total_kg, LAG_ON=lag_on, US_CZS=0.0)
         for k, v in vals.items():
             p[b, GL[k]] = v
-    return CarBatch(p, dtab, np.zeros((len(setups), 2)), maps, list(setups))
+    return CarBatch(p, dtab, maps, list(setups))
 
 
 def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) -> HalfCarSetup:
@@ -263,7 +257,7 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCu
             p[b, GL[k]] = v
     empty = Maps(*(aero.Surface(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.zeros((1, 1, 4, 4)), "none",
                                 (0.0, 1.0, 0.0, 1.0)) for _ in range(3)))
-    return CarBatch(p, dtab, np.zeros((len(setups), 2)), empty, list(setups)), floor
+    return CarBatch(p, dtab, empty, list(setups)), floor
 
 
 def require_half_setup(setup) -> HalfCarSetup:

@@ -356,10 +356,8 @@ def _where(locs: Locations, loc: tuple, fallback: str) -> str:
 def _format_errors(exc: ValidationError, locs: Locations, file: str) -> list[str]:
     problems = []
     for err in exc.errors(include_url=False):
-        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p in (
-            "function-after[_one_of(), Unsteady]",)))
-        # pydantic adds union branch names to loc; keep only real keys and indices
-        loc = tuple(p for p in loc if isinstance(p, int) or "[" not in str(p) and "(" not in str(p))
+        # pydantic adds the names of union branches and validators to loc: keep keys and indices
+        loc = tuple(p for p in err["loc"] if isinstance(p, int) or "[" not in str(p) and "(" not in str(p))
         loc = tuple(p for p in loc if p not in ("float", "list[list[float]]", "constrained-float",
                                                 "DecayReference", "str"))
         dotted = ".".join(str(p) for p in loc) or "(top level)"
@@ -376,9 +374,20 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str) -> list[str
             found = err.get("input")
             shown = "" if isinstance(found, (dict, list)) else f" (found {found!r})"
             msg = f"{err['msg']}{shown}"
-        problems.append(f"{where}: {dotted}: {msg}")
-    # a union failing in several branches repeats itself: keep the first of each text
-    return list(dict.fromkeys(problems))
+        problems.append((where, dotted, msg))
+    # a key that may take several forms fails once per form: one line, the forms joined by "or"
+    grouped: dict[tuple[str, str], list[str]] = {}
+    for where, dotted, msg in problems:
+        msgs = grouped.setdefault((where, dotted), [])
+        if msg not in msgs:
+            msgs.append(msg)
+
+    def line_of(key):
+        tail = key[0].rsplit(":", 1)[-1]
+        return (key[0].rsplit(":", 1)[0], int(tail) if tail.isdigit() else 0)
+
+    return [f"{where}: {dotted}: {'; or '.join(msgs)}" for (where, dotted), msgs in
+            sorted(grouped.items(), key=lambda kv: line_of(kv[0]))]
 
 
 def load_setup(path: str | Path) -> Setup:

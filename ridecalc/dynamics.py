@@ -13,8 +13,6 @@ the same inputs (speed trace, road).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numba import njit, prange
 
@@ -232,18 +230,3 @@ def rhs_one(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr):
     aer = np.empty(12)
     _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr, dx, rec, aer)
     return dx, rec
-
-
-@dataclass
-class Inputs:
-    """What drives a run, sampled every half step: speed [m/s], acceleration [m/s^2], road heights
-    and velocities under the front and rear axles [m, m/s] per setup."""
-
-    h: float
-    t: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    zf: np.ndarray
-    zr: np.ndarray
-    vzf: np.ndarray
-    vzr: np.ndarray

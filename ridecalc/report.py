@@ -299,10 +299,6 @@ def trace_report(name: str, outcome, batch_ws, pitch_deg, b: int = 0) -> Report:
     return Report(f"{name}: time histories", TRACE_COLUMNS, rows)
 
 
-def map_report(title: str, columns, rows, notes, summary) -> Report:
-    return Report(title, columns, rows, notes, summary)
-
-
 def sweep_report(res) -> Report:
     """One row per grid point; the base and the recommended points marked; a grid view in the notes."""
     cols = ["point", "d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"]
@@ -351,8 +347,9 @@ def sweep_report(res) -> Report:
                      f"vs {res.downforce_n[res.base_index, k]:.0f} N for the base")
     else:
         notes.append("recommended: none: every point porpoises below the top speed or moves the balance too far")
+    by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
     notes.append(f"rule: most downforce at {d:g} kph among points with no porpoising below {res.top_kph:g} kph "
-                 f"(stability and time domain) and balance within {res.tolerance_pct:g} %-points of the base at "
+                 f"({by}) and balance within {res.tolerance_pct:g} %-points of the base at "
                  f"{', '.join(f'{v:g}' for v in res.ref_kph)} kph; {int(res.eligible.sum())} of {len(rows)} qualify")
     summary = {"setup": res.base.name, "points": len(rows), "recommended_point": res.best if res.best >= 0 else None,
                "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,

@@ -14,6 +14,7 @@ import numpy as np
 from ridecalc import quasistatic as qs
 from ridecalc.car import CarBatch
 from ridecalc.dynamics import NO, NX_HALF, NX_QUARTER, OUT, integrate
+from ridecalc.errors import ConvergenceError
 from ridecalc.inputs import Drive
 
 _EMPTY_FLOOR = (np.zeros(2), np.zeros((4, 1)))
@@ -39,6 +40,8 @@ class SimResult:
 
 def initial_state(batch: CarBatch, speed_kph: float, zf0: float, zr0: float) -> np.ndarray:
     res = qs.solve(batch, [speed_kph])
+    if not np.all(res.converged):
+        raise ConvergenceError(f"no quasi-static equilibrium at the start speed {speed_kph:g} kph")
     x = qs.equilibrium_states(batch, res)[:, 0, :]
     a, b, L = batch.col("A"), batch.col("B"), batch.col("L")
     # the same equilibrium relative to the road under each axle at t = 0
@@ -46,10 +49,6 @@ def initial_state(batch: CarBatch, speed_kph: float, zf0: float, zr0: float) -> 
     x[:, 1] += (zf0 - zr0) / L
     x[:, 2] += zf0
     x[:, 3] += zr0
-    if not np.all(res.converged):
-        from ridecalc.errors import ConvergenceError
-
-        raise ConvergenceError(f"no quasi-static equilibrium at the start speed {speed_kph:g} kph")
     return x
 
 

@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from ridecalc import car as carmod
 from ridecalc import inputs, quasistatic as qs, simulation
 from ridecalc.config import load_setup
-from ridecalc.dynamics import NX_HALF, O, rhs_one
+from ridecalc.dynamics import rhs_one
 
 from conftest import CONFIGS
 

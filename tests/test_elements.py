@@ -9,7 +9,7 @@ from ridecalc import car as carmod
 from ridecalc import quasistatic as qs
 from ridecalc import runs
 from ridecalc.config import load_setup
-from ridecalc.elements import (G, MotionRatio, bump_force, damper_force, motion_ratio_map, spring_unit_force,
+from ridecalc.elements import (MotionRatio, bump_force, damper_force, motion_ratio_map, spring_unit_force,
                                third_element_force)
 
 from conftest import CONFIGS

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from ridecalc import car as carmod
-from ridecalc import quasistatic as qs
-from ridecalc import runs, stability
+from ridecalc import runs
 from ridecalc.config import load_setup
 
 from conftest import CONFIGS
