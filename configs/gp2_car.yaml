@@ -7,6 +7,7 @@ mass:
   unsprung_rear_kg: 22          # per wheel
   cg_height_m: 0.29
   sprung_pitch_inertia_kg_m2: 900
+  driver_seat_ahead_of_cg_m: 0.0 # driver metrics (ISO 2631-1) are taken here
 wheelbase_m: 3.12
 aero:
   czs: {file: ../aero_maps/gp2_czs.csv, values: percent_of_reference, reference_m2: 3.60}

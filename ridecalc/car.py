@@ -32,7 +32,7 @@ AXLE_FIELDS = (
 )
 NA = len(AXLE_FIELDS)
 GLOBAL_FIELDS = ("MS", "A", "B", "L", "IYY", "HCG", "HD", "RHO", "INV_A", "TAU", "TAU_L", "KPL", "CPL",
-                 "MTOT", "LAG_ON", "US_CZS")
+                 "MTOT", "LAG_ON", "US_CZS", "SEAT")
 NP = 2 * NA + len(GLOBAL_FIELDS)
 AX = {name: i for i, name in enumerate(AXLE_FIELDS)}   # column within an axle's block
 GL = {name: 2 * NA + i for i, name in enumerate(GLOBAL_FIELDS)}
@@ -224,7 +224,8 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
                     HD=s.aero.drag_height_m, RHO=s.conditions.air_density_kg_m3,
                     INV_A=(1.0 / dec.exponent if dec is not None else 0.0), TAU=tau,
                     TAU_L=kconv * s.aero.floor_length_m, KPL=s.plank.contact_stiffness_n_per_mm * 1e3,
-                    CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=m.total_kg, LAG_ON=lag_on, US_CZS=0.0)
+                    CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=m.total_kg, LAG_ON=lag_on, US_CZS=0.0,
+                    SEAT=m.driver_seat_ahead_of_cg_m)
         for k, v in vals.items():
             p[b, GL[k]] = v
     return CarBatch(p, dtab, maps, list(setups))

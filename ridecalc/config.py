@@ -158,6 +158,7 @@ class HalfCarMass(_Model):
     unsprung_rear_kg: Pos
     cg_height_m: NonNeg
     sprung_pitch_inertia_kg_m2: Pos
+    driver_seat_ahead_of_cg_m: Annotated[float, Field(ge=-3, le=3)] = 0.0  # where the driver metrics are taken
 
 
 class PlankCfg(_Model):

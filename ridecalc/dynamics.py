@@ -30,11 +30,12 @@ _MU, _RHS, _WS, _DRS = AX["MU"], AX["RHS"], AX["WS"], AX["DRS"]
 _MS, _A, _B, _IYY, _HCG, _HD = GL["MS"], GL["A"], GL["B"], GL["IYY"], GL["HCG"], GL["HD"]
 _TAU, _TAU_L, _KPL, _CPL, _MTOT, _LAG, _RHO, _USC = (GL[k] for k in ("TAU", "TAU_L", "KPL", "CPL", "MTOT",
                                                                        "LAG_ON", "RHO", "US_CZS"))
+_SEAT = GL["SEAT"]
 _NA = NA
 
 # recorded channels of the half car
 OUT = ("frh", "rrh", "pitch", "aero_f", "aero_r", "accel", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r",
-       "plank", "drag", "z", "zu_f", "zu_r")
+       "plank", "drag", "z", "zu_f", "zu_r", "accel_seat")
 O = {n: i for i, n in enumerate(OUT)}
 NO = len(OUT)
 
@@ -122,6 +123,7 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
     rec[14] = x[0]
     rec[15] = x[2]
     rec[16] = x[3]
+    rec[17] = (dx[4] + p[b, _SEAT] * dx[5]) / G
 
 
 @njit(cache=True)
@@ -168,6 +170,7 @@ def rhs_quarter(p, b, dtab, fx, fc, x, v, zr, vzr, dx, rec):
     rec[14] = x[0]
     rec[15] = x[1]
     rec[16] = x[1]
+    rec[17] = dx[2] / G
 
 
 @njit(cache=True)

@@ -130,8 +130,12 @@ def _events(flag: np.ndarray) -> int:
 
 
 def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, tyre_f_n, tyre_r_n,
-           thr: Thresholds, quarter: bool = False) -> Verdict:
-    """Verdict of one run; ``trend`` holds the quasi-static frh, rrh, pitch at each sample."""
+           thr: Thresholds, quarter: bool = False, seat_accel_g=None) -> Verdict:
+    """Verdict of one run; ``trend`` holds the quasi-static frh, rrh, pitch at each sample.
+
+    ``accel_g`` is the body's vertical acceleration at its CG (detection, peak g); the driver
+    metrics use ``seat_accel_g`` (the driver's seat) when given.
+    """
     fs = 1.0 / float(np.median(np.diff(t_s)))
     f = _band(frh_mm - trend[0], fs)
     r = _band(rrh_mm - trend[1], fs)
@@ -162,7 +166,7 @@ def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, t
         if run >= thr.cycles:
             onset_i = k - thr.cycles + 1
             break
-    metrics = driver_metrics(accel_g * G, fs)
+    metrics = driver_metrics((accel_g if seat_accel_g is None else seat_accel_g) * G, fs)
     common = dict(peak_g=float(np.max(np.abs(accel_g))), plank_strikes=_events(plank_n > 0),
                   tyre_liftoffs=_events((tyre_f_n <= 0) | (tyre_r_n <= 0)), wk_rms_m_s2=metrics.wk_rms_m_s2,
                   vdv_m_s175=metrics.vdv_m_s175, mtvv_m_s2=metrics.mtvv_m_s2)

@@ -161,7 +161,8 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
         thr = porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles)
         verdicts.append(porpoising.detect(
             sim.t_s, sim.speed_kph, sim["frh"][i] / MM, sim["rrh"][i] / MM, pitch,
-            sim["accel"][i], trend[i], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter))
+            sim["accel"][i], trend[i], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter,
+            seat_accel_g=sim["accel_seat"][i]))
     return SimOutcome(sim, trend, verdicts, list(setups))
 
 

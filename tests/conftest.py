@@ -59,3 +59,13 @@ def simple_car(tmp_path):
         return path
 
     return make
+
+
+def pytest_addoption(parser):
+    parser.addoption("--regen-golden", action="store_true", default=False,
+                     help="rewrite tests/golden/*.csv from the current code instead of comparing")
+
+
+@pytest.fixture
+def regen_golden(request) -> bool:
+    return request.config.getoption("--regen-golden")

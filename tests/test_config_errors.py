@@ -28,10 +28,12 @@ def bundle(tmp_path):
     return tmp_path
 
 
-def _replace(path: Path, old: str, new: str) -> None:
+def _replace(path: Path, old: str, new: str) -> int:
+    """Replace the first ``old``; return the line number where it stood."""
     text = path.read_text()
     assert old in text, old
     path.write_text(text.replace(old, new, 1))
+    return text[: text.index(old)].count("\n") + 1
 
 
 CAR = "configs/gp2_car.yaml"
@@ -43,16 +45,16 @@ CASES = {
     "yaml syntax": (SETUP, "conditions: {air_density_kg_m3: 1.2}", "conditions: {air_density_kg_m3: 1.2",
                     [r"setup1_baseline\.yaml:\d+", "not valid YAML"]),
     "duplicate key": (SETUP, "top_speed_kph: 290", "top_speed_kph: 290\ntop_speed_kph: 300",
-                      [r"setup1_baseline\.yaml:7", "duplicate key 'top_speed_kph'", "line 6"]),
+                      [r"setup1_baseline\.yaml:{next}", "duplicate key 'top_speed_kph'", "line {line}"]),
     "unknown key, wrong unit": (CAR, "spring_n_per_mm: 700", "spring_n_per_m: 700",
-                                [r"gp2_car\.yaml:20", "suspension.front.spring_n_per_m", "did you mean 'spring_n_per_mm'"]),
+                                [r"gp2_car\.yaml:{line}", "suspension.front.spring_n_per_m", "did you mean 'spring_n_per_mm'"]),
     "text for a number": (CAR, "wheelbase_m: 3.12", "wheelbase_m: long",
-                          [r"gp2_car\.yaml:10", "wheelbase_m", "valid number", "'long'"]),
-    "negative mass": (CAR, "total_kg: 700", "total_kg: -700", [r"gp2_car\.yaml:4", "mass.total_kg", "greater than 0"]),
+                          [r"gp2_car\.yaml:{line}", "wheelbase_m", "valid number", "'long'"]),
+    "negative mass": (CAR, "total_kg: 700", "total_kg: -700", [r"gp2_car\.yaml:{line}", "mass.total_kg", "greater than 0"]),
     "share above one": (CAR, "front_axle_share: 0.455", "front_axle_share: 1.455",
                         ["mass.front_axle_share", "less than 1"]),
     "missing key": (CAR, "wheelbase_m: 3.12\n", "", ["wheelbase_m", "required key is missing"]),
-    "car file not found": (SETUP, "car: gp2_car.yaml", "car: nocar.yaml", [r"setup1_baseline\.yaml:3", "nocar.yaml", "not found"]),
+    "car file not found": (SETUP, "car: gp2_car.yaml", "car: nocar.yaml", [r"setup1_baseline\.yaml:{line}", "nocar.yaml", "not found"]),
     "map file not found": (CAR, "../aero_maps/gp2_czs.csv", "../aero_maps/none.csv", ["none.csv", "not found"]),
     "seven tyre coefficients": (CAR, "t: [0, 0.0125, 0, 320, 0, 0, -2.2e-4, 0]", "t: [0, 0.0125, 0, 320, 0, 0, -2.2e-4]",
                                 ["tyres.front.t", "at least 8"]),
@@ -74,13 +76,14 @@ CASES = {
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_bad_input_gives_clear_message_and_exit_2(bundle, case):
     rel, old, new, patterns = CASES[case]
-    _replace(bundle / rel, old, new)
+    line = _replace(bundle / rel, old, new)
     result = runner.invoke(app, ["solve", str(bundle / SETUP)])
     assert result.exit_code == 2, result.output
     assert result.stdout == ""
     err = result.stderr
     assert "Traceback" not in err
     for pat in patterns:
+        pat = pat.replace("{line}", str(line)).replace("{next}", str(line + 1))
         assert re.search(pat, err), (pat, err)
 
 

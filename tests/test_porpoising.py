@@ -11,6 +11,7 @@ from ridecalc.cli import app
 from ridecalc.config import load_setup
 
 from conftest import CONFIGS
+from reference_values import SETUP2_FREQ_HZ, SETUP2_ONSET_KPH, SETUP3_DELAY_KPH, TD_VS_STABILITY_KPH
 
 # ISO 2631-1:1997 Table 3, Wk weighting factors (x1000) at one-third octave band centres
 WK_TABLE = {0.5: 418, 0.63: 459, 0.8: 477, 1.0: 482, 1.25: 484, 1.6: 494, 2.0: 531, 2.5: 631, 3.15: 804,
@@ -91,9 +92,10 @@ def test_setup1_does_not_porpoise_on_the_default_road(verdicts):
 def test_setup2_porpoises_near_its_stability_onset(verdicts):
     v = verdicts["setup2_porpoising"].verdicts[0]
     st, _ = runs.stability_of([load_setup(CONFIGS / "setup2_porpoising.yaml")], np.arange(150, 291, 5.0))
-    assert v.porpoising and 200 <= v.onset_kph <= 275
-    assert abs(v.onset_kph - st.onset_kph[0]) <= 15
-    assert 5 <= v.freq_hz <= 10
+    # the time domain lags the linear onset while the oscillation grows (up to 15 kph, SPEC 4)
+    assert v.porpoising and SETUP2_ONSET_KPH[0] <= v.onset_kph <= SETUP2_ONSET_KPH[1] + TD_VS_STABILITY_KPH
+    assert abs(v.onset_kph - st.onset_kph[0]) <= TD_VS_STABILITY_KPH
+    assert SETUP2_FREQ_HZ[0] <= v.freq_hz <= SETUP2_FREQ_HZ[1]
     assert v.pitch_pp_deg > 0.1
 
 
@@ -107,7 +109,7 @@ def test_raised_setups_and_damping(verdicts):
     v2 = verdicts["setup2_porpoising"].verdicts[0]
     for n in ("setup3_raised_5_10", "setup4_raised_10_20"):
         v = verdicts[n].verdicts[0]
-        assert not v.porpoising or v.onset_kph >= v2.onset_kph + 30
+        assert not v.porpoising or v.onset_kph >= v2.onset_kph + SETUP3_DELAY_KPH
 
 
 QUARTER = ["quarter_static_floor", "quarter_dynamic", "quarter_damping_up", "quarter_damping_far_up",

@@ -10,6 +10,7 @@ from ridecalc import runs
 from ridecalc.config import load_setup
 
 from conftest import CONFIGS
+from reference_values import SETUP2_FREQ_HZ, SETUP2_ONSET_KPH, SETUP3_DELAY_KPH
 
 QUARTER_NO_AERO = """\
 name: plain quarter car
@@ -96,14 +97,14 @@ def test_paper_setup1_is_stable_to_top_speed(onsets):
 
 def test_paper_setup2_loses_damping_between_200_and_260_kph_at_5_to_10_hz(onsets):
     st, _ = onsets["setup2_porpoising"]
-    assert 200 <= st.onset_kph[0] <= 260
-    assert 5 <= st.onset_hz[0] <= 10
+    assert SETUP2_ONSET_KPH[0] <= st.onset_kph[0] <= SETUP2_ONSET_KPH[1]
+    assert SETUP2_FREQ_HZ[0] <= st.onset_hz[0] <= SETUP2_FREQ_HZ[1]
 
 
 def test_raising_the_car_delays_then_removes_the_onset(onsets):
     on2 = onsets["setup2_porpoising"][0].onset_kph[0]
     on3 = onsets["setup3_raised_5_10"][0].onset_kph[0]
-    assert np.isnan(on3) or on3 >= on2 + 30
+    assert np.isnan(on3) or on3 >= on2 + SETUP3_DELAY_KPH
     assert np.isnan(onsets["setup4_raised_10_20"][0].onset_kph[0])
 
 
@@ -123,7 +124,8 @@ def test_setup4_costs_downforce_against_setup1(onsets):
 
 
 def test_stiffer_rear_bump_stop_what_our_model_gives(onsets):
-    """The paper saw 210 -> 220 kph; our model brings the onset earlier (README explains why)."""
+    """The paper saw PAPER_STIFF_BUMP_ONSET_KPH (210 -> 220 kph); our model brings the onset
+    earlier (the README explains why from the modes)."""
     on2 = onsets["setup2_porpoising"][0].onset_kph[0]
     onb = onsets["setup2_stiff_rear_bump"][0].onset_kph[0]
     assert onb < on2
