@@ -56,6 +56,8 @@ def _cell(v, col: str, digits: dict) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
+        if col not in digits and v != 0 and abs(v) < 0.01:
+            return f"{v:.3e}"  # small coefficients keep their digits
         d = digits.get(col, 3 if abs(v) < 10 else 2 if abs(v) < 1000 else 0)
         return f"{v:.{d}f}"
     return str(v)

@@ -146,7 +146,9 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
             raise ConvergenceError(f"no quasi-static equilibrium at the start speed {drv.v[0] * 3.6:g} kph")
         x0 = qs.quarter_states(b, res, [drv.v[0] * 3.6])[:, 0, :]
         x0[:, :2] += drv.z_front[0]
-        sim = simulation.run(b, drv, s0.integration.output_step_s, 1, (floor.rh_mm, floor.coeffs), x0)
+        fl = (floor.rh_mm, floor.coeffs)
+        x0 = simulation.settle(b, drv, x0, 1, fl)
+        sim = simulation.run(b, drv, s0.integration.output_step_s, 1, fl, x0)
     else:
         b = carmod.batch(setups, maps)
         sim = simulation.run(b, drv, s0.integration.output_step_s, 0)

@@ -52,15 +52,51 @@ def initial_state(batch: CarBatch, speed_kph: float, zf0: float, zr0: float) -> 
     return x
 
 
+def settle(batch: CarBatch, drv: Drive, x0: np.ndarray, model: int, floor) -> np.ndarray:
+    """The rest state of the dynamic model under the inputs at t = 0, from the quasi-static guess.
+
+    It differs from the quasi-static equilibrium only by what the quasi-static model leaves out
+    (the inertial pitch of an accelerating start); starting here avoids a start-up transient.
+    """
+    from scipy.optimize import root
+
+    from ridecalc.dynamics import rhs_one
+
+    fx, fc = floor if floor is not None else _EMPTY_FLOOR
+    surf = qs.surfaces(batch)
+    npos = 4 if model == 0 else 2
+    lags = [8, 9] if model == 0 else [4]
+    free = list(range(npos)) + lags
+    out = x0.copy()
+    for b in range(batch.size):
+        x = x0[b].copy()
+        scale = np.where(np.arange(x.size) < npos, 1e-3, np.maximum(1.0, np.abs(x)))[free]
+
+        def resid(u, b=b, x=x):
+            x[free] = u * scale
+            dx, _ = rhs_one(model, batch.p, b, batch.dtab, *surf, fx, fc, x, drv.v[0], drv.a[0], drv.z_front[0],
+                            drv.z_rear[0], drv.vz_front[0], drv.vz_rear[0])
+            return np.concatenate([dx[npos:2 * npos] * 1e-1, dx[lags] / scale[npos:] * 1e-2])
+
+        sol = root(resid, x0[b][free] / scale, method="hybr", options={"xtol": 1e-13})
+        if sol.success and np.all(np.isfinite(sol.x)):
+            out[b, free] = sol.x * scale
+    return out
+
+
 def run(batch: CarBatch, drv: Drive, output_step_s: float, model: int = 0, floor=None,
         x0: np.ndarray | None = None) -> SimResult:
-    """Integrate every setup of ``batch`` over ``drv``; record every ``output_step_s``."""
+    """Integrate every setup of ``batch`` over ``drv``; record every ``output_step_s``.
+
+    Without ``x0`` the run starts at rest under the first inputs (see :func:`settle`).
+    """
     every = max(1, int(round(output_step_s / drv.h)))
     nsteps = (drv.t.size - 1) // 2
     nrec = nsteps // every + 1
     nb = batch.size
     if x0 is None:
         x0 = initial_state(batch, drv.v[0] * 3.6, drv.z_front[0], drv.z_rear[0])
+        x0 = settle(batch, drv, x0, model, floor)
     nx = NX_HALF if model == 0 else NX_QUARTER
     assert x0.shape == (nb, nx)
     out = np.zeros((nb, nrec, NO))

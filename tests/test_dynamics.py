@@ -160,3 +160,16 @@ def test_tyre_lifts_off_instead_of_pulling():
 
     assert tyre_force(-0.001, 50.0, 320e3, 12.5, 0.0, -2.2e-7, 0.0) == 0.0
     assert tyre_force(0.005, 0.0, 320e3, 12.5, 0.0, -2.2e-7, 0.0) == pytest.approx(1600.0)
+
+
+def test_an_accelerating_start_has_no_start_up_transient(setup2):
+    s, b = setup2
+    drv = inputs.drive(inputs.ramp(150, 300, 20), inputs.RoadSpec(), s.wheelbase_m, 0.001, 0.5)
+    out = simulation.run(b, drv, 0.005)
+    assert drv.a[0] > 2.0                                 # 7.5 kph/s
+    assert abs(out["accel"][0, 0]) < 1e-9                 # g: it starts at rest under the inertial pitch
+    # starting from the constant-speed equilibrium instead kicks the pitch mode
+    x_qs = qs.equilibrium_states(b, qs.solve(b, [150.0]))[:, 0, :]
+    kicked = simulation.run(b, drv, 0.005, 0, None, x_qs)
+    assert abs(kicked["accel"][0, 0]) > 1e-3
+    assert np.ptp(out["pitch"][0]) < np.ptp(kicked["pitch"][0]) / 5
