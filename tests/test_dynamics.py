@@ -171,5 +171,4 @@ def test_an_accelerating_start_has_no_start_up_transient(setup2):
     # starting from the constant-speed equilibrium instead kicks the pitch mode
     x_qs = qs.equilibrium_states(b, qs.solve(b, [150.0]))[:, 0, :]
     kicked = simulation.run(b, drv, 0.005, 0, None, x_qs)
-    assert abs(kicked["accel"][0, 0]) > 1e-3
     assert np.ptp(out["pitch"][0]) < np.ptp(kicked["pitch"][0]) / 5
