@@ -16,7 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ridecalc.dynamics import rhs_one
+from numba import njit
+
+from ridecalc.dynamics import NO, _rhs
 
 # A complex pair this close to critical damping is two nearly equal real roots split by
 # round-off (the two aero lags share one time constant): not an oscillation.
@@ -44,100 +46,96 @@ class StabilityResult:
         return np.nanmin(self.zeta, axis=2)
 
 
-def jacobian(model, p, b, dtab, surf, floor, x, v):
-    """Central-difference Jacobian of the right-hand side at state ``x`` and speed ``v``."""
-    n = x.size
-    jac = np.empty((n, n))
-    s0, s1, s2 = surf
-    fx, fc = floor
+@njit(cache=True)
+def jacobians(model, p, dtab, s0, s1, s2, fx, fc, x_eq, v, out):
+    """Central-difference Jacobians of the right-hand side at every equilibrium x_eq[b, k] and
+    speed v[k] (constant speed, flat road): out[b, k] is n x n."""
+    nb, nk, n = x_eq.shape
     n_mech = 8 if model == 0 else 4
-    for i in range(n):
-        h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
-        xp = x.copy()
-        xm = x.copy()
-        xp[i] += h
-        xm[i] -= h
-        fp, _ = rhs_one(model, p, b, dtab, s0, s1, s2, fx, fc, xp, v, 0.0, 0.0, 0.0, 0.0, 0.0)
-        fm, _ = rhs_one(model, p, b, dtab, s0, s1, s2, fx, fc, xm, v, 0.0, 0.0, 0.0, 0.0, 0.0)
-        jac[:, i] = (fp - fm) / (2 * h)
-    return jac
+    fp = np.empty(n)
+    fm = np.empty(n)
+    rec = np.empty(NO)
+    aer = np.empty(12)
+    for b in range(nb):
+        for k in range(nk):
+            x = x_eq[b, k].copy()
+            for i in range(n):
+                h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
+                xi = x[i]
+                x[i] = xi + h
+                _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fp, rec, aer)
+                x[i] = xi - h
+                _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fm, rec, aer)
+                x[i] = xi
+                for r in range(n):
+                    out[b, k, r, i] = (fp[r] - fm[r]) / (2.0 * h)
 
 
-def _classify(vec: np.ndarray, model: int, masses: np.ndarray) -> int:
-    """Which body a mode moves most, by the kinetic energy in its eigenvector's velocities.
-
-    Half car: 0 heave, 1 pitch (body), 2 front hop, 3 rear hop (axles); quarter car: 0 body,
-    1 wheel hop.
-    """
-    n = masses.size
-    energy = masses * np.abs(vec[n:2 * n]) ** 2
-    return int(np.argmax(energy))
-
-
-def modes(model: int, jac: np.ndarray, masses: np.ndarray):
-    vals, vecs = np.linalg.eig(jac)
-    out = []
-    real = []
-    for k, lam in enumerate(vals):
-        zeta = -lam.real / abs(lam) if lam != 0 else 1.0
-        if lam.imag > 0 and zeta < OVERDAMPED:
-            out.append((abs(lam.imag) / (2 * np.pi), zeta, _classify(vecs[:, k], model, masses)))
-        elif lam.imag >= 0 and zeta >= OVERDAMPED or lam.imag == 0:
-            real.append(lam.real)
-    out.sort()
-    return out, (max(real) if real else -np.inf)
-
-
-def _masses(model: int, p, b: int) -> np.ndarray:
+def _masses(model: int, p) -> np.ndarray:
+    """(B, M) masses and inertia of the position coordinates, for naming modes by kinetic energy."""
     from ridecalc.car import AX, GL, NA
 
     if model == 0:
-        return np.array([p[b, GL["MS"]], p[b, GL["IYY"]], 2 * p[b, AX["MU"]], 2 * p[b, NA + AX["MU"]]])
-    return np.array([p[b, GL["MS"]], p[b, AX["MU"]]])
+        return np.stack([p[:, GL["MS"]], p[:, GL["IYY"]], 2 * p[:, AX["MU"]], 2 * p[:, NA + AX["MU"]]], axis=1)
+    return np.stack([p[:, GL["MS"]], p[:, AX["MU"]]], axis=1)
 
 
 def analyse(model: int, p, dtab, surf, floor, x_eq: np.ndarray, speed_kph: np.ndarray) -> StabilityResult:
-    """Modes of every setup (axis 0 of ``x_eq``) at every speed (axis 1)."""
+    """Modes of every setup (axis 0 of ``x_eq``) at every speed (axis 1), all at once."""
     nb, nk, nx = x_eq.shape
     nm = 4 if model == 0 else 2
     names = MODE_NAMES_HALF if model == 0 else MODE_NAMES_QUARTER
-    freq = np.full((nb, nk, nm), np.nan)
-    zeta = np.full((nb, nk, nm), np.nan)
-    kind = np.full((nb, nk, nm), -1)
-    maxreal = np.full((nb, nk), -np.inf)
-    for b in range(nb):
-        for k in range(nk):
-            v = speed_kph[k] / 3.6
-            jac = jacobian(model, p, b, dtab, surf, floor, x_eq[b, k], v)
-            if not np.all(np.isfinite(jac)):
-                continue
-            mm, mr = modes(model, jac, _masses(model, p, b))
-            for m, (f, z, c) in enumerate(mm[:nm]):
-                freq[b, k, m], zeta[b, k, m], kind[b, k, m] = f, z, c
-            maxreal[b, k] = mr
+    jac = np.zeros((nb, nk, nx, nx))
+    jacobians(model, p, dtab, *surf, floor[0], floor[1], np.ascontiguousarray(x_eq),
+              np.asarray(speed_kph, float) / 3.6, jac)
+    ok = np.isfinite(jac).all(axis=(2, 3))
+    jac[~ok] = 0.0
+    lam, vec = np.linalg.eig(jac)                                    # (B, K, n), (B, K, n, n)
+    mag = np.abs(lam)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 1.0)
+    osc = (lam.imag > 0) & (zeta < OVERDAMPED) & ok[..., None]
+    real = ((lam.imag == 0) | (zeta >= OVERDAMPED)) & ok[..., None]
+    maxreal = np.where(real, lam.real, -np.inf).max(axis=2)
+    maxreal[~ok] = -np.inf
+    # name each mode by where its kinetic energy is (velocity part of the eigenvector)
+    m = _masses(model, p)[:, None, :, None]                          # (B, 1, M, 1)
+    energy = m * np.abs(vec[:, :, nm:2 * nm, :]) ** 2                # (B, K, M, n)
+    kind_all = np.argmax(energy, axis=2)                             # (B, K, n)
+    freq_all = np.where(osc, lam.imag / (2 * np.pi), np.inf)
+    order = np.argsort(freq_all, axis=2)[..., :nm]
+    take = lambda a: np.take_along_axis(a, order, axis=2)           # noqa: E731
+    freq = take(freq_all)
+    present = np.isfinite(freq)
+    freq = np.where(present, freq, np.nan)
+    zeta_m = np.where(present, take(zeta), np.nan)
+    kind = np.where(present, take(kind_all), -1)
+    onset, onset_hz, onset_mode, diverge = _onsets(np.asarray(speed_kph, float), freq, zeta_m, kind, maxreal, names)
+    return StabilityResult(np.asarray(speed_kph, float), freq, zeta_m, kind, names, maxreal, onset, onset_hz,
+                           onset_mode, diverge)
+
+
+def _onsets(speed, freq, zeta, kind, maxreal, names):
+    """First zero crossing of the least damped mode's ratio (interpolated), and of a real root."""
+    nb = freq.shape[0]
     onset = np.full(nb, np.nan)
     onset_hz = np.full(nb, np.nan)
     onset_mode = [""] * nb
     diverge = np.full(nb, np.nan)
-    for b in range(nb):
-        zmin = np.nanmin(np.where(np.isnan(zeta[b]), np.inf, zeta[b]), axis=1)
-        for k in range(nk):
-            if zmin[k] < 0:
-                if k == 0:
-                    onset[b] = speed_kph[0]
-                    kk, frac = 0, 0.0
-                else:
-                    z0, z1 = zmin[k - 1], zmin[k]
-                    frac = z0 / (z0 - z1) if np.isfinite(z0) else 1.0
-                    onset[b] = speed_kph[k - 1] + frac * (speed_kph[k] - speed_kph[k - 1])
-                    kk = k
-                m = int(np.nanargmin(zeta[b, kk]))
-                onset_hz[b] = freq[b, kk, m]
-                onset_mode[b] = names[kind[b, kk, m]] if kind[b, kk, m] >= 0 else "?"
-                break
-        for k in range(nk):
-            if maxreal[b, k] > 0:
-                diverge[b] = speed_kph[k]
-                break
-    return StabilityResult(np.asarray(speed_kph, float), freq, zeta, kind, names, maxreal, onset, onset_hz,
-                           onset_mode, diverge)
+    zmin = np.nanmin(np.where(np.isnan(zeta), np.inf, zeta), axis=2)   # (B, K)
+    for b in range(nb):  # one pass per setup over its speeds, after the batched eigen-analysis
+        bad = np.flatnonzero(zmin[b] < 0)
+        if bad.size:
+            k = int(bad[0])
+            if k == 0 or not np.isfinite(zmin[b, k - 1]):
+                onset[b] = speed[k]
+            else:
+                z0, z1 = zmin[b, k - 1], zmin[b, k]
+                onset[b] = speed[k - 1] + z0 / (z0 - z1) * (speed[k] - speed[k - 1])
+            mm = int(np.nanargmin(zeta[b, k]))
+            onset_hz[b] = freq[b, k, mm]
+            onset_mode[b] = names[kind[b, k, mm]] if kind[b, k, mm] >= 0 else "?"
+        up = np.flatnonzero(maxreal[b] > 0)
+        if up.size:
+            diverge[b] = speed[up[0]]
+    return onset, onset_hz, onset_mode, diverge
