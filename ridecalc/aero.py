@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.interpolate import CubicSpline, RectBivariateSpline
 
 from ridecalc.errors import InputError
 from ridecalc.mapfile import MapData
@@ -147,6 +146,8 @@ _HERMITE = np.array([[1.0, 0, 0, 0], [0, 0, 1, 0], [-3, 3, -2, -1], [2, -2, 1, 1
 
 def fit_cubic(data: MapData) -> Surface:
     """scipy's bicubic interpolating spline, rewritten exactly as Hermite patches per cell."""
+    from scipy.interpolate import RectBivariateSpline  # lazy: only this fit needs it
+
     fa, ra, v = _full_grid(data, fit_polynomial(data))
     if len(fa) < 4 or len(ra) < 4:
         raise InputError(f"{data.file}: cubic interpolation needs at least 4 FRH and 4 RRH values")
@@ -214,6 +215,8 @@ class FloorCurve:
 
     @classmethod
     def from_points(cls, rh_mm, czs_m2) -> "FloorCurve":
+        from scipy.interpolate import CubicSpline
+
         spl = CubicSpline(rh_mm, czs_m2, bc_type="natural")
         fine = np.linspace(rh_mm[0], rh_mm[-1], 2001)
         k = int(np.argmax(spl(fine)))

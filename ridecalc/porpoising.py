@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 G = 9.80665
 BAND_HZ = (1.0, 30.0)
@@ -46,6 +45,8 @@ def _wk_s(s, include_lowpass=True):
 
 def wk_filter(fs_hz: float):
     """Second-order sections of the Wk weighting for sampling rate ``fs_hz`` (bilinear transform)."""
+    from scipy import signal  # lazy: keeps `solve` and `check` quick to start
+
     w = {k: 2 * np.pi * v for k, v in WK.items() if k.startswith("f")}
     q1 = 1 / np.sqrt(2)
     num = np.polymul([1, 0, 0], [1 / w["f3"], 1])
@@ -68,6 +69,8 @@ class DriverMetrics:
 
 
 def driver_metrics(accel_m_s2: np.ndarray, fs_hz: float) -> DriverMetrics:
+    from scipy import signal
+
     aw = signal.sosfilt(wk_filter(fs_hz), accel_m_s2)
     dt = 1 / fs_hz
     rms = float(np.sqrt(np.mean(aw ** 2)))
@@ -107,6 +110,8 @@ class Verdict:
 
 
 def _band(x: np.ndarray, fs: float) -> np.ndarray:
+    from scipy import signal
+
     sos = signal.butter(2, [BAND_HZ[0], min(BAND_HZ[1], 0.45 * fs)], btype="band", fs=fs, output="sos")
     return signal.sosfiltfilt(sos, x)
 
