@@ -18,7 +18,7 @@ import numpy as np
 from ridecalc import aero
 from ridecalc.config import HalfCarSetup, UnitCfg, TyreCfg, QuarterCarSetup
 from ridecalc.elements import (G, MM, BumpStop, Damper, MotionRatio, SpringUnit, ThirdElement, Tyre,
-                               W_GRID_N)
+                               W_GRID_N, bump_force)
 from ridecalc.errors import InputError
 from ridecalc.mapfile import MapData, read_floor_map, read_map
 
@@ -69,7 +69,7 @@ def _corner(u: UnitCfg, t: TyreCfg, unsprung_kg: float) -> Corner:
 
 def _static_wheel_travel(corner: Corner, load_n: float, dtab: np.ndarray) -> tuple[float, float]:
     """Static wheel travel and spring deflection under the static suspension load (per wheel)."""
-    from ridecalc.elements import motion_ratio_map, spring_unit_force, bump_force
+    from ridecalc.elements import motion_ratio_map, spring_unit_force
 
     u = corner.unit
     pre = u.preload_n
@@ -164,7 +164,19 @@ def _axle_row(row: np.ndarray, base: int, c: Corner, static_tyre_n: float, rhs_m
     fs = static_tyre_n - c.unsprung_kg * G
     if fs <= 0:
         raise InputError("the unsprung mass outweighs the static corner load")
-    ws, ds = _static_wheel_travel(c, fs, dtab)
+    corner_load = fs
+    if c.third is not None and c.third.gap_mm < 0:
+        # engaged at static, squeezed by |gap|: its share of the static load is known outright
+        t = c.third
+        x = -t.gap_mm * MM
+        te = t.bump_stop.si() if t.bump_stop is not None else (0.0, 0.0, 0.0, 0.0)
+        f3 = t.preload_n + t.spring_n_per_mm * 1e3 * x
+        if t.bump_stop is not None:
+            f3 += bump_force(x - t.bump_stop.gap_mm * MM, *te)[0]
+        corner_load = fs - 0.5 * f3 / t.motion_ratio
+        if corner_load <= 0:
+            raise InputError("the third element engaged at static carries more than the static axle load")
+    ws, ds = _static_wheel_travel(c, corner_load, dtab)
     e = u.bump_stop.si() if u.bump_stop is not None else (0.0, 0.0, 0.0, 0.0)
     dbs = ds + (u.bump_stop.gap_mm * MM if u.bump_stop is not None else 1e9)
     vals = dict(P=u.preload_n, K=u.spring_n_per_mm * 1e3, DBS=dbs, E1=e[0], E2=e[1], E3=e[2], E4=e[3],
@@ -183,8 +195,6 @@ def _axle_row(row: np.ndarray, base: int, c: Corner, static_tyre_n: float, rhs_m
                 DRS=static_tyre_n / k0, FS=fs, RHREF=rhref_m, FTS=static_tyre_n)
     for k, v in vals.items():
         row[base + AX[k]] = v
-    if c.third is not None and c.third.gap_mm < 0:
-        raise InputError("a third element engaged at static (negative gap_mm) is not supported yet")
 
 
 def _lag(unsteady) -> tuple[float, float, float]:

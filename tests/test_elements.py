@@ -9,7 +9,7 @@ from ridecalc import car as carmod
 from ridecalc import quasistatic as qs
 from ridecalc import runs
 from ridecalc.config import load_setup
-from ridecalc.elements import (MotionRatio, bump_force, damper_force, motion_ratio_map, spring_unit_force,
+from ridecalc.elements import (G, MotionRatio, bump_force, damper_force, motion_ratio_map, spring_unit_force,
                                third_element_force)
 
 from conftest import CONFIGS
@@ -63,6 +63,26 @@ def test_third_element_closed_form(simple_car):
     np.testing.assert_allclose((res["w_f"][0] - res["w_f"][0, 0]) * 1e3, dw, atol=1e-6)
     assert (dw > gap).any() and (dw < gap).any()
     assert third_element_force(0.0, 1.0, 0.0, 60e3, 0.001, 1.0, 0, 0, 0, 0, 1e7) == (0.0, 0.0)
+
+
+def test_third_element_engaged_at_static(simple_car):
+    path = simple_car()
+    text = path.read_text().replace("gas_preload_n: 0.0}", "gas_preload_n: 0.0, third_element: "
+                                    "{spring_n_per_mm: 60, motion_ratio: 1.0, gap_mm: -1.0}}", 1)
+    path.write_text(text)
+    s = load_setup(path)
+    b = carmod.batch([s])
+    from ridecalc.forces import wheel_force
+
+    # at static the wheel carries its static load, the third element 60 N/mm x 1 mm of it
+    fw, _ = wheel_force(b.p, 0, 0, b.dtab, b.col("WS", 0)[0])
+    assert fw == pytest.approx(b.col("FS", 0)[0], rel=1e-12)
+    f_static = 600 * G * 0.45 / 2 - 15 * G
+    assert b.col("WS", 0)[0] == pytest.approx((f_static - 0.5 * 60.0) / 100e3, rel=1e-9)
+    speeds = np.arange(0, 301, 50.0)
+    res = qs.solve(b, speeds)
+    dfw = 0.5 * 1.2 * (speeds / 3.6) ** 2 * 1.5 * 0.40 / 2
+    np.testing.assert_allclose((res["w_f"][0] - res["w_f"][0, 0]) * 1e3, dfw / (100 + 30), atol=1e-6)
 
 
 def test_decay_reference_in_mm(tmp_path):
@@ -163,3 +183,20 @@ def test_road_profile_file_and_bump_at_distance(tmp_path):
     assert drv.z_front[k] == pytest.approx(0.004, abs=1e-5)          # the raised cosine's crest
     out = runs.simulate([s])
     assert np.ptp(out.sim["frh"][0]) > 1e-3
+
+
+from hypothesis import given, strategies as st  # noqa: E402
+
+
+@given(d=st.floats(-0.01, 0.08), h=st.floats(1e-7, 1e-3), gap=st.floats(-0.005, 0.02),
+       e=st.lists(st.floats(0, 2000), min_size=4, max_size=4))
+def test_spring_unit_is_monotone_and_its_rate_is_its_slope(d, h, gap, e):
+    args = (450.0, 500e3, gap, e[0] * 1e3, e[1] * 1e6, e[2] * 1e9, e[3] * 1e12, 1e7)
+    f0, k0 = spring_unit_force(d, *args)
+    f1, _ = spring_unit_force(d + h, *args)
+    assert f1 >= f0
+    kinks = [0.0, gap]
+    if all(abs(d - x) > 2e-6 for x in kinks):
+        fp, _ = spring_unit_force(d + 1e-9, *args)
+        fm, _ = spring_unit_force(d - 1e-9, *args)
+        assert (fp - fm) / 2e-9 == pytest.approx(k0, rel=1e-4, abs=1.0)

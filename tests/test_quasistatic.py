@@ -158,3 +158,30 @@ def test_plank_contact_is_flagged(simple_car):
     assert res.converged.all()
     assert res.plank_contact[0].any()
     assert res["plank_f"][0][res["frh"][0] < 0].min() > 0
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=20, deadline=None)
+@given(kf=st.floats(60, 400), kr=st.floats(60, 400), mr=st.floats(1.0, 2.0), ktf=st.floats(150, 400),
+       ktr=st.floats(150, 400), czs=st.floats(0.2, 1.2), bal=st.floats(0.3, 0.6))
+def test_any_linear_car_matches_the_hand_calculation(tmp_path_factory, kf, kr, mr, ktf, ktr, czs, bal):
+    import conftest
+
+    folder = tmp_path_factory.mktemp("car")
+    frh = np.arange(0, 41, 5.0)
+    rrh = np.arange(0, 81, 10.0)
+    ones = np.ones((frh.size, rrh.size))
+    for name, val in (("czs.csv", czs), ("cds.csv", 1.0), ("bal.csv", bal)):
+        conftest.write_grid(folder / name, frh, rrh, val * ones)
+    text = conftest.SIMPLE_CAR.format(fit="polynomial", kf=kf * mr ** 2, kr=kr * mr ** 2, mrf=mr, mrr=mr, pf=0,
+                                      pr=0, ktf=ktf, ktr=ktr, t2=0.0, t7=0.0, bumpf="")
+    (folder / "car.yaml").write_text(text)
+    s = load_setup(folder / "car.yaml")
+    speeds = np.array([0.0, 120.0, 240.0])
+    res = qs.solve(carmod.batch([s]), speeds)
+    frh_hand, rrh_hand = _hand_ride_heights(s, speeds, czs=czs, bal=bal)
+    ok = (frh_hand > 0) & (rrh_hand > 0)          # off the plank: the hand formula holds
+    np.testing.assert_allclose(res["frh"][0][ok] * 1e3, frh_hand[ok], atol=1e-6)
+    np.testing.assert_allclose(res["rrh"][0][ok] * 1e3, rrh_hand[ok], atol=1e-6)
