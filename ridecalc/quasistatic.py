@@ -36,7 +36,7 @@ _NA = NA
 # output columns of the kernel
 COLS = ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r", "aero_f", "aero_r", "drag",
         "czs", "cds", "ab_map", "plank_f", "plank_r", "iters", "residual", "det", "converged", "spring_f",
-        "spring_r", "kw_f", "kw_r")
+        "spring_r", "kw_f", "kw_r", "slope_f", "slope_r")
 C = {n: i for i, n in enumerate(COLS)}
 NC = len(COLS)
 
@@ -95,6 +95,8 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
     res[C_PR] = pl[1]
     res[C_KWF] = kw[0]
     res[C_KWR] = kw[1]
+    res[C_SLF] = aer[3]
+    res[C_SLR] = aer[6]
     res[C_SF] = motion_ratio_map(w_f, dtab[b, 0])[0]
     res[C_SR] = motion_ratio_map(w_r, dtab[b, 1])[0]
     return g0, g1, j00, j01, j10, j11
@@ -104,7 +106,7 @@ C_FRH, C_RRH, C_WF, C_WR, C_DRF, C_DRR = (C[k] for k in ("frh", "rrh", "w_f", "w
 C_TF, C_TR, C_AF, C_AR, C_DRAG = (C[k] for k in ("tyre_f", "tyre_r", "aero_f", "aero_r", "drag"))
 C_CZS, C_CDS, C_AB, C_PF, C_PR = (C[k] for k in ("czs", "cds", "ab_map", "plank_f", "plank_r"))
 C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", "det", "converged", "kw_f", "kw_r"))
-C_SF, C_SR = C["spring_f"], C["spring_r"]
+C_SF, C_SR, C_SLF, C_SLR = C["spring_f"], C["spring_r"], C["slope_f"], C["slope_r"]
 
 
 @njit(cache=True)

@@ -157,8 +157,8 @@ def write_atomic(path: str | Path, text: str) -> None:
 SOLVE_COLUMNS = ["speed_kph", "frh_mm", "rrh_mm", "rake_deg", "downforce_front_n", "downforce_rear_n",
                  "downforce_n", "drag_n", "balance_front_pct", "efficiency", "czs_m2", "cds_m2",
                  "tyre_load_front_n", "tyre_load_rear_n", "susp_travel_front_mm", "susp_travel_rear_mm",
-                 "tyre_defl_front_mm", "tyre_defl_rear_mm", "bump_front", "bump_rear", "outside_map",
-                 "plank_contact", "converged"]
+                 "tyre_defl_front_mm", "tyre_defl_rear_mm", "aero_slope_front_n_per_mm",
+                 "aero_slope_rear_n_per_mm", "bump_front", "bump_rear", "outside_map", "plank_contact", "converged"]
 
 SOLVE_TABLE = ["speed_kph", "frh_mm", "rrh_mm", "rake_deg", "downforce_n", "downforce_front_n", "downforce_rear_n",
                "drag_n", "balance_front_pct", "efficiency", "bump_front", "bump_rear", "outside_map",
@@ -181,7 +181,10 @@ def solve_report(name: str, batch, res, b: int = 0) -> Report:
         "czs_m2": czs_eff, "cds_m2": res["cds"][b], "tyre_load_front_n": res["tyre_f"][b],
         "tyre_load_rear_n": res["tyre_r"][b], "susp_travel_front_mm": (res["w_f"][b] - ws[0]) / MM,
         "susp_travel_rear_mm": (res["w_r"][b] - ws[1]) / MM, "tyre_defl_front_mm": res["dr_f"][b] / MM,
-        "tyre_defl_rear_mm": res["dr_r"][b] / MM, "bump_front": res.bump_engaged[b, :, 0],
+        "tyre_defl_rear_mm": res["dr_r"][b] / MM,
+        # d(axle downforce)/d(its ride height): > 0 on the stall side (downforce falls as the car drops)
+        "aero_slope_front_n_per_mm": res["slope_f"][b] * MM, "aero_slope_rear_n_per_mm": res["slope_r"][b] * MM,
+        "bump_front": res.bump_engaged[b, :, 0],
         "bump_rear": res.bump_engaged[b, :, 1], "outside_map": res.outside_map[b],
         "plank_contact": res.plank_contact[b], "converged": res.converged[b],
     }
