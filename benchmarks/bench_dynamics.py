@@ -16,6 +16,7 @@ from scipy.integrate import solve_ivp
 from ridecalc import car as carmod
 from ridecalc import quasistatic as qs
 from ridecalc import runs, simulation
+from ridecalc.aero import NO_FLOOR
 from ridecalc.config import load_setup
 from ridecalc.dynamics import rhs_one
 from ridecalc.inputs import drive
@@ -44,7 +45,7 @@ def main() -> None:
     print(f"ridecalc RK4, {len(grid)} setups in one batch                        : {t_many:8.2f} s")
 
     s0, s1, s2 = qs.surfaces(many)
-    fl = (np.zeros(2), np.zeros((4, 1)))
+    fl = NO_FLOOR
     x0 = simulation.initial_state(many, drv.v[0] * 3.6, drv.z_front[0], drv.z_rear[0])
     t_ivp = []
     for b in range(N_IVP):

@@ -13,12 +13,23 @@ A batch of B setups sharing one set of aero maps is a ``CarBatch``: one row of `
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
 import numpy as np
 
 from ridecalc import aero
-from ridecalc.config import HalfCarSetup, UnitCfg, TyreCfg, QuarterCarSetup
-from ridecalc.elements import (G, MM, BumpStop, Damper, MotionRatio, SpringUnit, ThirdElement, Tyre,
-                               W_GRID_N, bump_force)
+from ridecalc.config import HalfCarSetup, QuarterCarSetup, TyreCfg, UnitCfg
+from ridecalc.elements import (
+    MM,
+    W_GRID_N,
+    BumpStop,
+    Damper,
+    G,
+    MotionRatio,
+    SpringUnit,
+    ThirdElement,
+    Tyre,
+    bump_force,
+)
 from ridecalc.errors import InputError
 from ridecalc.mapfile import MapData, read_floor_map, read_map
 

@@ -61,15 +61,15 @@ def guarded(fn):
                 _err(f"error: {exc}")
             for p in problems:
                 _err(f"error: {p}" if len(problems) == 1 else f"  {p}")
-            raise typer.Exit(exc.exit_code)
+            raise typer.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
             _err("interrupted")
-            raise typer.Exit(130)
+            raise typer.Exit(130) from None
         except Exception as exc:  # noqa: BLE001 - the last line of defence
             if STATE["debug"]:
                 raise
             _err(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)")
-            raise typer.Exit(EXIT_INTERNAL)
+            raise typer.Exit(EXIT_INTERNAL) from None
 
     return wrapper
 

@@ -36,7 +36,6 @@ _NA = NA
 # recorded channels of the half car
 OUT = ("frh", "rrh", "pitch", "aero_f", "aero_r", "accel", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r",
        "plank", "drag", "z", "zu_f", "zu_r", "accel_seat")
-O = {n: i for i, n in enumerate(OUT)}
 NO = len(OUT)
 
 

@@ -12,7 +12,12 @@ from numba import njit
 
 from ridecalc.aero import decay_factor, eval_surface
 from ridecalc.car import AX, GL, NA
-from ridecalc.elements import MM, motion_ratio_map, spring_unit_force, third_element_force
+from ridecalc.elements import (
+    MM,
+    motion_ratio_map,
+    spring_unit_force,
+    third_element_force,
+)
 
 _P, _K, _DBS, _E1, _E2, _E3, _E4, _KSTOP = (AX[k] for k in ("P", "K", "DBS", "E1", "E2", "E3", "E4", "KSTOP"))
 _T_ON, _T_P, _T_K, _T_MR, _T_ENG, _T_DBS = (AX[k] for k in ("T_ON", "T_P", "T_K", "T_MR", "T_ENG", "T_DBS"))

@@ -150,7 +150,7 @@ def _read_tidy(path: Path, rows, low: list[str], quantity: str | None) -> MapDat
         r.append(rv)
         v.append(_number(path, line, i_q + 1, row[i_q], quantity))
     pts = set()
-    for k, (a, b) in enumerate(zip(f, r)):
+    for a, b in zip(f, r):
         if (a, b) in pts:
             raise InputError(f"{path}: the point FRH {a:g}, RRH {b:g} is given twice")
         pts.add((a, b))

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ridecalc.car import AX, GL, NA, CarBatch
 from ridecalc.aero import eval_floor
-from ridecalc.elements import G, MM, motion_ratio_map, tyre_growth, tyre_rate
+from ridecalc.car import AX, GL, NA, CarBatch
+from ridecalc.elements import MM, G, motion_ratio_map, tyre_growth, tyre_rate
 from ridecalc.forces import axle_aero, wheel_force
 
 TOL_M = 1e-9          # 1e-6 mm

@@ -86,9 +86,9 @@ def to_json(rep: Report) -> str:
 
 def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     """A rich table rendered to text; never narrower than its widest row (numbers never wrap)."""
+    from rich import box
     from rich.console import Console
     from rich.table import Table
-    from rich import box
 
     shown = rep.table_columns or rep.columns
     idx = [rep.columns.index(c) for c in shown]

@@ -11,13 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ridecalc import car as carmod
-from ridecalc import inputs, porpoising, quasistatic as qs, simulation, stability
+from ridecalc import inputs, porpoising, simulation, stability
+from ridecalc import quasistatic as qs
+from ridecalc.aero import NO_FLOOR
 from ridecalc.config import HalfCarSetup, QuarterCarSetup, Setup
 from ridecalc.errors import ConvergenceError, InputError
-from ridecalc.mapfile import read_speed_trace, read_road_profile
+from ridecalc.mapfile import read_road_profile, read_speed_trace
 
 MM = 1e-3
-DEFAULT_ROUGHNESS_SCALE = 0.02  # of ISO 8608 class A: the calibration of README "Road roughness"
 
 
 def is_quarter(setup: Setup) -> bool:
@@ -73,7 +74,7 @@ def stability_of(setups: list[Setup], speed_kph, maps=None):
         st = stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x, sp)
     else:
         x = qs.equilibrium_states(b, res)
-        st = stability.analyse(0, b.p, b.dtab, qs.surfaces(b), (np.zeros(2), np.zeros((4, 1))), x, sp)
+        st = stability.analyse(0, b.p, b.dtab, qs.surfaces(b), NO_FLOOR, x, sp)
     fold = res.fold
     for i in range(len(setups)):
         if fold[i].any():

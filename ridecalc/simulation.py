@@ -12,12 +12,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ridecalc import quasistatic as qs
+from ridecalc.aero import NO_FLOOR
 from ridecalc.car import CarBatch
 from ridecalc.dynamics import NO, NX_HALF, NX_QUARTER, OUT, integrate
 from ridecalc.errors import ConvergenceError
 from ridecalc.inputs import Drive
-
-_EMPTY_FLOOR = (np.zeros(2), np.zeros((4, 1)))
 
 
 @dataclass
@@ -62,7 +61,7 @@ def settle(batch: CarBatch, drv: Drive, x0: np.ndarray, model: int, floor) -> np
 
     from ridecalc.dynamics import rhs_one
 
-    fx, fc = floor if floor is not None else _EMPTY_FLOOR
+    fx, fc = floor if floor is not None else NO_FLOOR
     surf = qs.surfaces(batch)
     npos = 4 if model == 0 else 2
     lags = [8, 9] if model == 0 else [4]
@@ -72,7 +71,7 @@ def settle(batch: CarBatch, drv: Drive, x0: np.ndarray, model: int, floor) -> np
         x = x0[b].copy()
         scale = np.where(np.arange(x.size) < npos, 1e-3, np.maximum(1.0, np.abs(x)))[free]
 
-        def resid(u, b=b, x=x):
+        def resid(u, b=b, x=x, scale=scale):
             x[free] = u * scale
             dx, _ = rhs_one(model, batch.p, b, batch.dtab, *surf, fx, fc, x, drv.v[0], drv.a[0], drv.z_front[0],
                             drv.z_rear[0], drv.vz_front[0], drv.vz_rear[0])
@@ -101,7 +100,7 @@ def run(batch: CarBatch, drv: Drive, output_step_s: float, model: int = 0, floor
     assert x0.shape == (nb, nx)
     out = np.zeros((nb, nrec, NO))
     tile = lambda arr: np.ascontiguousarray(np.broadcast_to(arr, (nb, arr.size)))  # noqa: E731
-    fx, fc = floor if floor is not None else _EMPTY_FLOOR
+    fx, fc = floor if floor is not None else NO_FLOOR
     integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), drv.h,
               drv.v, drv.a, tile(drv.z_front), tile(drv.z_rear), tile(drv.vz_front), tile(drv.vz_rear),
               every, out)

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from conftest import ROOT, write_grid
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ridecalc import aero
 from ridecalc.mapfile import read_map
-
-from conftest import ROOT, write_grid
 
 FRH = np.arange(0, 25.1, 2.5)
 RRH = np.arange(5, 60.1, 5.0)

@@ -8,12 +8,11 @@ import subprocess
 import sys
 
 import pytest
+from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc import __version__
 from ridecalc.cli import app
-
-from conftest import CONFIGS
 
 runner = CliRunner()
 S1 = str(CONFIGS / "setup1_baseline.yaml")

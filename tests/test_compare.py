@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc import compare
 from ridecalc.cli import app
 from ridecalc.errors import InputError
-
-from conftest import CONFIGS
 
 runner = CliRunner()
 S2, S3, S4 = (str(CONFIGS / f) for f in ("setup2_porpoising.yaml", "setup3_raised_5_10.yaml",

@@ -7,13 +7,12 @@ import shutil
 from pathlib import Path
 
 import pytest
+from conftest import CONFIGS, ROOT
 from typer.testing import CliRunner
 
 from ridecalc.cli import app
 from ridecalc.config import load_setup
 from ridecalc.errors import InputError
-
-from conftest import CONFIGS, ROOT
 
 runner = CliRunner()
 

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
 from scipy.integrate import solve_ivp
 
 from ridecalc import car as carmod
-from ridecalc import inputs, quasistatic as qs, simulation
+from ridecalc import inputs, simulation
+from ridecalc import quasistatic as qs
+from ridecalc.aero import NO_FLOOR
 from ridecalc.config import load_setup
 from ridecalc.dynamics import rhs_one
 
-from conftest import CONFIGS
-
-FLOOR0 = (np.zeros(2), np.zeros((4, 1)))
+FLOOR0 = NO_FLOOR
 
 
 def _bump_road(v_kph, at_s=0.3, h_m=0.004, length_m=1.0):

@@ -4,15 +4,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
+from hypothesis import given
+from hypothesis import strategies as st
 
 from ridecalc import car as carmod
 from ridecalc import quasistatic as qs
 from ridecalc import runs
 from ridecalc.config import load_setup
-from ridecalc.elements import (G, MotionRatio, bump_force, damper_force, motion_ratio_map, spring_unit_force,
-                               third_element_force)
-
-from conftest import CONFIGS
+from ridecalc.elements import (
+    G,
+    MotionRatio,
+    bump_force,
+    damper_force,
+    motion_ratio_map,
+    spring_unit_force,
+    third_element_force,
+)
 
 
 def test_bump_stop_polynomial_and_rate():
@@ -185,7 +193,6 @@ def test_road_profile_file_and_bump_at_distance(tmp_path):
     assert np.ptp(out.sim["frh"][0]) > 1e-3
 
 
-from hypothesis import given, strategies as st  # noqa: E402
 
 
 @given(d=st.floats(-0.01, 0.08), h=st.floats(1e-7, 1e-3), gap=st.floats(-0.005, 0.02),

@@ -12,11 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc.cli import app
-
-from conftest import CONFIGS
 
 GOLDEN = Path(__file__).parent / "golden"
 CASES = {

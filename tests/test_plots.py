@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc.cli import app
-
-from conftest import CONFIGS
 
 pytest.importorskip("matplotlib")
 runner = CliRunner()

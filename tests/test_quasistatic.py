@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq, fsolve
 
 from ridecalc import car as carmod
 from ridecalc import quasistatic as qs
 from ridecalc.config import load_setup
 from ridecalc.elements import G, bump_force
-
-from conftest import CONFIGS
 
 SPEEDS = np.array([0.0, 80.0, 150.0, 220.0, 300.0])
 
@@ -160,7 +161,6 @@ def test_plank_contact_is_flagged(simple_car):
     assert res["plank_f"][0][res["frh"][0] < 0].min() > 0
 
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
 
 
 @settings(max_examples=20, deadline=None)

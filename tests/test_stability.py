@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
+from reference_values import SETUP2_FREQ_HZ, SETUP2_ONSET_KPH, SETUP3_DELAY_KPH
 
 from ridecalc import car as carmod
 from ridecalc import runs
 from ridecalc.config import load_setup
-
-from conftest import CONFIGS
-from reference_values import SETUP2_FREQ_HZ, SETUP2_ONSET_KPH, SETUP3_DELAY_KPH
 
 QUARTER_NO_AERO = """\
 name: plain quarter car

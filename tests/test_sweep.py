@@ -6,14 +6,13 @@ import json
 
 import numpy as np
 import pytest
+from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc import car as carmod
 from ridecalc import runs, sweep
 from ridecalc.cli import app
 from ridecalc.config import load_setup
-
-from conftest import CONFIGS
 
 S2 = CONFIGS / "setup2_porpoising.yaml"
 runner = CliRunner()
