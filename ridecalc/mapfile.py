@@ -82,6 +82,15 @@ def _axis_check(path: Path, line: int, values: list[float], name: str, cols: lis
                              f"({values[i - 1]:g} then {values[i]:g})")
 
 
+def tidy_columns(path: str | Path) -> list[str]:
+    """The quantity columns of a tidy map file; empty for a grid file."""
+    _, header = _rows(Path(path))[0]
+    low = [h.lower() for h in header]
+    if "frh_mm" in low and "rrh_mm" in low:
+        return [q for q in TIDY_QUANTITIES if q in low]
+    return []
+
+
 def read_map(path: str | Path, quantity: str | None = None) -> MapData:
     """Read a grid or tidy map file. For a tidy file ``quantity`` picks the column."""
     path = Path(path)

@@ -34,11 +34,21 @@ def _fit_rows(label: str, data, surf, points, unit: str) -> list[list]:
 
 
 def file_report(path, method: str, points) -> Report:
-    data = read_map(path)
-    surf = aero.fit(data, method)
-    rows = _fit_rows(str(path), data, surf, points, "as in the file")
-    return Report(f"{path}: aero map", ["map", "item", "value", "note"], rows,
-                  [str(m) for m in data.missing], {"file": str(path), "missing": len(data.missing)})
+    """One map file: a grid, or a tidy file with one or more quantity columns (each reported)."""
+    from ridecalc.mapfile import TIDY_QUANTITIES, tidy_columns
+
+    quantities = tidy_columns(path) or [None]
+    rows, notes, missing = [], [], 0
+    for q in quantities:
+        if q is not None and q not in TIDY_QUANTITIES:
+            continue
+        data = read_map(path, q)
+        surf = aero.fit(data, method)
+        rows += _fit_rows(q or str(path), data, surf, points, "as in the file")
+        notes += [str(m) for m in data.missing]
+        missing += len(data.missing)
+    return Report(f"{path}: aero map", ["map", "item", "value", "note"], rows, notes,
+                  {"file": str(path), "missing": missing})
 
 
 def setup_maps_report(setup: Setup, points) -> Report:

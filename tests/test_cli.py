@@ -107,3 +107,16 @@ def test_python_m_and_version():
     out = subprocess.run([sys.executable, "-m", "ridecalc", "solve", S1, "--speeds", "0:20:10", "-f", "csv"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and out.stdout.startswith("speed_kph,frh_mm")
+
+
+def test_map_of_a_tidy_file_reports_each_quantity(tmp_path):
+    lines = ["frh_mm,rrh_mm,czs_m2,cds_m2"]
+    for f in (0.0, 5.0, 10.0, 15.0, 20.0):
+        for r in (10.0, 20.0, 30.0, 40.0):
+            lines.append(f"{f},{r},{3.0 - 0.02 * f + 0.01 * r},{1.0 + 0.001 * r}")
+    (tmp_path / "t.csv").write_text("\n".join(lines) + "\n")
+    r = runner.invoke(app, ["map", str(tmp_path / "t.csv"), "--at", "10,25", "-f", "json"])
+    assert r.exit_code == 0
+    rows = json.loads(r.stdout)["rows"]
+    at = {row["map"]: row["value"] for row in rows if row["item"].startswith("value at")}
+    assert at["czs_m2"] == pytest.approx(3.0 - 0.2 + 0.25) and at["cds_m2"] == pytest.approx(1.025)
