@@ -154,6 +154,24 @@ def _load(path: Path):
     return load_setup(path)
 
 
+SeedOpt = typer.Option(None, "--seed", help="Road roughness seed (default: the setup's).")
+RoughOpt = typer.Option(None, "--roughness", help="Road roughness scale on its ISO 8608 class (0 = smooth).")
+
+
+def _with_road(setup, seed: Optional[int], scale: Optional[float]):
+    """The setup with its roughness seed or scale replaced from the command line."""
+    from ridecalc.config import Roughness
+
+    if seed is None and scale is None:
+        return setup
+    if scale is not None and scale < 0:
+        raise InputError(f"--roughness {scale}: expected a scale >= 0")
+    rough = setup.road.roughness or Roughness(scale=0.0)
+    update = {k: v for k, v in (("seed", seed), ("scale", scale)) if v is not None}
+    road = setup.road.model_copy(update={"roughness": rough.model_copy(update=update)})
+    return setup.model_copy(update={"road": road})
+
+
 @app.command()
 @guarded
 def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
@@ -204,13 +222,14 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
              fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
                                                      help="Exit 1 when the run porpoises."),
              duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this many seconds."),
+             seed: Optional[int] = SeedOpt, roughness: Optional[float] = RoughOpt,
              plot: Optional[Path] = PlotOpt):
     """Time-domain run of the setup's manoeuvre: porpoising verdict, onset, frequency, driver metrics."""
     import numpy as np
 
     from ridecalc import report, runs
 
-    s = _load(setup)
+    s = _with_road(_load(setup), seed, roughness)
     if duration is not None and duration <= 0:
         raise InputError(f"--duration {duration}: expected a positive number of seconds")
     outcome = runs.simulate([s], duration_s=duration)
@@ -246,13 +265,14 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
           at: Optional[float] = typer.Option(None, "--at", help="Decision speed, kph (default: last reference)."),
           tolerance: Optional[float] = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points."),
           no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Stability only (fast)."),
+          seed: Optional[int] = SeedOpt, roughness: Optional[float] = RoughOpt,
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
     from ridecalc import report, runs
     from ridecalc import sweep as sweepmod
 
-    s = runs.require_half(_load(setup), "sweep")
+    s = _with_road(runs.require_half(_load(setup), "sweep"), seed, roughness)
     cfg = s.sweep
     fa = sweepmod.axis(_triple(front, "--front") if front else cfg.front_mm, "--front" if front else "sweep.front_mm")
     ra = sweepmod.axis(_triple(rear, "--rear") if rear else cfg.rear_mm, "--rear" if rear else "sweep.rear_mm")

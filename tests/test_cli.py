@@ -120,3 +120,12 @@ def test_map_of_a_tidy_file_reports_each_quantity(tmp_path):
     rows = json.loads(r.stdout)["rows"]
     at = {row["map"]: row["value"] for row in rows if row["item"].startswith("value at")}
     assert at["czs_m2"] == pytest.approx(3.0 - 0.2 + 0.25) and at["cds_m2"] == pytest.approx(1.025)
+
+
+def test_seed_and_roughness_options_change_the_road():
+    base = runner.invoke(app, ["simulate", S2, "-f", "json"])
+    other = runner.invoke(app, ["simulate", S2, "-f", "json", "--seed", "2"])
+    smooth = runner.invoke(app, ["simulate", S2, "-f", "json", "--roughness", "0"])
+    on = [json.loads(r.stdout)["summary"]["onset_kph"] for r in (base, other, smooth)]
+    assert on[0] != on[1]
+    assert on[2] is None     # nothing excites the mode on a perfectly smooth road
