@@ -279,13 +279,16 @@ def verdict_text(v, top_kph: float) -> str:
 def simulate_report(name: str, outcome, b: int = 0) -> Report:
     v = outcome.verdicts[b]
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
+    td, qs_mean = outcome.mean_downforce_n(b)
+    rows += [["mean_downforce_n", td], ["mean_downforce_quasi_static_n", qs_mean]]
     top = float(outcome.sim.speed_kph.max())
     verdict = ("PORPOISING from " + verdict_text(v, top)) if v.porpoising else f"no porpoising up to {top:.0f} kph"
     if v.porpoising:
         verdict += f", {v.cycles} cycles over the thresholds, " + (
             "still going at the end of the run" if v.sustained else "dying out before the end of the run")
     notes = [f"verdict: {verdict}"]
-    summary = {"setup": name} | {f: getattr(v, f) for f in VERDICT_FIELDS}
+    summary = {"setup": name} | {f: getattr(v, f) for f in VERDICT_FIELDS} | {
+        "mean_downforce_n": td, "mean_downforce_quasi_static_n": qs_mean}
     return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary)
 
 

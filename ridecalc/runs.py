@@ -110,25 +110,34 @@ def road_spec(setup: Setup) -> inputs.RoadSpec:
 @dataclass
 class SimOutcome:
     sim: simulation.SimResult
-    trend: np.ndarray          # (B, 3, samples): quasi-static frh, rrh [mm], pitch [deg]
+    trend: np.ndarray          # (B, 4, samples): quasi-static frh, rrh [mm], pitch [deg], downforce [N]
     verdicts: list
     setups: list
 
+    def mean_downforce_n(self, b: int) -> tuple[float, float]:
+        """Mean downforce over the run, in the time domain and quasi-statically at the same speeds:
+        what the oscillation costs on average."""
+        td = self.sim["aero_f"][b] + self.sim["aero_r"][b]
+        return float(td.mean()), float(self.trend[b, 3].mean())
+
 
 def _trend(setups, sim, maps):
-    """Quasi-static frh, rrh, pitch at each sample's speed (the slow part removed by detection)."""
+    """Quasi-static frh, rrh, pitch and downforce at each sample's speed (detection removes the
+    first three as the slow part of the motion)."""
     lo, hi = float(sim.speed_kph.min()), float(sim.speed_kph.max())
     grid = np.arange(np.floor(lo), np.ceil(hi) + 1.0, 1.0)
     b, res, floor = solve(setups, grid, maps)
-    out = np.zeros((len(setups), 3, sim.t_s.size))
+    out = np.zeros((len(setups), 4, sim.t_s.size))
     for i in range(len(setups)):
         if floor is not None:
             rh = np.interp(sim.speed_kph, grid, res.raw[i, :, 0] / MM)
             out[i, 0] = out[i, 1] = rh
+            out[i, 3] = np.interp(sim.speed_kph, grid, res.raw[i, :, 4])
         else:
             out[i, 0] = np.interp(sim.speed_kph, grid, res["frh"][i] / MM)
             out[i, 1] = np.interp(sim.speed_kph, grid, res["rrh"][i] / MM)
             out[i, 2] = np.interp(sim.speed_kph, grid, res.rake_deg[i])
+            out[i, 3] = np.interp(sim.speed_kph, grid, res["aero_f"][i] + res["aero_r"][i])
     return out
 
 
@@ -164,7 +173,7 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
         thr = porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles)
         verdicts.append(porpoising.detect(
             sim.t_s, sim.speed_kph, sim["frh"][i] / MM, sim["rrh"][i] / MM, pitch,
-            sim["accel"][i], trend[i], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter,
+            sim["accel"][i], trend[i, :3], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter,
             seat_accel_g=sim["accel_seat"][i]))
     return SimOutcome(sim, trend, verdicts, list(setups))
 
