@@ -39,6 +39,11 @@ COLS = ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r", "aero_f"
         "spring_r", "kw_f", "kw_r", "slope_f", "slope_r")
 C = {n: i for i, n in enumerate(COLS)}
 NC = len(COLS)
+C_FRH, C_RRH, C_WF, C_WR, C_DRF, C_DRR = (C[k] for k in ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r"))
+C_TF, C_TR, C_AF, C_AR, C_DRAG = (C[k] for k in ("tyre_f", "tyre_r", "aero_f", "aero_r", "drag"))
+C_CZS, C_CDS, C_AB, C_PF, C_PR = (C[k] for k in ("czs", "cds", "ab_map", "plank_f", "plank_r"))
+C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", "det", "converged", "kw_f", "kw_r"))
+C_SF, C_SR, C_SLF, C_SLR = C["spring_f"], C["spring_r"], C["slope_f"], C["slope_r"]
 
 
 @njit(cache=True)
@@ -102,23 +107,13 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
     return g0, g1, j00, j01, j10, j11
 
 
-C_FRH, C_RRH, C_WF, C_WR, C_DRF, C_DRR = (C[k] for k in ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r"))
-C_TF, C_TR, C_AF, C_AR, C_DRAG = (C[k] for k in ("tyre_f", "tyre_r", "aero_f", "aero_r", "drag"))
-C_CZS, C_CDS, C_AB, C_PF, C_PR = (C[k] for k in ("czs", "cds", "ab_map", "plank_f", "plank_r"))
-C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", "det", "converged", "kw_f", "kw_r"))
-C_SF, C_SR, C_SLF, C_SLR = C["spring_f"], C["spring_r"], C["slope_f"], C["slope_r"]
-
-
 @njit(cache=True)
 def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
     """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels."""
     aer = np.empty(12)
     conv = 0.0
     it = 0
-    step = 1.0
-    g0 = g1 = 0.0
-    det = 1.0
-    for it in range(1, MAX_ITER + 1):
+    for it in range(1, MAX_ITER + 1):  # noqa: B007 (it is reported after the loop)
         g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
         det = j00 * j11 - j01 * j10
         if det == 0.0 or not np.isfinite(det):
