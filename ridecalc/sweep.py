@@ -104,7 +104,8 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     # the grid point marked "base" is the one nearest to the base setup (on it with offset grids)
     base_index = int(np.argmin(np.hypot(frh - f0, rrh - r0)))
     maps = carmod.load_maps(base)
-    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph]))
+    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
+    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
     tick("quasi-static", 0.0)
     b, qsres, _ = runs.solve(setups, ref, maps)
     runs.check_converged(qsres, setups)
@@ -119,11 +120,6 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     if time_domain:
         td = runs.simulate(setups, maps).verdicts
     tick("done", 1.0)
-    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
-    if decision not in ref:
-        ref = sorted(set(ref + [decision]))
-        b, qsres, _ = runs.solve(setups, ref, maps)
-        fz = qsres["aero_f"] + qsres["aero_r"]
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, qsres["drag"], 100 * qsres.balance_front,
                       qsres.plank_contact.any(axis=1), st.onset_kph, st.onset_hz, st.onset_mode, td, top_kph,
                       base_index, decision, tolerance_pct, shape=ff.shape)
