@@ -183,7 +183,8 @@ def _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zrr, vzf, vzr, dx
 @njit(cache=True, parallel=True)
 def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half, zr_half, vzf_half,
               vzr_half, every, out):
-    """RK4 with step ``h``; inputs sampled at every half step; records every ``every`` steps."""
+    """RK4 with step ``h``; inputs (speed, acceleration, road under each axle: shared by the whole
+    batch) sampled at every half step; records every ``every`` steps."""
     nb = p.shape[0]
     nx = x0.shape[1]
     nsteps = (v_half.shape[0] - 1) // 2
@@ -199,8 +200,8 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
         j = 0
         for n in range(nsteps + 1):
             i0 = 2 * n
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v_half[i0], a_half[i0], zf_half[b, i0], zr_half[b, i0],
-                 vzf_half[b, i0], vzr_half[b, i0], k1, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v_half[i0], a_half[i0], zf_half[i0], zr_half[i0],
+                 vzf_half[i0], vzr_half[i0], k1, rec, aer)
             if n % every == 0:
                 out[b, j, :] = rec
                 j += 1
@@ -210,16 +211,16 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
             i2 = i0 + 2
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k1[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[b, i1], zr_half[b, i1],
-                 vzf_half[b, i1], vzr_half[b, i1], k2, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[i1], zr_half[i1],
+                 vzf_half[i1], vzr_half[i1], k2, rec, aer)
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k2[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[b, i1], zr_half[b, i1],
-                 vzf_half[b, i1], vzr_half[b, i1], k3, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[i1], zr_half[i1],
+                 vzf_half[i1], vzr_half[i1], k3, rec, aer)
             for m in range(nx):
                 xt[m] = x[m] + h * k3[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i2], a_half[i2], zf_half[b, i2], zr_half[b, i2],
-                 vzf_half[b, i2], vzr_half[b, i2], k4, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i2], a_half[i2], zf_half[i2], zr_half[i2],
+                 vzf_half[i2], vzr_half[i2], k4, rec, aer)
             for m in range(nx):
                 x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
 

@@ -147,6 +147,8 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
     trace = speed_trace(s0)
     dur = duration_s or trace.duration_s
     quarter = is_quarter(s0)
+    if not quarter and len({s.wheelbase_m for s in setups}) > 1:
+        raise InputError("a time-domain batch shares one road, so its setups must share one wheelbase")
     L = 0.0 if quarter else s0.wheelbase_m
     drv = inputs.drive(trace, road_spec(s0), L, s0.integration.step_s, dur)
     if quarter:

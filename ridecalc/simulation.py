@@ -99,10 +99,9 @@ def run(batch: CarBatch, drv: Drive, output_step_s: float, model: int = 0, floor
     nx = NX_HALF if model == 0 else NX_QUARTER
     assert x0.shape == (nb, nx)
     out = np.zeros((nb, nrec, NO))
-    tile = lambda arr: np.ascontiguousarray(np.broadcast_to(arr, (nb, arr.size)))  # noqa: E731
     fx, fc = floor if floor is not None else NO_FLOOR
     integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), drv.h,
-              drv.v, drv.a, tile(drv.z_front), tile(drv.z_rear), tile(drv.vz_front), tile(drv.vz_rear),
+              drv.v, drv.a, drv.z_front, drv.z_rear, drv.vz_front, drv.vz_rear,
               every, out)
     idx = 2 * every * np.arange(nrec)
     return SimResult(drv.t[idx], drv.v[idx], drv.a[idx], out, model)
