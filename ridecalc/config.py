@@ -217,12 +217,12 @@ class Bump(_Model):
 class Roughness(_Model):
     """ISO 8608 random profile; ``scale`` multiplies the class's amplitude (the PSD by scale^2).
 
-    The default, class A at scale 0.02, is the light track roughness calibrated in the README.
+    The default, class A at scale 0.025, is the light track roughness calibrated in the README.
     """
 
     iso8608_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = "A"
     gd_n0_m3: Pos | None = None
-    scale: NonNeg = 0.02
+    scale: NonNeg = 0.025
     seed: int = 1
 
 

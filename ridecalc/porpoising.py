@@ -1,7 +1,8 @@
 """Porpoising verdicts from time histories, and the driver's exposure (SPEC section 5).
 
 Detection: each signal has its slow trend removed (the quasi-static solution at the instantaneous
-speed), then a zero-phase band-pass (1 to 30 Hz) keeps the oscillation. Cycles run between
+speed), then a causal band-pass (1 to 30 Hz) keeps the oscillation (causal, so that nothing is
+flagged before its cause: a zero-phase filter rings ahead of a bump). Cycles run between
 upward zero crossings (with a small hysteresis) of the reference signal, the ride height that
 moves most. A cycle porpoises when the peak-to-peak of either ride height exceeds its threshold
 and either the pitch peak-to-peak or the vertical acceleration amplitude exceeds its own (for the
@@ -113,7 +114,8 @@ def _band(x: np.ndarray, fs: float) -> np.ndarray:
     from scipy import signal
 
     sos = signal.butter(2, [BAND_HZ[0], min(BAND_HZ[1], 0.45 * fs)], btype="band", fs=fs, output="sos")
-    return signal.sosfiltfilt(sos, x)
+    # causal on purpose: a zero-phase filter would smear a bump's response to before the bump
+    return signal.sosfilt(sos, x)
 
 
 def _upward_crossings(x: np.ndarray, eps: float) -> list[int]:

@@ -96,8 +96,8 @@ def test_setup1_does_not_porpoise_on_the_default_road(verdicts):
 def test_setup2_porpoises_near_its_stability_onset(verdicts):
     v = verdicts["setup2_porpoising"].verdicts[0]
     st, _ = runs.stability_of([load_setup(CONFIGS / "setup2_porpoising.yaml")], np.arange(150, 291, 5.0))
-    # the time domain lags the linear onset while the oscillation grows (up to 15 kph, SPEC 4)
-    assert v.porpoising and SETUP2_ONSET_KPH[0] <= v.onset_kph <= SETUP2_ONSET_KPH[1] + TD_VS_STABILITY_KPH
+    assert v.porpoising and SETUP2_ONSET_KPH[0] <= v.onset_kph <= SETUP2_ONSET_KPH[1]
+    # the time domain lags the linear onset while the oscillation grows, by at most 15 kph (SPEC 4)
     assert abs(v.onset_kph - st.onset_kph[0]) <= TD_VS_STABILITY_KPH
     assert SETUP2_FREQ_HZ[0] <= v.freq_hz <= SETUP2_FREQ_HZ[1]
     assert v.pitch_pp_deg > 0.1
