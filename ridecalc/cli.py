@@ -205,13 +205,19 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
 @guarded
 def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
               speeds: Optional[str] = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph."),
-              fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
+              fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
+              plot: Optional[Path] = PlotOpt):
     """Modes (frequency, damping ratio) vs speed and the predicted porpoising onset."""
     from ridecalc import report, runs
 
     s = _load(setup)
     st, _ = runs.stability_of([s], parse_speeds(speeds, s))
     emit(report.stability_report(s.name, st), fmt, output)
+    if plot is not None:
+        from ridecalc import plots
+
+        plots.stability_plot(s.name, st, plot)
+        info(f"wrote {plot}")
 
 
 @app.command()

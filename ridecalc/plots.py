@@ -128,3 +128,28 @@ def sweep_plot(res, path: Path) -> None:
     fig.suptitle(res.base.name)
     _save(fig, path)
     plt.close(fig)
+
+
+def stability_plot(name: str, st, path: Path, b: int = 0) -> None:
+    """Damping ratio and frequency of each mode against speed, the onset marked."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
+    nm = st.freq_hz.shape[2]
+    for m in range(nm):
+        kinds = st.mode[b, :, m]
+        label = st.names[int(np.bincount(kinds[kinds >= 0]).argmax())] if (kinds >= 0).any() else f"mode {m + 1}"
+        ax[0].plot(st.speed_kph, st.zeta[b, :, m], "o-", ms=2.5, label=label)
+        ax[1].plot(st.speed_kph, st.freq_hz[b, :, m], "o-", ms=2.5, label=label)
+    ax[0].axhline(0.0, color="k", lw=0.8)
+    if np.isfinite(st.onset_kph[b]):
+        for a in ax:
+            a.axvline(st.onset_kph[b], color="red", ls="--", lw=0.8)
+    ax[0].set(xlabel="speed [kph]", ylabel="damping ratio [-]", title="damping ratio (< 0: unstable)")
+    ax[1].set(xlabel="speed [kph]", ylabel="frequency [Hz]", title="frequency")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    onset = f"onset {st.onset_kph[b]:.0f} kph, {st.onset_hz[b]:.1f} Hz" if np.isfinite(st.onset_kph[b]) else "no onset"
+    fig.suptitle(f"{name}: {onset}")
+    _save(fig, path)
+    plt.close(fig)

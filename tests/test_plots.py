@@ -14,6 +14,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.parametrize("args", [["solve", str(CONFIGS / "setup1_baseline.yaml")],
+                                  ["stability", str(CONFIGS / "setup2_porpoising.yaml")],
                                   ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--duration", "3"],
                                   ["sweep", str(CONFIGS / "setup2_porpoising.yaml"), "--front", "0:5:5",
                                    "--rear", "0:10:10", "--no-time-domain"]])
