@@ -282,7 +282,9 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCu
     return CarBatch(p, dtab, empty, list(setups)), floor
 
 
-def require_half_setup(setup) -> HalfCarSetup:
+
+def require_half(setup, command: str) -> HalfCarSetup:
+    """The setup itself if it is a half car; otherwise a clear error naming the command."""
     if not isinstance(setup, HalfCarSetup):
-        raise InputError(f"{setup.name}: this needs a half-car setup with aero maps (this is a quarter car)")
+        raise InputError(f"{command} needs a half-car setup (with aero maps); {setup.name!r} is a quarter car")
     return setup

@@ -179,6 +179,7 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Quasi-static ride heights, loads, balance and efficiency vs speed."""
+    from ridecalc import car as carmod
     from ridecalc import report, runs
 
     s = _load(setup)
@@ -192,7 +193,7 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
     if plot is not None:
         from ridecalc import plots
 
-        runs.require_half(s, "solve --plot")
+        carmod.require_half(s, "solve --plot")
         plots.solve_plot(s.name, res, plot)
         info(f"wrote {plot}")
     if not res.converged.all():
@@ -248,11 +249,7 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
         plots.trace_plot(s.name, outcome, pitch, plot)
         info(f"wrote {plot}")
     if output is not None:
-        from ridecalc import car as carmod
-
-        b = carmod.quarter_batch([s])[0] if runs.is_quarter(s) else carmod.batch([s])
-        ws = (b.col("WS", 0)[0], b.col("WS", 1)[0])
-        tr = report.trace_report(s.name, outcome, ws, pitch)
+        tr = report.trace_report(s.name, outcome, pitch)
         kind = "json" if output.suffix.lower() == ".json" else "csv"
         report.write_atomic(output, report.render(tr, kind))
         info(f"wrote {output} ({len(tr.rows)} samples)")
@@ -275,10 +272,11 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
-    from ridecalc import report, runs
+    from ridecalc import car as carmod
+    from ridecalc import report
     from ridecalc import sweep as sweepmod
 
-    s = _with_road(runs.require_half(_load(setup), "sweep"), seed, roughness)
+    s = _with_road(carmod.require_half(_load(setup), "sweep"), seed, roughness)
     cfg = s.sweep
     fa = sweepmod.axis(_triple(front, "--front") if front else cfg.front_mm, "--front" if front else "sweep.front_mm")
     ra = sweepmod.axis(_triple(rear, "--rear") if rear else cfg.rear_mm, "--rear" if rear else "sweep.rear_mm")

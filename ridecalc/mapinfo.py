@@ -52,7 +52,7 @@ def file_report(path, method: str, points) -> Report:
 
 
 def setup_maps_report(setup: Setup, points) -> Report:
-    maps = carmod.load_maps(carmod.require_half_setup(setup))
+    maps = carmod.load_maps(carmod.require_half(setup, "map of a setup"))
     rows = []
     notes = []
     for q, unit in (("czs", "m^2"), ("cds", "m^2"), ("balance", "front fraction")):

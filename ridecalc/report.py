@@ -298,8 +298,9 @@ TRACE_COLUMNS = ["time_s", "speed_kph", "frh_mm", "rrh_mm", "pitch_deg", "downfo
                  "plank_force_n"]
 
 
-def trace_report(name: str, outcome, batch_ws, pitch_deg, b: int = 0) -> Report:
+def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
     s = outcome.sim
+    batch_ws = outcome.static_travel_m(b)
     cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["aero_f"][b], s["aero_r"][b],
             s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM, (s["w_r"][b] - batch_ws[1]) / MM, s["dr_f"][b] / MM,
             s["dr_r"][b] / MM, s["tyre_f"][b], s["tyre_r"][b], s["plank"][b]]

@@ -14,7 +14,7 @@ from ridecalc import car as carmod
 from ridecalc import inputs, porpoising, simulation, stability
 from ridecalc import quasistatic as qs
 from ridecalc.aero import NO_FLOOR
-from ridecalc.config import HalfCarSetup, QuarterCarSetup, Setup
+from ridecalc.config import QuarterCarSetup, Setup
 from ridecalc.errors import ConvergenceError, InputError
 from ridecalc.mapfile import read_road_profile, read_speed_trace
 
@@ -113,6 +113,13 @@ class SimOutcome:
     trend: np.ndarray          # (B, 4, samples): quasi-static frh, rrh [mm], pitch [deg], downforce [N]
     verdicts: list
     setups: list
+    batch: carmod.CarBatch
+
+    def static_travel_m(self, b: int) -> tuple[float, float]:
+        """Static wheel travel of setup ``b``, front and rear: the zero of the reported travels
+        (a quarter car has one corner, reported in both)."""
+        rear = 0 if is_quarter(self.setups[b]) else 1
+        return float(self.batch.col("WS", 0)[b]), float(self.batch.col("WS", rear)[b])
 
     def mean_downforce_n(self, b: int) -> tuple[float, float]:
         """Mean downforce over the run, in the time domain and quasi-statically at the same speeds:
@@ -177,15 +184,9 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
             sim.t_s, sim.speed_kph, sim["frh"][i] / MM, sim["rrh"][i] / MM, pitch,
             sim["accel"][i], trend[i, :3], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter,
             seat_accel_g=sim["accel_seat"][i]))
-    return SimOutcome(sim, trend, verdicts, list(setups))
+    return SimOutcome(sim, trend, verdicts, list(setups), b)
 
 
 def rake_deg(sim: simulation.SimResult, i: int, wheelbase_m: float) -> np.ndarray:
     """Pitch as rake angle [deg], as in the quasi-static output: atan((RRH - FRH) / L)."""
     return np.degrees(np.arctan((sim["rrh"][i] - sim["frh"][i]) / wheelbase_m))
-
-
-def require_half(setup: Setup, command: str) -> HalfCarSetup:
-    if is_quarter(setup):
-        raise InputError(f"{command} needs a half-car setup (this one is a quarter car)")
-    return setup

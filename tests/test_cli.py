@@ -129,3 +129,19 @@ def test_seed_and_roughness_options_change_the_road():
     on = [json.loads(r.stdout)["summary"]["onset_kph"] for r in (base, other, smooth)]
     assert on[0] != on[1]
     assert on[2] is None     # nothing excites the mode on a perfectly smooth road
+
+
+def test_quarter_car_trace_reports_its_one_corner_twice(tmp_path):
+    out = tmp_path / "q.csv"
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "quarter_dynamic.yaml"), "--duration", "2", "-o", str(out)])
+    assert r.exit_code == 0
+    with out.open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert all(row["susp_travel_front_mm"] == row["susp_travel_rear_mm"] for row in rows)
+    # it starts on its quasi-static equilibrium at 100 kph
+    from ridecalc import runs
+    from ridecalc.config import load_setup
+
+    b, res, _ = runs.solve([load_setup(CONFIGS / "quarter_dynamic.yaml")], [100.0])
+    travel_mm = (res.raw[0, 0, 1] - b.col("WS", 0)[0]) * 1e3
+    assert float(rows[0]["susp_travel_front_mm"]) == pytest.approx(travel_mm, abs=1e-6)
