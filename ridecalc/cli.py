@@ -123,7 +123,7 @@ def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
 
 def parse_speeds(text: Optional[str], setup) -> list[float]:
     """``START:STOP:STEP`` or a comma list, in kph; default from the setup."""
-    from ridecalc.config import speeds_of
+    from ridecalc.config import speed_range, speeds_of
 
     if text is None:
         return speeds_of(setup)
@@ -135,11 +135,7 @@ def parse_speeds(text: Optional[str], setup) -> list[float]:
             start, stop, step = parts
             if step <= 0 or stop < start or start < 0:
                 raise InputError(f"--speeds {text}: expected START:STOP:STEP with STEP > 0 and 0 <= START <= STOP")
-            n = int((stop - start) / step + 1e-9) + 1
-            out = [start + step * i for i in range(n)]
-            if stop - out[-1] > 1e-9:
-                out.append(stop)
-            return out
+            return speed_range(start, stop, step)
         vals = sorted(float(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise InputError(f"--speeds {text!r}: expected START:STOP:STEP or a comma-separated list of kph") from None

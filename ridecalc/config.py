@@ -459,16 +459,17 @@ def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
         raise InputError(f"{file}: {len(problems)} problem(s)", problems)
 
 
+def speed_range(start: float, stop: float, step: float) -> list[float]:
+    """start, start + step, ... up to stop, with stop itself added when the steps miss it."""
+    n = int((stop - start) / step + 1e-9) + 1
+    out = [float(start + step * i) for i in range(n)]
+    if stop - out[-1] > 1e-9:
+        out.append(float(stop))
+    return out
+
+
 def speeds_of(setup: Setup) -> list[float]:
     """The setup's speed list for solve/stability: [start, stop, step] or 0..top speed by 10."""
-    import numpy as np
-
     if setup.speeds_kph is None:
-        start, stop, step = 0.0, setup.top_speed_kph, 10.0
-    else:
-        start, stop, step = setup.speeds_kph
-    n = int(np.floor((stop - start) / step + 1e-9)) + 1
-    out = list(start + step * np.arange(n))
-    if stop - out[-1] > 1e-9:
-        out.append(stop)
-    return [float(v) for v in out]
+        return speed_range(0.0, setup.top_speed_kph, 10.0)
+    return speed_range(*setup.speeds_kph)
