@@ -167,25 +167,11 @@ def _read_tidy(path: Path, rows, low: list[str], quantity: str | None) -> MapDat
 
 
 def read_floor_map(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Quarter-car floor map: columns ``rh_mm, czs_m2``; rh strictly increasing."""
-    path = Path(path)
-    rows = _rows(path)
-    line0, header = rows[0]
-    low = [h.lower() for h in header]
-    if "rh_mm" not in low or "czs_m2" not in low:
-        raise InputError(f"{path}:{line0}: expected the columns rh_mm, czs_m2 (found {', '.join(header)})")
-    i_h, i_c = low.index("rh_mm"), low.index("czs_m2")
-    rh, cz, lines = [], [], []
-    for line, row in rows[1:]:
-        if len(row) != len(low):
-            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(low)}")
-        rh.append(_number(path, line, i_h + 1, row[i_h], "rh_mm"))
-        cz.append(_number(path, line, i_c + 1, row[i_c], "czs_m2"))
-        lines.append(line)
-    _axis_check(path, lines[-1] if lines else line0, rh, "rh_mm", [1] * len(rh))
-    if len(rh) < 4:
-        raise InputError(f"{path}: a floor map needs at least 4 points (found {len(rh)})")
-    return np.array(rh), np.array(cz)
+    """Quarter-car floor map: columns ``rh_mm, czs_m2``; rh strictly increasing, 4 points or more."""
+    rh, cz = _two_columns(path, ("rh_mm", "czs_m2"), "floor map")
+    if rh.size < 4:
+        raise InputError(f"{path}: a floor map needs at least 4 points (found {rh.size})")
+    return rh, cz
 
 
 def _two_columns(path: str | Path, names: tuple[str, str], what: str) -> tuple[np.ndarray, np.ndarray]:

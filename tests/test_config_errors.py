@@ -122,3 +122,14 @@ def test_exponent_numbers_are_numbers(tmp_path, simple_car):
     s = load_setup(path)
     assert s.plank.contact_stiffness_n_per_mm == 2000.0
     assert s.tyres.front.t[3] == 250.0
+
+
+def test_floor_map_errors_name_the_row(tmp_path):
+    from ridecalc.mapfile import read_floor_map
+
+    (tmp_path / "f.csv").write_text("rh_mm,czs_m2\n0,0.2\n10,0.5\n10,0.6\n20,0.7\n30,0.6\n")
+    with pytest.raises(InputError, match=r"f\.csv:4: column 1: rh_mm must increase \(10 then 10\)"):
+        read_floor_map(tmp_path / "f.csv")
+    (tmp_path / "g.csv").write_text("rh_mm,czs_m2\n0,0.2\n10,0.5\n20,0.7\n")
+    with pytest.raises(InputError, match="at least 4 points"):
+        read_floor_map(tmp_path / "g.csv")
