@@ -28,35 +28,34 @@ BAND_HZ = (1.0, 30.0)
 WK = dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91)
 
 
-def wk_analog(f_hz, include_lowpass: bool = True):
-    """|Wk| of the analog weighting at frequencies ``f_hz``."""
-    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-    return np.abs(_wk_s(s, include_lowpass))
-
-
-def _wk_s(s, include_lowpass=True):
-    w = {k: 2 * np.pi * v for k, v in WK.items() if k.startswith("f")}
-    q1 = 1 / np.sqrt(2)
-    hh = s ** 2 / (s ** 2 + w["f1"] * s / q1 + w["f1"] ** 2)
-    hl = w["f2"] ** 2 / (s ** 2 + w["f2"] * s / q1 + w["f2"] ** 2) if include_lowpass else 1.0
-    ht = (1 + s / w["f3"]) / (1 + s / (WK["q4"] * w["f4"]) + (s / w["f4"]) ** 2)
-    hs = (s ** 2 + w["f5"] * s / WK["q5"] + w["f5"] ** 2) / (s ** 2 + w["f6"] * s / WK["q6"] + w["f6"] ** 2)
-    return hh * hl * ht * hs
-
-
-def wk_filter(fs_hz: float):
-    """Second-order sections of the Wk weighting for sampling rate ``fs_hz`` (bilinear transform)."""
-    from scipy import signal  # lazy: keeps `solve` and `check` quick to start
-
+def _wk_polynomials(include_lowpass: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator (in s) of the Wk weighting: band-limiting high-pass (and low-pass),
+    acceleration-velocity transition, upward step."""
     w = {k: 2 * np.pi * v for k, v in WK.items() if k.startswith("f")}
     q1 = 1 / np.sqrt(2)
     num = np.polymul([1, 0, 0], [1 / w["f3"], 1])
     den = np.polymul([1, w["f1"] / q1, w["f1"] ** 2], [1 / w["f4"] ** 2, 1 / (WK["q4"] * w["f4"]), 1])
     num = np.polymul(num, [1, w["f5"] / WK["q5"], w["f5"] ** 2])
     den = np.polymul(den, [1, w["f6"] / WK["q6"], w["f6"] ** 2])
-    if WK["f2"] < 0.45 * fs_hz:
+    if include_lowpass:
         num = np.polymul(num, [w["f2"] ** 2])
         den = np.polymul(den, [1, w["f2"] / q1, w["f2"] ** 2])
+    return num, den
+
+
+def wk_analog(f_hz, include_lowpass: bool = True):
+    """|Wk| of the analog weighting at frequencies ``f_hz``."""
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    num, den = _wk_polynomials(include_lowpass)
+    return np.abs(np.polyval(num, s) / np.polyval(den, s))
+
+
+def wk_filter(fs_hz: float):
+    """Second-order sections of the Wk weighting for sampling rate ``fs_hz`` (bilinear transform);
+    the 100 Hz low-pass is kept only when the sampling rate leaves room for it."""
+    from scipy import signal  # lazy: keeps `solve` and `check` quick to start
+
+    num, den = _wk_polynomials(WK["f2"] < 0.45 * fs_hz)
     z, p, k = signal.tf2zpk(num, den)
     zd, pd, kd = signal.bilinear_zpk(z, p, k, fs_hz)
     return signal.zpk2sos(zd, pd, kd)
