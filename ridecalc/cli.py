@@ -15,7 +15,7 @@ from typing import Optional
 
 import typer
 
-from ridecalc import __version__
+from ridecalc import __version__, plots
 from ridecalc.errors import EXIT_INTERNAL, CheckFailed, InputError, RidecalcError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -92,6 +92,7 @@ def main_options(
 
 FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")
 OutOpt = typer.Option(None, "--output", "-o", help="Write the results to this file (whole or not at all).")
+SpeedsOpt = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph.")
 PlotOpt = typer.Option(None, "--plot", help="Also draw a picture to this .png/.pdf/.svg (needs the plot extra).")
 
 
@@ -119,6 +120,12 @@ def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
 
         width = shutil.get_terminal_size().columns
     sys.stdout.write(report.render(rep, kind, color=_color(), width=width))
+
+
+def draw(picture, path: Path, *args) -> None:
+    """Write one of the pictures of :mod:`ridecalc.plots` (matplotlib loads only then) to ``path``."""
+    picture(*args, path)
+    info(f"wrote {path}")
 
 
 def parse_speeds(text: Optional[str], setup) -> list[float]:
@@ -171,7 +178,7 @@ def _with_road(setup, seed: Optional[int], scale: Optional[float]):
 @app.command()
 @guarded
 def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
-          speeds: Optional[str] = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph."),
+          speeds: Optional[str] = SpeedsOpt,
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Quasi-static ride heights, loads, balance and efficiency vs speed."""
@@ -187,11 +194,8 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
         rep = report.solve_report(s.name, batch, res)
     emit(rep, fmt, output)
     if plot is not None:
-        from ridecalc import plots
-
         carmod.require_half(s, "solve --plot")
-        plots.solve_plot(s.name, res, plot)
-        info(f"wrote {plot}")
+        draw(plots.solve_plot, plot, s.name, res)
     if not res.converged.all():
         bad = [f"{v:g}" for v, ok in zip(res.speed_kph, res.converged[0]) if not ok]
         _err(f"error: the quasi-static solve did not converge at {', '.join(bad)} kph")
@@ -201,7 +205,7 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
 @app.command()
 @guarded
 def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
-              speeds: Optional[str] = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph."),
+              speeds: Optional[str] = SpeedsOpt,
               fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
               plot: Optional[Path] = PlotOpt):
     """Modes (frequency, damping ratio) vs speed and the predicted porpoising onset."""
@@ -211,10 +215,7 @@ def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
     st, _ = runs.stability_of([s], parse_speeds(speeds, s))
     emit(report.stability_report(s.name, st), fmt, output)
     if plot is not None:
-        from ridecalc import plots
-
-        plots.stability_plot(s.name, st, plot)
-        info(f"wrote {plot}")
+        draw(plots.stability_plot, plot, s.name, st)
 
 
 @app.command()
@@ -240,10 +241,7 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
     sys.stdout.write(report.render(rep, fmt.value if fmt else "table", color=_color()))
     pitch = np.zeros(outcome.sim.t_s.size) if runs.is_quarter(s) else runs.rake_deg(outcome.sim, 0, s.wheelbase_m)
     if plot is not None:
-        from ridecalc import plots
-
-        plots.trace_plot(s.name, outcome, pitch, plot)
-        info(f"wrote {plot}")
+        draw(plots.trace_plot, plot, s.name, outcome, pitch)
     if output is not None:
         tr = report.trace_report(s.name, outcome, pitch)
         kind = "json" if output.suffix.lower() == ".json" else "csv"
@@ -286,10 +284,7 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
         res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick)
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
-        from ridecalc import plots
-
-        plots.sweep_plot(res, plot)
-        info(f"wrote {plot}")
+        draw(plots.sweep_plot, plot, res)
 
 
 def _triple(text: str, name: str) -> list[float]:
