@@ -158,7 +158,6 @@ class QSResult:
     raw: np.ndarray          # (B, K, NC)
     wheelbase_m: np.ndarray  # (B,)
     bump_engage_m: np.ndarray  # (B, 2) spring deflection where each bump stop touches
-    spring_d: np.ndarray     # (B, K, 2) spring deflection
     domain: tuple
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -180,7 +179,7 @@ class QSResult:
 
     @property
     def bump_engaged(self) -> np.ndarray:
-        return self.spring_d > self.bump_engage_m[:, None, :]
+        return self.raw[..., [C_SF, C_SR]] > self.bump_engage_m[:, None, :]
 
     @property
     def outside_map(self) -> np.ndarray:
@@ -231,9 +230,8 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
     solve_batch(batch.p, batch.dtab, *surfaces(batch), v, out)
     raw = np.empty_like(out)
     raw[:, order] = out
-    d = raw[..., [C_SF, C_SR]]
     m = batch.maps.czs
-    return QSResult(v_kph, raw, batch.col("L"), np.stack([batch.col("DBS", 0), batch.col("DBS", 1)], 1), d,
+    return QSResult(v_kph, raw, batch.col("L"), np.stack([batch.col("DBS", 0), batch.col("DBS", 1)], 1),
                     m.domain)
 
 
