@@ -167,10 +167,6 @@ class Damper:
         crh = cr if self.rebound_high_n_s_per_mm is None else self.rebound_high_n_s_per_mm * 1e3
         return cb, cr, knee, cbh, crh, self.multiplier
 
-    def linear_n_s_per_m(self) -> float:
-        """Slope about zero velocity used by the linear analysis: mean of bump and rebound."""
-        return 0.5 * (self.bump_n_s_per_mm + self.rebound_n_s_per_mm) * 1e3 * self.multiplier
-
 
 @dataclass(frozen=True)
 class Tyre:
@@ -186,16 +182,6 @@ class Tyre:
         t1, t2, t3, t4, t5, _t6, t7, t8 = self.t
         k0 = (t1 * self.pressure_bar + t4 + t5 * abs(self.camber_deg)) * 1e3
         return k0, t2 * 1e3, t3 * 1e3, t7 * MM, t8 * MM
-
-    def rate_n_per_m(self, v_m_s):
-        k0, t2, t3, _, _ = self.si()
-        return k0 + t2 * np.asarray(v_m_s) ** 2 + t3 * np.asarray(v_m_s)
-
-    def deflection_m(self, load_n, v_m_s):
-        """Eq. 15: dR = F / k_t(V) + t7 V^2 + t8 V."""
-        _, _, _, t7, t8 = self.si()
-        v = np.asarray(v_m_s)
-        return np.asarray(load_n) / self.rate_n_per_m(v) + t7 * v * v + t8 * v
 
 
 @dataclass(frozen=True)
@@ -223,15 +209,3 @@ class SpringUnit:
     @property
     def preload_n(self) -> float:
         return self.spring_preload_n + self.gas_preload_n
-
-    def static_deflection_m(self, spring_force_n: float) -> float:
-        """Deflection at the spring under a static force, with the bump gap measured from it.
-
-        A negative gap means the bump stop is already squeezed by |gap| at static, so its force
-        is part of the balance: P + K D + bump(-gap) = F.
-        """
-        k = self.spring_n_per_mm * 1e3
-        extra = 0.0
-        if self.bump_stop is not None and self.bump_stop.gap_mm < 0:
-            extra = bump_force(-self.bump_stop.gap_mm * MM, *self.bump_stop.si())[0]
-        return max((spring_force_n - self.preload_n - extra) / k, 0.0)
