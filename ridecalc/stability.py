@@ -41,9 +41,6 @@ class StabilityResult:
     onset_mode: list
     divergence_kph: np.ndarray  # (B,)
 
-    def min_zeta(self) -> np.ndarray:
-        return np.nanmin(self.zeta, axis=2)
-
 
 @njit(cache=True)
 def jacobians(model, p, dtab, s0, s1, s2, fx, fc, x_eq, v, out):
