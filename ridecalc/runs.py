@@ -128,14 +128,14 @@ class SimOutcome:
         return float(td.mean()), float(self.trend[b, 3].mean())
 
 
-def _trend(setups, sim, maps):
+def _trend(b, floor, sim):
     """Quasi-static frh, rrh, pitch and downforce at each sample's speed (detection removes the
     first three as the slow part of the motion)."""
     lo, hi = float(sim.speed_kph.min()), float(sim.speed_kph.max())
     grid = np.arange(np.floor(lo), np.ceil(hi) + 1.0, 1.0)
-    b, res, floor = solve(setups, grid, maps)
-    out = np.zeros((len(setups), 4, sim.t_s.size))
-    for i in range(len(setups)):
+    res = qs.solve(b, grid) if floor is None else QuarterQS(grid, qs.solve_quarter(b, floor, grid))
+    out = np.zeros((b.size, 4, sim.t_s.size))
+    for i in range(b.size):
         if floor is not None:
             rh = np.interp(sim.speed_kph, grid, res.raw[i, :, 0] / MM)
             out[i, 0] = out[i, 1] = rh
@@ -169,12 +169,12 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
         x0 = simulation.settle(b, drv, x0, 1, fl)
         sim = simulation.run(b, drv, s0.integration.output_step_s, 1, fl, x0)
     else:
-        b = carmod.batch(setups, maps)
+        b, floor = carmod.batch(setups, maps), None
         sim = simulation.run(b, drv, s0.integration.output_step_s, 0)
     if not np.all(np.isfinite(sim.data)):
         raise ConvergenceError("the time-domain run diverged (non-finite states): try a smaller "
                                "integration.step_s")
-    trend = _trend(setups, sim, b.maps if not quarter else None)
+    trend = _trend(b, floor, sim)
     verdicts = []
     for i, s in enumerate(setups):
         pitch = np.zeros(sim.t_s.size) if quarter else rake_deg(sim, i, s.wheelbase_m)
