@@ -79,25 +79,43 @@ def _corner(u: UnitCfg, t: TyreCfg, unsprung_kg: float) -> Corner:
 
 
 def _static_wheel_travel(corner: Corner, load_n: float, dtab: np.ndarray) -> tuple[float, float]:
-    """Static wheel travel and spring deflection under the static suspension load (per wheel)."""
-    from ridecalc.elements import motion_ratio_map, spring_unit_force
+    """Static wheel travel and spring deflection under the static suspension load (per wheel).
+
+    Newton on W with the exact slope of force x (1/MR) (a tabled ratio's own change included),
+    kept inside a bracket that bisection narrows whenever a step would leave it.
+    """
+    from ridecalc.elements import W_GRID_N, W_GRID_START_M, W_GRID_STEP_M, motion_ratio_map, spring_unit_force
 
     u = corner.unit
     pre = u.preload_n
     if u.bump_stop is not None and u.bump_stop.gap_mm < 0:
         pre += bump_force(-u.bump_stop.gap_mm * MM, *u.bump_stop.si())[0]
+    k_spring, k_stop = u.spring_n_per_mm * 1e3, u.droop_stop_n_per_mm * 1e3
+
+    def residual(w):
+        d, s, ds = motion_ratio_map(w, dtab)
+        f, k = spring_unit_force(d, pre, k_spring, 1e9, 0.0, 0.0, 0.0, 0.0, k_stop)
+        return f * s - load_n, k * s * s + f * ds
+
+    lo, hi = W_GRID_START_M, W_GRID_START_M + (W_GRID_N - 1) * W_GRID_STEP_M
+    if residual(lo)[0] > 0 or residual(hi)[0] < 0:
+        raise InputError(f"no static position carries the static load of {load_n:.0f} N per wheel within "
+                         f"{lo / MM:g} to {hi / MM:g} mm of wheel travel: check the spring, preload and motion ratio")
     w = 0.0
-    for _ in range(100):
-        d, s = motion_ratio_map(w, dtab)
-        f, k = spring_unit_force(d, pre, u.spring_n_per_mm * 1e3, 1e9, 0.0, 0.0, 0.0, 0.0,
-                                 u.droop_stop_n_per_mm * 1e3)
-        r = f * s - load_n
-        step = r / (k * s * s)
-        w -= step
-        if abs(step) < 1e-13:
+    for _ in range(200):
+        r, slope = residual(w)
+        if r > 0:
+            hi = min(hi, w)
+        else:
+            lo = max(lo, w)
+        nxt = w - r / slope if slope > 0 else 0.5 * (lo + hi)
+        if not lo < nxt < hi:
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - w) < 1e-13:
+            w = nxt
             break
-    d, _ = motion_ratio_map(w, dtab)
-    return w, d
+        w = nxt
+    return w, motion_ratio_map(w, dtab)[0]
 
 
 @dataclass(frozen=True)
@@ -155,7 +173,7 @@ def half_car(setup: HalfCarSetup) -> HalfCar:
 @dataclass
 class CarBatch:
     p: np.ndarray            # (B, NP)
-    dtab: np.ndarray         # (B, 2, W_GRID_N) spring deflection on the wheel-travel grid
+    dtab: np.ndarray         # (B, 2, 2 W_GRID_N) spring deflection and its slope on the wheel-travel grid
     maps: Maps
     setups: list
 
@@ -220,7 +238,7 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
     """Pack setups (sharing the first one's aero maps) into one batch."""
     maps = maps or load_maps(setups[0])
     p = np.zeros((len(setups), NP))
-    dtab = np.zeros((len(setups), 2, W_GRID_N))
+    dtab = np.zeros((len(setups), 2, 2 * W_GRID_N))
     for b, s in enumerate(setups):
         hc = half_car(s)
         m = s.mass
@@ -263,7 +281,7 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCu
     rh, cz = read_floor_map(setups[0].aero.floor.file)
     floor = aero.FloorCurve.from_points(rh, cz)
     p = np.zeros((len(setups), NP))
-    dtab = np.zeros((len(setups), 2, W_GRID_N))
+    dtab = np.zeros((len(setups), 2, 2 * W_GRID_N))
     for b, s in enumerate(setups):
         c = _corner(s.suspension, s.tyre, s.mass.unsprung_kg)
         dtab[b, 0] = dtab[b, 1] = c.unit.motion_ratio.deflection_table()

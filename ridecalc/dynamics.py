@@ -51,7 +51,7 @@ def _corner(p, b, axle, dtab, w, vw, zr, vzr, zu, vu, v):
     """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels]."""
     o = axle * _NA
     fw, _ = wheel_force(p, b, axle, dtab, w)
-    _, s = motion_ratio_map(w, dtab[b, axle])
+    s = motion_ratio_map(w, dtab[b, axle])[1]
     fd = damper_force(s * vw, p[b, o + _CB], p[b, o + _CR], p[b, o + _KNEE], p[b, o + _CBH], p[b, o + _CRH],
                       p[b, o + _MULT]) * s
     dr = p[b, o + _DRS] + zr - zu

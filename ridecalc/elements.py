@@ -58,15 +58,31 @@ def spring_unit_force(d, preload, k, d_bump, e1, e2, e3, e4, k_stop):
 
 @njit(cache=True)
 def motion_ratio_map(w, d_tab):
-    """Spring deflection D(W) and dD/dW (= 1/MR) from the unit's tabulated grid (Eq. 12)."""
+    """Spring deflection D(W), dD/dW (= 1/MR) and d2D/dW2 from the unit's tabulated grid (Eq. 12).
+
+    ``d_tab`` holds D at the grid's nodes, then dD/dW there; between nodes D is the cubic Hermite
+    patch of both, so D and 1/MR are continuous and Newton's Jacobian has no steps (a constant
+    ratio stays exactly linear). Beyond the grid D goes on linearly with the end's slope.
+    """
     x = (w - W_GRID_START_M) / W_GRID_STEP_M
-    i = int(np.floor(x))
-    if i < 0:
-        i = 0
-    elif i > W_GRID_N - 2:
-        i = W_GRID_N - 2
-    s = (d_tab[i + 1] - d_tab[i]) / W_GRID_STEP_M
-    return d_tab[i] + s * (w - (W_GRID_START_M + i * W_GRID_STEP_M)), s
+    n = W_GRID_N
+    if x <= 0.0:
+        return d_tab[0] + d_tab[n] * (w - W_GRID_START_M), d_tab[n], 0.0
+    if x >= n - 1:
+        d_end = d_tab[n - 1] + d_tab[2 * n - 1] * (w - (W_GRID_START_M + (n - 1) * W_GRID_STEP_M))
+        return d_end, d_tab[2 * n - 1], 0.0
+    i = int(x)
+    if i > n - 2:
+        i = n - 2
+    t = x - i
+    h = W_GRID_STEP_M
+    s0 = d_tab[n + i]
+    s1 = d_tab[n + i + 1]
+    mean = (d_tab[i + 1] - d_tab[i]) / h
+    c2 = 3.0 * mean - 2.0 * s0 - s1
+    c3 = s0 + s1 - 2.0 * mean
+    d = d_tab[i] + h * t * (s0 + t * (c2 + t * c3))
+    return d, s0 + t * (2.0 * c2 + 3.0 * c3 * t), (2.0 * c2 + 6.0 * c3 * t) / h
 
 
 @njit(cache=True)
@@ -137,16 +153,26 @@ class MotionRatio:
         return cls(((0.0, mr), (1.0, mr)))
 
     def at(self, w_m):
-        w_mm = np.asarray(w_m) / MM
-        return np.interp(w_mm, [r[0] for r in self.table], [r[1] for r in self.table])
+        """MR at wheel travel ``w_m`` [m]: a monotone (PCHIP) curve through the table's rows, so
+        that it has no kinks; held at the end values beyond the table."""
+        w_mm = np.clip(np.asarray(w_m, dtype=float) / MM, self.table[0][0], self.table[-1][0])
+        if len(self.table) == 2 or len({r[1] for r in self.table}) == 1:
+            return np.interp(w_mm, [r[0] for r in self.table], [r[1] for r in self.table])
+        from scipy.interpolate import PchipInterpolator
+
+        return PchipInterpolator([r[0] for r in self.table], [r[1] for r in self.table])(w_mm)
 
     def deflection_table(self) -> np.ndarray:
-        """D at each point of the shared wheel-travel grid, D(0) = 0."""
+        """D at each node of the shared wheel-travel grid (D(0) = 0), then dD/dW = 1/MR there.
+
+        D is integrated from 1/MR by Simpson's rule over each grid step.
+        """
         w = W_GRID_START_M + W_GRID_STEP_M * np.arange(W_GRID_N)
         inv = 1.0 / self.at(w)
-        d = np.concatenate([[0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * W_GRID_STEP_M)])
+        mid = 1.0 / self.at(w[:-1] + 0.5 * W_GRID_STEP_M)
+        d = np.concatenate([[0.0], np.cumsum((inv[1:] + 4.0 * mid + inv[:-1]) * (W_GRID_STEP_M / 6.0))])
         i0 = int(round(-W_GRID_START_M / W_GRID_STEP_M))
-        return d - d[i0]
+        return np.concatenate([d - d[i0], inv])
 
 
 @dataclass(frozen=True)

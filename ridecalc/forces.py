@@ -32,11 +32,11 @@ def wheel_force(p, b, axle, dtab, w):
     """Suspension force at one wheel [N] and its rate [N/m] at wheel travel ``w`` (Eq. 13),
     including that wheel's half of the axle's third element."""
     o = axle * _NA
-    d, s = motion_ratio_map(w, dtab[b, axle])
+    d, s, ds = motion_ratio_map(w, dtab[b, axle])
     f, k = spring_unit_force(d, p[b, o + _P], p[b, o + _K], p[b, o + _DBS], p[b, o + _E1], p[b, o + _E2],
                              p[b, o + _E3], p[b, o + _E4], p[b, o + _KSTOP])
     fw = f * s
-    kw = k * s * s
+    kw = k * s * s + f * ds
     if p[b, o + _T_ON] > 0.0:
         f3, k3 = third_element_force(w, p[b, o + _T_MR], p[b, o + _T_P], p[b, o + _T_K], p[b, o + _T_ENG],
                                      p[b, o + _T_DBS], p[b, o + _T_E1], p[b, o + _T_E2], p[b, o + _T_E3],

@@ -26,6 +26,7 @@ from ridecalc.forces import axle_aero, wheel_force
 TOL_M = 1e-9          # 1e-6 mm
 MAX_ITER = 60
 MAX_STEP_M = 0.004    # Newton step limit per iteration [m]
+LINE_SEARCH = 12      # halvings of a Newton step that would raise the residual
 JUMP_MM = 3.0         # a jump between consecutive speeds larger than this, with a fold, is flagged
 
 _KT0, _KT2, _KT3, _G7, _G8 = AX["KT0"], AX["KT2"], AX["KT3"], AX["G7"], AX["G8"]
@@ -109,12 +110,17 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
 
 @njit(cache=True)
 def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
-    """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels."""
+    """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels.
+
+    Safeguarded: a step is at most MAX_STEP_M, and one that would raise the force residual is
+    halved (up to LINE_SEARCH times), so kinks (a bump stop touching, the droop stop) cannot make
+    the iteration cycle.
+    """
     aer = np.empty(12)
     conv = 0.0
     it = 0
+    g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
     for it in range(1, MAX_ITER + 1):  # noqa: B007 (it is reported after the loop)
-        g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
         det = j00 * j11 - j01 * j10
         if det == 0.0 or not np.isfinite(det):
             break
@@ -124,10 +130,18 @@ def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
         if big > MAX_STEP_M:
             d0 *= MAX_STEP_M / big
             d1 *= MAX_STEP_M / big
+        res_m = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
+        merit = g0 * g0 + g1 * g1
+        for _ in range(LINE_SEARCH):
+            n0, n1, k00, k01, k10, k11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f + d0, w_r + d1, v, aer, out)
+            if n0 * n0 + n1 * n1 <= merit:
+                break
+            d0 *= 0.5
+            d1 *= 0.5
         w_f += d0
         w_r += d1
+        g0, g1, j00, j01, j10, j11 = n0, n1, k00, k01, k10, k11
         step = max(abs(d0), abs(d1))
-        res_m = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
         if step < TOL_M and res_m < TOL_M:
             conv = 1.0
             break
@@ -280,13 +294,20 @@ def solve_quarter_batch(p, dtab, fx, fc, v, out):
         w = p[b, _WS]
         for k in range(v.shape[0]):
             conv = 0.0
+            g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])
             for _ in range(MAX_ITER):
-                g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])
                 step = -g / dg
                 if abs(step) > MAX_STEP_M:
                     step = MAX_STEP_M * np.sign(step)
+                res_m = abs(g) / kw
+                for _ in range(LINE_SEARCH):  # halve a step that would raise the residual
+                    g1, dg1, rh, dr, ft, load, kw1 = _quarter_residual(p, b, dtab, fx, fc, w + step, v[k])
+                    if abs(g1) <= abs(g):
+                        break
+                    step *= 0.5
                 w += step
-                if abs(step) < TOL_M and abs(g) / kw < TOL_M:
+                g, dg, kw = g1, dg1, kw1
+                if abs(step) < TOL_M and res_m < TOL_M:
                     conv = 1.0
                     break
             g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])

@@ -48,12 +48,33 @@ def test_damper_slopes_knee_and_multiplier():
 def test_motion_ratio_table_integrates_dw_over_mr():
     mr = MotionRatio(((0.0, 1.5), (20.0, 2.0)))
     tab = mr.deflection_table()
-    w = 0.010
-    d, s = motion_ratio_map(w, tab)
-    # integral of dw / (1.5 + 0.025 w_mm) from 0 to 10 mm
-    exact = np.log((1.5 + 0.025 * 10) / 1.5) / 0.025 * 1e-3
-    assert d == pytest.approx(exact, rel=1e-5)
-    assert 1 / s == pytest.approx(1.75, rel=2e-3)  # within one 0.25 mm grid step
+    for w_mm in (10.0, 10.1, 3.3):  # a grid node and two points between nodes
+        d, s, _ = motion_ratio_map(w_mm * 1e-3, tab)
+        # integral of dw / (1.5 + 0.025 w_mm) from 0 to w
+        exact = np.log((1.5 + 0.025 * w_mm) / 1.5) / 0.025 * 1e-3
+        assert d == pytest.approx(exact, rel=1e-8)
+        assert 1 / s == pytest.approx(1.5 + 0.025 * w_mm, rel=1e-6)
+
+
+def test_motion_ratio_map_is_smooth_and_consistent():
+    """D(W) is C1 with a continuous slope across grid nodes (no steps for Newton to cycle on),
+    and the returned slope and curvature are the derivatives of D."""
+    tab = MotionRatio(((0.0, 1.8), (10.0, 1.5), (30.0, 1.6))).deflection_table()
+    node = 0.005  # a grid node
+    below = motion_ratio_map(node - 1e-12, tab)
+    above = motion_ratio_map(node + 1e-12, tab)
+    assert below[1] == pytest.approx(above[1], rel=1e-9)
+    for w in (0.0012, 0.0101, 0.0237):
+        d, s, c = motion_ratio_map(w, tab)
+        h = 1e-7
+        assert s == pytest.approx((motion_ratio_map(w + h, tab)[0] - motion_ratio_map(w - h, tab)[0]) / (2 * h),
+                                  rel=1e-6)
+        assert c == pytest.approx((motion_ratio_map(w + h, tab)[1] - motion_ratio_map(w - h, tab)[1]) / (2 * h),
+                                  rel=1e-4, abs=1e-3)
+    const = MotionRatio.constant(1.6).deflection_table()
+    d, s, c = motion_ratio_map(0.0123, const)
+    assert d == pytest.approx(0.0123 / 1.6, rel=1e-12) and s == pytest.approx(1 / 1.6, rel=1e-12)
+    assert abs(c) < 1e-6
 
 
 def test_third_element_closed_form(simple_car):
