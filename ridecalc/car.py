@@ -29,6 +29,8 @@ from ridecalc.elements import (
     ThirdElement,
     Tyre,
     bump_force,
+    third_element_force,
+    tyre_rate,
 )
 from ridecalc.errors import InputError
 from ridecalc.mapfile import MapData, read_floor_map, read_map
@@ -45,6 +47,7 @@ NA = len(AXLE_FIELDS)
 GLOBAL_FIELDS = ("MS", "A", "B", "L", "IYY", "HCG", "HD", "RHO", "INV_A", "TAU", "TAU_L", "KPL", "CPL",
                  "MTOT", "LAG_ON", "US_CZS", "SEAT")
 NP = 2 * NA + len(GLOBAL_FIELDS)
+AXLES = ("front", "rear")
 AX = {name: i for i, name in enumerate(AXLE_FIELDS)}   # column within an axle's block
 GL = {name: 2 * NA + i for i, name in enumerate(GLOBAL_FIELDS)}
 
@@ -135,15 +138,15 @@ def _load_surface(ref, method: str, quantity: str, deltas: list) -> tuple[aero.S
             surf = aero.scaled(surf, 0.01, ref.reference_front_pct / 100.0 + offset / 100.0)
         elif ref.values == "absolute":
             surf = aero.scaled(surf, 1.0, offset / 100.0)
-        else:
-            raise InputError(f"{ref.file}: balance values are absolute (fraction) or delta_points")
+        else:  # validated with the config
+            raise AssertionError(ref.values)
     else:
         if ref.values == "percent_of_reference":
             surf = aero.scaled(surf, ref.reference_m2 / 100.0, offset)
         elif ref.values == "absolute":
             surf = aero.scaled(surf, 1.0, offset)
-        else:
-            raise InputError(f"{ref.file}: {quantity} values are absolute or percent_of_reference")
+        else:  # validated with the config
+            raise AssertionError(ref.values)
     return surf, data
 
 
@@ -187,25 +190,40 @@ class CarBatch:
         return self.p[:, axle * NA + AX[name]]
 
 
-def _axle_row(row: np.ndarray, base: int, c: Corner, static_tyre_n: float, rhs_m: float,
-              rhref_m: float, dtab: np.ndarray) -> None:
-    u = c.unit
+def _static_corner(c: Corner, static_tyre_n: float, dtab: np.ndarray, key: tuple) -> tuple[float, float, float]:
+    """Static suspension load per wheel, wheel travel and spring deflection of one corner.
+
+    ``key`` is where the corner sits in the setup file, so that an impossible corner names its key.
+    """
     fs = static_tyre_n - c.unsprung_kg * G
     if fs <= 0:
-        raise InputError("the unsprung mass outweighs the static corner load")
+        raise InputError(f"the unsprung weight ({c.unsprung_kg * G:.0f} N per wheel) outweighs the static "
+                         f"tyre load ({static_tyre_n:.0f} N per wheel): check the mass and its axle share",
+                         key=("mass", "front_axle_share") if len(key) > 1 else ("mass", "unsprung_kg"))
     corner_load = fs
     if c.third is not None and c.third.gap_mm < 0:
-        # engaged at static, squeezed by |gap|: its share of the static load is known outright
+        # engaged at static, squeezed by |gap|: its share of the static load follows from its own law
         t = c.third
-        x = -t.gap_mm * MM
         te = t.bump_stop.si() if t.bump_stop is not None else (0.0, 0.0, 0.0, 0.0)
-        f3 = t.preload_n + t.spring_n_per_mm * 1e3 * x
-        if t.bump_stop is not None:
-            f3 += bump_force(x - t.bump_stop.gap_mm * MM, *te)[0]
-        corner_load = fs - 0.5 * f3 / t.motion_ratio
+        tbs = t.bump_stop.gap_mm * MM if t.bump_stop is not None else 1e9
+        f3, _ = third_element_force(0.0, t.motion_ratio, t.preload_n, t.spring_n_per_mm * 1e3, t.gap_mm * MM,
+                                    tbs, *te, c.unit.droop_stop_n_per_mm * 1e3)
+        corner_load = fs - 0.5 * f3
         if corner_load <= 0:
-            raise InputError("the third element engaged at static carries more than the static axle load")
-    ws, ds = _static_wheel_travel(c, corner_load, dtab)
+            raise InputError(f"the third element engaged at static would carry {0.5 * f3:.0f} N per wheel, more "
+                             f"than the static suspension load ({fs:.0f} N per wheel)",
+                             key=key + ("third_element", "gap_mm"))
+    try:
+        ws, ds = _static_wheel_travel(c, corner_load, dtab)
+    except InputError as exc:
+        raise InputError(str(exc), key=key + ("spring_n_per_mm",)) from None
+    return fs, ws, ds
+
+
+def _axle_row(row: np.ndarray, base: int, c: Corner, static_tyre_n: float, rhs_m: float,
+              rhref_m: float, dtab: np.ndarray, key: tuple) -> None:
+    u = c.unit
+    fs, ws, ds = _static_corner(c, static_tyre_n, dtab, key)
     e = u.bump_stop.si() if u.bump_stop is not None else (0.0, 0.0, 0.0, 0.0)
     dbs = ds + (u.bump_stop.gap_mm * MM if u.bump_stop is not None else 1e9)
     vals = dict(P=u.preload_n, K=u.spring_n_per_mm * 1e3, DBS=dbs, E1=e[0], E2=e[1], E3=e[2], E4=e[3],
@@ -254,7 +272,7 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
         for axle, (c, tload, rhs, ref) in enumerate(((hc.front, tyre_f, rh.front, ref_f),
                                                      (hc.rear, tyre_r, rh.rear, ref_r))):
             dtab[b, axle] = c.unit.motion_ratio.deflection_table()
-            _axle_row(p[b], axle * NA, c, tload, rhs * MM, ref, dtab[b, axle])
+            _axle_row(p[b], axle * NA, c, tload, rhs * MM, ref, dtab[b, axle], ("suspension", AXLES[axle]))
         ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
         sprung_f = 2 * p[b, AX["FS"]] / G
         a = L * (1 - sprung_f / ms)
@@ -268,6 +286,38 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
         for k, v in vals.items():
             p[b, GL[k]] = v
     return CarBatch(p, dtab, maps, list(setups))
+
+
+def static_problems(setup) -> list[tuple[tuple, str]]:
+    """What makes a validated setup impossible before any solve, each with the key at fault: a
+    corner whose static load cannot be carried, a tyre with no positive stiffness at some speed
+    up to the fastest the setup asks for."""
+    problems = []
+    v_top = max([setup.top_speed_kph] + [v for v in (setup.manoeuvre.from_kph, setup.manoeuvre.to_kph,
+                                                     setup.manoeuvre.speed_kph) if v is not None]) / 3.6
+    if isinstance(setup, HalfCarSetup):
+        m = setup.mass
+        w = m.total_kg * G
+        hc = half_car(setup)
+        corners = [(hc.front, 0.5 * w * m.front_axle_share, ("suspension", "front"), ("tyres", "front")),
+                   (hc.rear, 0.5 * w * (1 - m.front_axle_share), ("suspension", "rear"), ("tyres", "rear"))]
+    else:
+        c = _corner(setup.suspension, setup.tyre, setup.mass.unsprung_kg)
+        corners = [(c, (setup.mass.sprung_kg + setup.mass.unsprung_kg) * G, ("suspension",), ("tyre",))]
+    for c, load, key, tkey in corners:
+        k0, t2, t3, _, _ = c.tyre.si()
+        v = np.linspace(0.0, v_top, 601)
+        soft = tyre_rate.py_func(v, k0, t2, t3) <= 0  # the compiled law's own source, on an array
+        if soft.any():
+            bad = v[soft][0] * 3.6
+            problems.append((tkey, f"the tyre's radial stiffness (Eq. 15) is not positive at {bad:.0f} kph: "
+                                   "check t1..t5, pressure_bar and camber_deg"))
+            continue
+        try:
+            _static_corner(c, load, c.unit.motion_ratio.deflection_table(), key)
+        except InputError as exc:
+            problems.append((exc.key, str(exc)))
+    return problems
 
 
 def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) -> HalfCarSetup:
@@ -287,7 +337,8 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCu
         dtab[b, 0] = dtab[b, 1] = c.unit.motion_ratio.deflection_table()
         # one corner carries the sprung mass: as an "axle" of two identical half-mass wheels
         tyre_static = (s.mass.sprung_kg + s.mass.unsprung_kg) * G
-        _axle_row(p[b], 0, c, tyre_static, s.static_ride_height_mm * MM, s.static_ride_height_mm * MM, dtab[b, 0])
+        _axle_row(p[b], 0, c, tyre_static, s.static_ride_height_mm * MM, s.static_ride_height_mm * MM, dtab[b, 0],
+                  ("suspension",))
         lag_on, tau, kconv = _lag(s.aero.unsteady)
         vals = dict(MS=s.mass.sprung_kg, L=1.0, RHO=s.conditions.air_density_kg_m3, TAU=tau,
                     TAU_L=kconv * s.aero.floor_length_m, KPL=s.plank.contact_stiffness_n_per_mm * 1e3,

@@ -9,6 +9,7 @@ reports all problems of a file at once, each as ``file:line: dotted.key: what wa
 from __future__ import annotations
 
 import difflib
+import os
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -24,8 +25,30 @@ from pydantic import (
 from ridecalc.errors import InputError
 from ridecalc.yamlio import Locations, deep_merge, load_yaml
 
-Pos = Annotated[float, Field(gt=0)]
-NonNeg = Annotated[float, Field(ge=0)]
+MAX_DURATION_S = 3600.0        # one time-domain run
+MAX_SPEED_POINTS = 10_000      # speeds of one solve or stability run
+MAX_TIME_STEPS = 20_000_000    # integration steps of one run (duration / step_s)
+
+
+def num(*, gt: float | None = None, ge: float | None = None, lt: float | None = None, le: float | None = None):
+    """A finite number (never a boolean, a string, NaN or infinity) within the given bounds."""
+    return Annotated[float, Field(strict=True, allow_inf_nan=False, gt=gt, ge=ge, lt=lt, le=le)]
+
+
+def whole(*, ge: int | None = None, le: int | None = None):
+    """A whole number (never a boolean) within the given bounds."""
+    return Annotated[int, Field(strict=True, ge=ge, le=le)]
+
+
+# Bounds are physical plausibility limits, wide enough for any real car, narrow enough that a typo
+# (a missing decimal point, a unit slip of 1e3) or an overflow is caught with the key named.
+BIG = 1e7
+Real = num(ge=-BIG, le=BIG)
+Pos = num(gt=0, le=BIG)
+NonNeg = num(ge=0, le=BIG)
+Kph = num(ge=0, le=600)
+PosKph = num(gt=0, le=600)
+Mm = num(ge=-500, le=500)
 
 
 class _Model(BaseModel):
@@ -36,34 +59,34 @@ class _Model(BaseModel):
 class MapRef(_Model):
     file: str
     values: Literal["absolute", "percent_of_reference", "delta_points"] = "absolute"
-    reference_m2: Pos | None = None
-    reference_front_pct: Annotated[float, Field(ge=0, le=100)] | None = None
+    reference_m2: num(gt=0, le=100) | None = None
+    reference_front_pct: num(ge=0, le=100) | None = None
 
 
 class WingDelta(_Model):
     """Eq. 3: delta = b1 alpha^2 + b2 alpha + b3 + c, in the quantity's absolute unit."""
 
     quantity: Literal["czs", "cds", "balance"]
-    angle_deg: float = 0.0
-    b: Annotated[list[float], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
-    c: float = 0.0
+    angle_deg: num(ge=-90, le=90) = 0.0
+    b: Annotated[list[Real], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    c: Real = 0.0
 
 
 class DecayReference(_Model):
-    front_mm: Pos
-    rear_mm: Pos
+    front_mm: num(gt=0, le=500)
+    rear_mm: num(gt=0, le=500)
 
 
 class Decay(_Model):
     """Eqs. 16-19: each axle's downforce times (RH / RH_ref)^(1/exponent) below RH_ref."""
 
-    exponent: Pos = 7.0
+    exponent: num(gt=0, le=1000) = 7.0
     reference: Literal["static"] | DecayReference = "static"
 
 
 class Unsteady(_Model):
-    time_constant_s: Pos | None = None
-    convective_lengths: Pos | None = None
+    time_constant_s: num(gt=0, le=10) | None = None
+    convective_lengths: num(gt=0, le=1000) | None = None
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -77,8 +100,8 @@ class HalfCarAero(_Model):
     cds: MapRef
     balance: MapRef
     fit: Literal["polynomial", "cubic", "linear"] = "polynomial"
-    drag_height_m: NonNeg = 0.0
-    floor_length_m: Pos = 2.5
+    drag_height_m: num(ge=0, le=5) = 0.0
+    floor_length_m: num(gt=0, le=20) = 2.5
     decay: Decay | None = None
     unsteady: Unsteady | None = None
     wings: list[WingDelta] = []
@@ -86,28 +109,29 @@ class HalfCarAero(_Model):
 
 # --- suspension and tyres ---------------------------------------------------------------------
 class BumpStopCfg(_Model):
-    gap_mm: float
+    gap_mm: Mm
     coefficients: Annotated[list[NonNeg], Field(min_length=1, max_length=4)]
 
 
 class DamperCfg(_Model):
     bump_n_s_per_mm: NonNeg
     rebound_n_s_per_mm: NonNeg
-    knee_mm_per_s: Pos | None = None
+    knee_mm_per_s: num(gt=0, le=1e5) | None = None
     bump_high_n_s_per_mm: NonNeg | None = None
     rebound_high_n_s_per_mm: NonNeg | None = None
-    multiplier: NonNeg = 1.0
+    multiplier: num(ge=0, le=100) = 1.0
 
 
-MotionRatioCfg = Union[Pos, Annotated[list[Annotated[list[float], Field(min_length=2, max_length=2)]],
-                                      Field(min_length=2)]]
+Ratio = num(ge=0.1, le=10)
+MotionRatioCfg = Union[Ratio, Annotated[list[Annotated[list[num(ge=-50, le=150)], Field(min_length=2, max_length=2)]],
+                                        Field(min_length=2, max_length=1000)]]
 
 
 class ThirdElementCfg(_Model):
     spring_n_per_mm: NonNeg
-    motion_ratio: Pos = 1.0
+    motion_ratio: Ratio = 1.0
     preload_n: NonNeg = 0.0
-    gap_mm: float = 0.0
+    gap_mm: Mm = 0.0
     bump_stop: BumpStopCfg | None = None
 
 
@@ -128,16 +152,16 @@ class UnitCfg(_Model):
             w = [row[0] for row in v]
             if any(b <= a for a, b in zip(w, w[1:])):
                 raise ValueError("motion-ratio table: wheel travel must increase row by row")
-            if any(row[1] <= 0 for row in v):
-                raise ValueError("motion-ratio table: every motion ratio must be > 0")
+            if any(not 0.1 <= row[1] <= 10 for row in v):
+                raise ValueError("motion-ratio table: every motion ratio must be between 0.1 and 10")
         return v
 
 
 class TyreCfg(_Model):
-    radius_m: Pos = 0.33
-    pressure_bar: NonNeg = 0.0
-    camber_deg: float = 0.0
-    t: Annotated[list[float], Field(min_length=8, max_length=8)] | None = None
+    radius_m: num(gt=0, le=3) = 0.33
+    pressure_bar: num(ge=0, le=20) = 0.0
+    camber_deg: num(ge=-30, le=30) = 0.0
+    t: Annotated[list[Real], Field(min_length=8, max_length=8)] | None = None
     vertical_stiffness_n_per_mm: Pos | None = None
     damping_n_s_per_mm: NonNeg = 0.0
 
@@ -159,13 +183,13 @@ class TyrePair(_Model):
 
 
 class HalfCarMass(_Model):
-    total_kg: Pos
-    front_axle_share: Annotated[float, Field(gt=0, lt=1)]
-    unsprung_front_kg: Pos
-    unsprung_rear_kg: Pos
-    cg_height_m: NonNeg
-    sprung_pitch_inertia_kg_m2: Pos
-    driver_seat_ahead_of_cg_m: Annotated[float, Field(ge=-3, le=3)] = 0.0  # where the driver metrics are taken
+    total_kg: num(gt=0, le=1e5)
+    front_axle_share: num(gt=0, lt=1)
+    unsprung_front_kg: num(gt=0, le=1e4)
+    unsprung_rear_kg: num(gt=0, le=1e4)
+    cg_height_m: num(ge=0, le=5)
+    sprung_pitch_inertia_kg_m2: num(gt=0, le=1e6)
+    driver_seat_ahead_of_cg_m: num(ge=-3, le=3) = 0.0  # where the driver metrics are taken
 
 
 class PlankCfg(_Model):
@@ -175,20 +199,20 @@ class PlankCfg(_Model):
 
 # --- setup-only sections ----------------------------------------------------------------------
 class FrontRear(_Model):
-    front: float
-    rear: float
+    front: Real
+    rear: Real
 
 
 class Conditions(_Model):
-    air_density_kg_m3: Annotated[float, Field(gt=0.5, lt=2.0)] = 1.2
+    air_density_kg_m3: num(gt=0.5, lt=2.0) = 1.2
 
 
 class Manoeuvre(_Model):
     type: Literal["ramp", "constant", "csv"] = "ramp"
-    from_kph: NonNeg | None = None
-    to_kph: NonNeg | None = None
-    speed_kph: NonNeg | None = None
-    duration_s: Pos | None = None
+    from_kph: Kph | None = None
+    to_kph: Kph | None = None
+    speed_kph: Kph | None = None
+    duration_s: num(gt=0, le=MAX_DURATION_S) | None = None
     file: str | None = None
 
     @model_validator(mode="after")
@@ -202,10 +226,10 @@ class Manoeuvre(_Model):
 
 
 class Bump(_Model):
-    height_mm: float
-    length_m: Pos
-    at_s: NonNeg | None = None
-    at_m: NonNeg | None = None
+    height_mm: num(ge=-200, le=200)
+    length_m: num(gt=0, le=1e4)
+    at_s: num(ge=0, le=MAX_DURATION_S) | None = None
+    at_m: num(ge=0, le=1e6) | None = None
 
     @model_validator(mode="after")
     def _where(self):
@@ -221,9 +245,9 @@ class Roughness(_Model):
     """
 
     iso8608_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] | None = "A"
-    gd_n0_m3: Pos | None = None
-    scale: NonNeg = 0.025
-    seed: int = 1
+    gd_n0_m3: num(gt=0, le=1) | None = None
+    scale: num(ge=0, le=1000) = 0.025
+    seed: whole(ge=0, le=2**32 - 1) = 1
 
 
 class Road(_Model):
@@ -235,31 +259,31 @@ class Road(_Model):
 
 
 class Porpoising(_Model):
-    rh_pp_mm: Pos = 2.0
-    pitch_pp_deg: Pos = 0.1
-    accel_g: Pos = 0.2
-    cycles: Annotated[int, Field(ge=1)] = 3
+    rh_pp_mm: num(gt=0, le=1000) = 2.0
+    pitch_pp_deg: num(gt=0, le=90) = 0.1
+    accel_g: num(gt=0, le=100) = 0.2
+    cycles: whole(ge=1, le=1000) = 3
 
 
 class SweepCfg(_Model):
-    front_mm: Annotated[list[float], Field(min_length=3, max_length=3)] = [-4, 12, 2]
-    rear_mm: Annotated[list[float], Field(min_length=3, max_length=3)] = [-8, 24, 4]
-    absolute: bool = False
-    reference_speeds_kph: list[Pos] = [150.0, 250.0]
-    balance_tolerance_pct: NonNeg = 1.0
+    front_mm: Annotated[list[Mm], Field(min_length=3, max_length=3)] = [-4, 12, 2]
+    rear_mm: Annotated[list[Mm], Field(min_length=3, max_length=3)] = [-8, 24, 4]
+    absolute: Annotated[bool, Field(strict=True)] = False
+    reference_speeds_kph: Annotated[list[PosKph], Field(min_length=1, max_length=100)] = [150.0, 250.0]
+    balance_tolerance_pct: num(ge=0, le=100) = 1.0
 
 
 class Integration(_Model):
-    step_s: Annotated[float, Field(gt=0, le=0.01)] = 0.001
-    output_step_s: Annotated[float, Field(gt=0)] = 0.005
+    step_s: num(ge=1e-5, le=0.01) = 0.001
+    output_step_s: num(gt=0, le=1) = 0.005
 
 
 class _Common(_Model):
     name: str = "unnamed"
     car: str | None = None
     conditions: Conditions = Conditions()
-    top_speed_kph: Pos = 290.0
-    speeds_kph: list[NonNeg] | None = None
+    top_speed_kph: PosKph = 290.0
+    speeds_kph: list[Kph] | None = None
     manoeuvre: Manoeuvre = Manoeuvre(type="ramp", from_kph=150, to_kph=300, duration_s=20)
     road: Road = Road(roughness=Roughness())
     porpoising: Porpoising = Porpoising()
@@ -280,8 +304,8 @@ class HalfCarSetup(_Common):
 
 
 class QuarterMass(_Model):
-    sprung_kg: Pos
-    unsprung_kg: Pos
+    sprung_kg: num(gt=0, le=1e5)
+    unsprung_kg: num(gt=0, le=1e4)
 
 
 class FloorMap(_Model):
@@ -290,10 +314,10 @@ class FloorMap(_Model):
 
 
 class QuarterAero(_Model):
-    upper_czs_m2: NonNeg = 0.0
+    upper_czs_m2: num(ge=0, le=100) = 0.0
     floor: FloorMap
     unsteady: Unsteady | None = None
-    floor_length_m: Pos = 2.5
+    floor_length_m: num(gt=0, le=20) = 2.5
 
 
 class QuarterCarSetup(_Common):
@@ -303,7 +327,7 @@ class QuarterCarSetup(_Common):
     tyre: TyreCfg
     aero: QuarterAero
     plank: PlankCfg = PlankCfg()
-    static_ride_height_mm: Pos
+    static_ride_height_mm: num(gt=0, lt=300)
 
 
 Setup = Union[HalfCarSetup, QuarterCarSetup]
@@ -343,7 +367,7 @@ _FIELD_NAMES = _all_field_names()
 def _resolve_files(data: Any, base: Path, path: tuple = ()) -> Any:
     """Make every ``file:`` value absolute, relative to the file that names it."""
     if isinstance(data, dict):
-        return {k: (str((base / v).resolve()) if k == "file" and isinstance(v, str)
+        return {k: (os.path.normpath(os.path.join(base, os.path.expanduser(v))) if k == "file" and isinstance(v, str)
                     else _resolve_files(v, base, path + (k,))) for k, v in data.items()}
     if isinstance(data, list):
         return [_resolve_files(v, base, path) for v in data]
@@ -351,17 +375,34 @@ def _resolve_files(data: Any, base: Path, path: tuple = ()) -> Any:
 
 
 def _where(locs: Locations, loc: tuple, fallback: str) -> str:
+    """``file:line`` of a key path, or of its nearest parent that is given; a key missing at the
+    top level is the setup's to give (``fallback`` is the setup file)."""
     path = tuple(loc)
     while path:
         if path in locs:
             f, line = locs[path]
             return f"{f}:{line}"
         path = path[:-1]
-    f, line = locs.get((), (fallback, 1))
-    return f"{f}:{line}"
+    return f"{fallback}:1"
 
 
-def _format_errors(exc: ValidationError, locs: Locations, file: str) -> list[str]:
+def _model_at(loc: tuple, root: type) -> type | None:
+    """The pydantic model that holds the key at ``loc`` (for suggestions among its own keys)."""
+    model = root
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return None
+        subs = _models_in(field.annotation)
+        if not subs:
+            return None
+        model = subs[0]
+    return model
+
+
+def _format_errors(exc: ValidationError, locs: Locations, file: str, root: type) -> list[str]:
     problems = []
     for err in exc.errors(include_url=False):
         # pydantic adds the names of union branches and validators to loc: keep keys and indices
@@ -373,7 +414,10 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str) -> list[str
         kind = err["type"]
         if kind == "extra_forbidden":
             key = str(loc[-1])
-            near = difflib.get_close_matches(key, _FIELD_NAMES, n=1, cutoff=0.6)
+            owner = _model_at(loc[:-1], root)
+            names = list(owner.model_fields) if owner is not None else sorted(_FIELD_NAMES)
+            near = [n for n in names if n.startswith(key) and key] or difflib.get_close_matches(key, names, n=1,
+                                                                                                 cutoff=0.6)
             hint = f"; did you mean '{near[0]}'?" if near else ""
             msg = f"unknown key '{key}'{hint}"
         elif kind == "missing":
@@ -421,9 +465,14 @@ def load_setup(path: str | Path) -> Setup:
     try:
         setup = cls.model_validate(data)
     except ValidationError as exc:
-        problems = _format_errors(exc, locs, file)
+        problems = _format_errors(exc, locs, file, cls)
         raise InputError(f"{file}: {len(problems)} problem(s)", problems) from None
     _check_physical(setup, locs, file)
+    from ridecalc.car import static_problems  # the element laws decide what is impossible
+
+    problems = [f"{_where(locs, key, file)}: {'.'.join(key)}: {msg}" for key, msg in static_problems(setup)]
+    if problems:
+        raise InputError(f"{file}: {len(problems)} problem(s)", problems)
     return setup
 
 
@@ -435,9 +484,21 @@ def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
         if step <= 0 or stop < start:
             problems.append(f"{_where(locs, ('speeds_kph',), file)}: speeds_kph: expected "
                             f"[start, stop, step] with step > 0 and stop >= start (found {setup.speeds_kph})")
+        elif (stop - start) / step + 1 > MAX_SPEED_POINTS:
+            problems.append(f"{_where(locs, ('speeds_kph',), file)}: speeds_kph: at most {MAX_SPEED_POINTS} "
+                            f"speeds (found {int((stop - start) / step) + 1}): take a larger step")
     elif setup.speeds_kph is not None:
         problems.append(f"{_where(locs, ('speeds_kph',), file)}: speeds_kph: expected [start, stop, step] "
                         f"(found {len(setup.speeds_kph)} numbers)")
+    integ = setup.integration
+    if integ.output_step_s < integ.step_s:
+        problems.append(f"{_where(locs, ('integration', 'output_step_s'), file)}: integration.output_step_s: "
+                        f"expected at least step_s ({integ.step_s:g} s) (found {integ.output_step_s:g})")
+    man = setup.manoeuvre
+    if man.duration_s is not None and man.duration_s / integ.step_s > MAX_TIME_STEPS:
+        problems.append(f"{_where(locs, ('integration', 'step_s'), file)}: integration.step_s: "
+                        f"{man.duration_s:g} s at {integ.step_s:g} s is more than {MAX_TIME_STEPS:.0e} steps: "
+                        "take a larger step or a shorter manoeuvre")
     if isinstance(setup, HalfCarSetup):
         for axle in ("front", "rear"):
             rh = getattr(setup.static_ride_height_mm, axle)
@@ -446,6 +507,11 @@ def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
                                 f"static_ride_height_mm.{axle}: expected 0 < mm < 300 (found {rh})")
         if setup.mass.unsprung_front_kg * 2 + setup.mass.unsprung_rear_kg * 2 >= setup.mass.total_kg:
             problems.append(f"{_where(locs, ('mass',), file)}: mass: unsprung masses exceed the total mass")
+        for q, kinds in (("czs", ("absolute", "percent_of_reference")), ("cds", ("absolute", "percent_of_reference")),
+                         ("balance", ("absolute", "delta_points"))):
+            if getattr(setup.aero, q).values not in kinds:
+                problems.append(f"{_where(locs, ('aero', q, 'values'), file)}: aero.{q}.values: expected "
+                                f"{' or '.join(kinds)} (found {getattr(setup.aero, q).values})")
         if setup.aero.czs.values == "percent_of_reference" and setup.aero.czs.reference_m2 is None:
             problems.append(f"{_where(locs, ('aero', 'czs'), file)}: aero.czs.reference_m2: required "
                             "when values are percent_of_reference")

@@ -25,8 +25,9 @@ class InputError(RidecalcError, ValueError):
 
     exit_code = EXIT_BAD_INPUT
 
-    def __init__(self, message: str, problems: list[str] | None = None):
+    def __init__(self, message: str, problems: list[str] | None = None, key: tuple | None = None):
         self.problems = problems or [message]
+        self.key = key  # the key path of the setup file at fault, where one is known
         super().__init__(message)
 
 

@@ -41,28 +41,63 @@ _Loader.yaml_implicit_resolvers = {
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
 
 
-def _build(node: yaml.Node, path: tuple, file: str, locs: Locations, loader: _Loader) -> Any:
-    locs[path] = (file, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode):
+MAX_NODES = 100_000  # a car file has a few hundred; aliases must not multiply a small file into millions
+
+
+class _Builder:
+    """Builds the data of one document, keeping every key's line; refuses an alias that contains
+    itself and documents that aliases blow up past MAX_NODES."""
+
+    def __init__(self, file: str, loader: _Loader):
+        self.file, self.loader, self.locs = file, loader, {}
+        self.count = 0
+        self.active: set[int] = set()
+
+    def build(self, node: yaml.Node, path: tuple) -> Any:
+        self.count += 1
+        line = node.start_mark.line + 1
+        if self.count > MAX_NODES:
+            raise InputError(f"{self.file}:{line}: more than {MAX_NODES} values once aliases (*name) are "
+                             "expanded: write the data out, or use fewer nested aliases")
+        if id(node) in self.active:
+            raise InputError(f"{self.file}:{line}: an alias refers to a value that contains it (a loop)")
+        self.locs[path] = (self.file, line)
+        if isinstance(node, yaml.MappingNode):
+            self.active.add(id(node))
+            out = self._mapping(node, path)
+            self.active.discard(id(node))
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            self.active.add(id(node))
+            out = [self.build(item, path + (i,)) for i, item in enumerate(node.value)]
+            self.active.discard(id(node))
+            return out
+        try:
+            return self.loader.construct_object(node, deep=True)
+        except Exception as exc:  # noqa: BLE001 - PyYAML's constructors raise whatever the tag's parser does
+            why = f" ({exc})" if isinstance(exc, ValueError) else ""
+            raise InputError(f"{self.file}:{line}: cannot read {node.value!r} as a YAML "
+                             f"{node.tag.rsplit(':', 1)[-1]}{why}") from None
+
+    def _mapping(self, node: yaml.MappingNode, path: tuple) -> dict:
         out: dict = {}
         for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=True)
-            if not isinstance(key, (str, int, float)):
-                raise InputError(f"{file}:{key_node.start_mark.line + 1}: a key must be a plain name")
+            line = key_node.start_mark.line + 1
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise InputError(f"{self.file}:{line}: a key must be a plain name")
+            key = self.build(key_node, path + ("<key>",))
+            if not isinstance(key, (str, int, float)) or isinstance(key, bool):
+                raise InputError(f"{self.file}:{line}: a key must be a plain name (found {key!r})")
             key = str(key)
             if key in out:
-                first = locs[path + (key,)][1]
-                raise InputError(
-                    f"{file}:{key_node.start_mark.line + 1}: duplicate key "
-                    f"'{'.'.join(map(str, path + (key,)))}' (first given on line {first})"
-                )
-            locs[path + (key,)] = (file, key_node.start_mark.line + 1)
-            out[key] = _build(value_node, path + (key,), file, locs, loader)
-            locs[path + (key,)] = (file, key_node.start_mark.line + 1)
+                first = self.locs[path + (key,)][1]
+                raise InputError(f"{self.file}:{line}: duplicate key "
+                                 f"'{'.'.join(map(str, path + (key,)))}' (first given on line {first})")
+            self.locs[path + (key,)] = (self.file, line)
+            out[key] = self.build(value_node, path + (key,))
+            self.locs[path + (key,)] = (self.file, line)
+        self.locs.pop(path + ("<key>",), None)
         return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_build(item, path + (i,), file, locs, loader) for i, item in enumerate(node.value)]
-    return loader.construct_object(node, deep=True)
 
 
 def load_yaml(path: Path) -> tuple[Any, Locations]:
@@ -72,23 +107,34 @@ def load_yaml(path: Path) -> tuple[Any, Locations]:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(f"{file}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{file}: cannot be read ({exc})") from None
-    loader = _Loader(text)
+    except IsADirectoryError:
+        raise InputError(f"{file}: is a folder, expected a YAML file") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{file}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except (OSError, RuntimeError) as exc:
+        raise InputError(f"{file}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    loader = None
     try:
+        loader = _Loader(text)
         node = loader.get_single_node()
         if node is None:
             raise InputError(f"{file}: the file is empty; expected a mapping of keys")
-        locs: Locations = {}
-        data = _build(node, (), file, locs, loader)
+        builder = _Builder(file, loader)
+        data = builder.build(node, ())
+        locs: Locations = builder.locs
+    except yaml.reader.ReaderError as exc:
+        line = text[: exc.position].count("\n") + 1
+        raise InputError(f"{file}:{line}: not valid YAML: character U+{exc.character:04X} is not allowed in YAML "
+                         "text (a control character)") from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = f":{mark.line + 1}" if mark else ""
         raise InputError(f"{file}{line}: not valid YAML: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
-        raise InputError(f"{file}: not valid YAML: {exc}") from None
+        raise InputError(f"{file}: not valid YAML: {' '.join(str(exc).split())}") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if not isinstance(data, dict):
         raise InputError(f"{file}:1: expected a mapping of keys at the top, found {type(data).__name__}")
     return data, locs
