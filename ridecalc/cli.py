@@ -16,7 +16,7 @@ from typing import Optional
 import typer
 
 from ridecalc import __version__, plots
-from ridecalc.errors import EXIT_INTERNAL, CheckFailed, InputError, RidecalcError
+from ridecalc.errors import EXIT_INTERNAL, CheckFailed, ConvergenceError, InputError, RidecalcError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Ride heights, aero balance and porpoising of ground-effect race cars.",
@@ -104,6 +104,21 @@ def _fmt(fmt: Optional[Format], out: Optional[Path]) -> str:
     return "table"
 
 
+def outputs(fmt: Optional[Format], out: Optional[Path] = None, plot: Optional[Path] = None) -> None:
+    """Check, before any work, that the output file and the picture can be written (and that
+    matplotlib is there for the picture); refuse a format that contradicts the file's extension."""
+    from ridecalc import outfile
+
+    if out is not None:
+        outfile.check_target(out)
+        ext = out.suffix.lower().lstrip(".")
+        if fmt is not None and ext in ("csv", "json", "txt") and ext != ("txt" if fmt.value == "table" else fmt.value):
+            raise InputError(f"-f {fmt.value} -o {out}: the format contradicts the file's extension "
+                             f"(.{ext}); drop -f or name the file .{'txt' if fmt.value == 'table' else fmt.value}")
+    if plot is not None:
+        plots.check(plot)
+
+
 def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
     from ridecalc import report
 
@@ -128,26 +143,61 @@ def draw(picture, path: Path, *args) -> None:
     info(f"wrote {path}")
 
 
+MAX_KPH = 600.0
+
+
+def bounded(value, name: str, lo: float, hi: float, *, lo_open: bool = False):
+    """An option's number, checked finite and within [lo, hi] (or (lo, hi]); None passes."""
+    if value is None:
+        return None
+    import math
+
+    low_ok = value > lo if lo_open else value >= lo
+    if not (math.isfinite(value) and low_ok and value <= hi):
+        raise InputError(f"{name} {value:g}: expected a number {'>' if lo_open else '>='} {lo:g} and <= {hi:g}")
+    return value
+
+
+def _numbers(text: str, name: str, sep: str, what: str) -> list[float]:
+    import math
+
+    try:
+        vals = [float(x) for x in text.split(sep) if x.strip()]
+    except ValueError:
+        raise InputError(f"{name} {text!r}: expected {what}") from None
+    if not vals:
+        raise InputError(f"{name} {text!r}: expected {what}")
+    if not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{name} {text!r}: expected finite numbers ({what})")
+    return vals
+
+
 def parse_speeds(text: Optional[str], setup) -> list[float]:
     """``START:STOP:STEP`` or a comma list, in kph; default from the setup."""
-    from ridecalc.config import speed_range, speeds_of
+    from ridecalc.config import MAX_SPEED_POINTS, speed_range, speeds_of
 
     if text is None:
         return speeds_of(setup)
-    try:
-        if ":" in text:
-            parts = [float(x) for x in text.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, step = parts
-            if step <= 0 or stop < start or start < 0:
-                raise InputError(f"--speeds {text}: expected START:STOP:STEP with STEP > 0 and 0 <= START <= STOP")
-            return speed_range(start, stop, step)
-        vals = sorted(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise InputError(f"--speeds {text!r}: expected START:STOP:STEP or a comma-separated list of kph") from None
-    if not vals or min(vals) < 0:
-        raise InputError(f"--speeds {text!r}: expected non-negative speeds in kph")
+    what = "START:STOP:STEP or a comma-separated list of speeds in kph"
+    if ":" in text:
+        parts = _numbers(text, "--speeds", ":", what)
+        if len(parts) != 3:
+            raise InputError(f"--speeds {text!r}: expected START:STOP:STEP (three numbers, kph)")
+        start, stop, step = parts
+        if step <= 0:
+            raise InputError(f"--speeds {text!r}: STEP must be > 0 (found {step:g})")
+        if stop < start:
+            raise InputError(f"--speeds {text!r}: STOP ({stop:g}) is below START ({start:g}); speeds run upwards")
+        if start < 0 or stop > MAX_KPH:
+            raise InputError(f"--speeds {text!r}: speeds must lie within 0 to {MAX_KPH:g} kph")
+        if (stop - start) / step + 1 > MAX_SPEED_POINTS:
+            raise InputError(f"--speeds {text!r}: at most {MAX_SPEED_POINTS} speeds; take a larger STEP")
+        return speed_range(start, stop, step)
+    vals = sorted(_numbers(text, "--speeds", ",", what))
+    if min(vals) < 0 or max(vals) > MAX_KPH:
+        raise InputError(f"--speeds {text!r}: speeds must lie within 0 to {MAX_KPH:g} kph")
+    if len(vals) > MAX_SPEED_POINTS:
+        raise InputError(f"--speeds: at most {MAX_SPEED_POINTS} speeds")
     return vals
 
 
@@ -165,10 +215,11 @@ def _with_road(setup, seed: Optional[int], scale: Optional[float]):
     """The setup with its roughness seed or scale replaced from the command line."""
     from ridecalc.config import Roughness
 
+    bounded(scale, "--roughness", 0.0, 1000.0)
+    if seed is not None and not 0 <= seed <= 2**32 - 1:
+        raise InputError(f"--seed {seed}: expected a whole number from 0 to {2**32 - 1}")
     if seed is None and scale is None:
         return setup
-    if scale is not None and scale < 0:
-        raise InputError(f"--roughness {scale}: expected a scale >= 0")
     rough = setup.road.roughness or Roughness(scale=0.0)
     update = {k: v for k, v in (("seed", seed), ("scale", scale)) if v is not None}
     road = setup.road.model_copy(update={"roughness": rough.model_copy(update=update)})
@@ -180,26 +231,36 @@ def _with_road(setup, seed: Optional[int], scale: Optional[float]):
 def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
           speeds: Optional[str] = SpeedsOpt,
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
-          plot: Optional[Path] = PlotOpt):
+          plot: Optional[Path] = PlotOpt,
+          partial: bool = typer.Option(False, "--partial", help="On a failed solve, still write the converged rows.")):
     """Quasi-static ride heights, loads, balance and efficiency vs speed."""
     from ridecalc import car as carmod
     from ridecalc import report, runs
 
+    outputs(fmt, output, plot)
     s = _load(setup)
     sp = parse_speeds(speeds, s)
+    if plot is not None:
+        carmod.require_half(s, "solve --plot")
     batch, res, _ = runs.solve([s], sp)
+    ok = res.converged[0]
     if runs.is_quarter(s):
         rep = report.quarter_solve_report(s.name, batch, res)
     else:
         rep = report.solve_report(s.name, batch, res)
+    if not ok.all():
+        # only the speeds that converged, and no file unless asked: a table of unconverged rows misleads
+        rep = report.only_rows(rep, ok)
+        if output is not None and not partial:
+            output = None
+            _err("error: no file written (the solve failed at some speeds); --partial writes the converged rows")
+        elif output is None:
+            _err("note: the table holds only the speeds that converged")
     emit(rep, fmt, output)
-    if plot is not None:
-        carmod.require_half(s, "solve --plot")
+    if plot is not None and ok.all():
         draw(plots.solve_plot, plot, s.name, res)
-    if not res.converged.all():
-        bad = [f"{v:g}" for v, ok in zip(res.speed_kph, res.converged[0]) if not ok]
-        _err(f"error: the quasi-static solve did not converge at {', '.join(bad)} kph")
-        raise typer.Exit(3)
+    if not ok.all():
+        raise ConvergenceError(runs.convergence_message(s, res))
 
 
 @app.command()
@@ -211,6 +272,7 @@ def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
     """Modes (frequency, damping ratio) vs speed and the predicted porpoising onset."""
     from ridecalc import report, runs
 
+    outputs(fmt, output, plot)
     s = _load(setup)
     st, _ = runs.stability_of([s], parse_speeds(speeds, s))
     emit(report.stability_report(s.name, st), fmt, output)
@@ -233,9 +295,14 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
 
     from ridecalc import report, runs
 
+    from ridecalc import outfile
+    from ridecalc.config import MAX_DURATION_S
+
+    outputs(None, None, plot)
+    if output is not None:
+        outfile.check_target(output, (".csv", ".json"), "the trace")
+    bounded(duration, "--duration", 0.0, MAX_DURATION_S, lo_open=True)
     s = _with_road(_load(setup), seed, roughness)
-    if duration is not None and duration <= 0:
-        raise InputError(f"--duration {duration}: expected a positive number of seconds")
     outcome = runs.simulate([s], duration_s=duration)
     rep = report.simulate_report(s.name, outcome)
     sys.stdout.write(report.render(rep, fmt.value if fmt else "table", color=_color()))
@@ -270,11 +337,15 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
     from ridecalc import report
     from ridecalc import sweep as sweepmod
 
+    outputs(fmt, output, plot)
+    for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
+        bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
     s = _with_road(carmod.require_half(_load(setup), "sweep"), seed, roughness)
     cfg = s.sweep
     fa = sweepmod.axis(_triple(front, "--front") if front else cfg.front_mm, "--front" if front else "sweep.front_mm")
     ra = sweepmod.axis(_triple(rear, "--rear") if rear else cfg.rear_mm, "--rear" if rear else "sweep.rear_mm")
-    refs = cfg.reference_speeds_kph if ref is None else _floats(ref, "--ref-speeds")
+    refs = cfg.reference_speeds_kph if ref is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
+                                                         for v in _floats(ref, "--ref-speeds")]
     top_kph = s.top_speed_kph if top is None else top
     tol = cfg.balance_tolerance_pct if tolerance is None else tolerance
     if top_kph <= 0 or tol < 0 or any(v <= 0 for v in refs) or (at is not None and at <= 0):
@@ -288,17 +359,14 @@ def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section
 
 
 def _triple(text: str, name: str) -> list[float]:
-    vals = _floats(text.replace(":", ","), name)
+    vals = _numbers(text.replace(":", ","), name, ",", "START:STOP:STEP in mm")
     if len(vals) != 3:
         raise InputError(f"{name} {text!r}: expected START:STOP:STEP in mm")
     return vals
 
 
 def _floats(text: str, name: str) -> list[float]:
-    try:
-        return [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise InputError(f"{name} {text!r}: expected numbers") from None
+    return _numbers(text, name, ",", "numbers separated by commas")
 
 
 class _progress:
@@ -343,6 +411,7 @@ def compare(a: Path = typer.Argument(..., help="Setup A (the reference)."),
     from ridecalc import compare as comparemod
     from ridecalc import report
 
+    outputs(fmt, output)
     conditions = list(fail_if or [])
     for c in conditions:
         comparemod.parse_condition(c)  # bad conditions are bad usage, before any work
@@ -351,6 +420,7 @@ def compare(a: Path = typer.Argument(..., help="Setup A (the reference)."),
         sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
     else:
         sp = parse_speeds(speeds, sa)
+    comparemod.check_conditions(conditions, runs_quarter(sa), sp, time_domain)
     cmp = comparemod.compare(sa, sb, sp, time_domain)
     emit(report.compare_report(cmp), fmt, output)
     held = comparemod.failing(cmp, conditions)
@@ -367,13 +437,13 @@ def map_cmd(source: Path = typer.Argument(..., help="An aero-map CSV, or a setup
     """What an aero map holds: domain, missing cells, fit residuals, values at chosen points."""
     from ridecalc import mapinfo
 
+    outputs(fmt, output)
     points = []
     for item in at or []:
-        try:
-            f, r = (float(x) for x in item.split(","))
-        except ValueError:
-            raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30") from None
-        points.append((f, r))
+        vals = _numbers(item, "--at", ",", "FRH,RRH in mm, e.g. --at 10,30")
+        if len(vals) != 2:
+            raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30")
+        points.append((vals[0], vals[1]))
     if fit is not None and fit not in ("polynomial", "cubic", "linear"):
         raise InputError(f"--fit {fit!r}: expected polynomial, cubic or linear")
     if source.suffix.lower() in (".yaml", ".yml"):
@@ -390,6 +460,7 @@ def check(setup: Path = typer.Argument(..., help="Setup YAML."),
     """Validate the car, setup and maps; print the resolved configuration."""
     from ridecalc import mapinfo
 
+    outputs(fmt, output)
     s = _load(setup)
     rep, warnings = mapinfo.check_report(s)
     for w in warnings:
@@ -398,5 +469,29 @@ def check(setup: Path = typer.Argument(..., help="Setup YAML."),
     info(f"{setup}: ok")
 
 
-def main() -> None:
-    app(prog_name="ridecalc")
+def runs_quarter(setup) -> bool:
+    from ridecalc.config import QuarterCarSetup
+
+    return isinstance(setup, QuarterCarSetup)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """The console command: usage errors as one line and exit 2, like every other bad input."""
+    try:  # typer >= 0.20 carries its own copy of click
+        from typer import _click as click
+    except ImportError:  # pragma: no cover - older typer on plain click
+        import click
+
+    try:
+        rv = app(args=argv, prog_name="ridecalc", standalone_mode=False)
+    except click.UsageError as exc:
+        where = exc.ctx.command_path if exc.ctx is not None else "ridecalc"
+        _err(f"error: {exc.format_message()} (see '{where} --help')")
+        return exc.exit_code
+    except click.ClickException as exc:
+        _err(f"error: {exc.format_message()}")
+        return exc.exit_code
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        _err("interrupted")
+        return 130
+    return rv if isinstance(rv, int) else 0

@@ -20,7 +20,8 @@ from ridecalc.errors import InputError
 
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq,
        "!=": operator.ne}
-_COND = re.compile(r"^\s*(a|b|delta)\.([a-z0-9_]+)\s*(<=|>=|==|!=|<|>)\s*([-+0-9.eE]+)\s*$")
+_NUMBER = r"[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|inf)"
+_COND = re.compile(rf"^\s*(a|b|delta)\.([a-z0-9_]+)\s*(<=|>=|==|!=|<|>)\s*({_NUMBER})\s*$")
 
 
 @dataclass
@@ -42,6 +43,30 @@ class Comparison:
 
 def _onset(x: float) -> float:
     return math.inf if x is None or not np.isfinite(x) else float(x)
+
+
+def figure_names(quarter: bool, speeds_kph: list[float], time_domain: bool) -> list[str]:
+    """The names ``figures_of`` gives, known before any work (so a misspelt condition fails first)."""
+    names = []
+    for v in speeds_kph:
+        tag = f"{v:g}kph"
+        names += ([f"rh_{tag}_mm", f"downforce_{tag}_n"] if quarter else
+                  [f"frh_{tag}_mm", f"rrh_{tag}_mm", f"downforce_{tag}_n", f"drag_{tag}_n", f"balance_{tag}_pct",
+                   f"efficiency_{tag}"])
+    names += ["stability_onset_kph", "stability_hz"]
+    if time_domain:
+        names += ["td_onset_kph", "td_hz", "td_peak_g", "td_wk_rms_m_s2"]
+    return names
+
+
+def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[float], time_domain: bool) -> None:
+    """Every ``--fail-if`` names a figure this comparison will have."""
+    names = figure_names(quarter, speeds_kph, time_domain)
+    for text in conditions:
+        _, name, _, _ = parse_condition(text)
+        if name not in names:
+            hint = " (time-domain figures need --time-domain)" if name.startswith("td_") and not time_domain else ""
+            raise InputError(f"--fail-if {text!r}: no figure named '{name}'{hint}; there are: {', '.join(names)}")
 
 
 def figures_of(setup, speeds_kph: list[float], time_domain: bool) -> dict[str, float]:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ridecalc import outfile
 from ridecalc.errors import InputError
 
 MM = 1e-3
@@ -26,23 +27,20 @@ def _pyplot():
     return plt
 
 
+PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check(path: Path) -> None:
+    """Before any work: matplotlib is there and the picture can be written."""
+    outfile.check_target(path, PICTURE_SUFFIXES, "a plot")
+    _pyplot()
+
+
 def _save(fig, path: Path) -> None:
     """Whole or not at all, like every output file: a temporary file beside the target, renamed."""
-    import os
-    import tempfile
-
-    path = Path(path)
-    if path.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise InputError(f"{path}: a plot is written as .png, .pdf or .svg")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent if str(path.parent) else ".")
-    os.close(fd)
-    try:
+    outfile.check_target(path, PICTURE_SUFFIXES, "a plot")
+    with outfile.atomic(path) as tmp:
         fig.savefig(tmp, dpi=130, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def solve_plot(name: str, res, path: Path, b: int = 0) -> None:

@@ -11,14 +11,12 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ridecalc.errors import InputError
+from ridecalc import outfile
 
 MM = 1e-3
 
@@ -132,25 +130,17 @@ def render(rep: Report, fmt: str, color: bool = False, width: int | None = None)
     return to_table(rep, color, width)
 
 
+def only_rows(rep: Report, keep) -> Report:
+    """The same report with only the rows where ``keep`` is true (marks dropped), flagged in its notes."""
+    rows = [r for r, k in zip(rep.rows, keep) if k]
+    dropped = len(rep.rows) - len(rows)
+    return Report(rep.title, rep.columns, rows, rep.notes + [f"{dropped} row(s) left out: the solve did not converge there"],
+                  rep.summary, {}, rep.digits, rep.table_columns, rep.warnings)
+
+
 def write_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` whole or not at all."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder; expected an output file name")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.exists():
-        raise InputError(f"{path}: the folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    outfile.write_text(path, text)
 
 
 # --- result -> report converters ---------------------------------------------------------------

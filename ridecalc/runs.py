@@ -53,13 +53,29 @@ def solve(setups: list[Setup], speed_kph, maps=None):
     return b, qs.solve(b, speed_kph), None
 
 
+def convergence_message(setup: Setup, res, b: int = 0) -> str:
+    """Where the quasi-static solve failed, and what the car was touching just before: a plank on
+    the ground or a bump stop at its end is bottoming, not a numerical failure."""
+    bad = np.where(~res.converged[b])[0]
+    speeds = ", ".join(f"{res.speed_kph[k]:g}" for k in bad[:8]) + (" ..." if bad.size > 8 else "")
+    k0 = int(bad[0])
+    last = k0 - 1 if k0 > 0 else k0
+    why = []
+    if res.plank_contact[b, last] or res.plank_contact[b, k0]:
+        why.append("the floor is on the ground (plank contact)")
+    if not is_quarter(setup) and res.bump_engaged[b, last].any():
+        axles = [n for n, e in zip(("front", "rear"), res.bump_engaged[b, last]) if e]
+        why.append(f"the {' and '.join(axles)} bump stop{'s are' if len(axles) > 1 else ' is'} compressed")
+    cause = ("; just below it " + " and ".join(why) + ": the car bottoms, there is no equilibrium to find"
+             if why else ": no equilibrium near the previous speed's (the branch folds)")
+    return f"{setup.name}: the quasi-static solve did not converge at {speeds} kph{cause}"
+
+
 def check_converged(res, setups) -> None:
     bad = ~res.converged
     if bad.any():
-        b, k = np.argwhere(bad)[0]
-        raise ConvergenceError(f"{setups[b].name}: the quasi-static solve did not converge at "
-                               f"{res.speed_kph[k]:g} kph (no nearby equilibrium: the car may have folded "
-                               "onto another branch)")
+        b = int(np.argwhere(bad)[0][0])
+        raise ConvergenceError(convergence_message(setups[b], res, b))
 
 
 # --- stability --------------------------------------------------------------------------------

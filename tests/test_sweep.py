@@ -73,7 +73,7 @@ def test_sweep_cli_marks_base_and_best_and_exports(tmp_path):
 
 @pytest.mark.parametrize("opts, text", [(["--front", "0:10"], "START:STOP:STEP"),
                                          (["--front", "10:0:2"], "STOP >= START"),
-                                         (["--rear", "a:b:c"], "expected numbers"),
+                                         (["--rear", "a:b:c"], "expected START:STOP:STEP"),
                                          (["--front", "-20:0:5"], "<= 0 mm"),
                                          (["--front", "0:100:1"], "more than the 60"),
                                          (["--balance-tolerance", "-1"], "tolerance")])
