@@ -228,7 +228,7 @@ def _with_road(setup, seed: Optional[int], scale: Optional[float]):
 
 @app.command()
 @guarded
-def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
+def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
           speeds: Optional[str] = SpeedsOpt,
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt,
@@ -265,7 +265,7 @@ def solve(setup: Path = typer.Argument(..., help="Setup YAML."),
 
 @app.command()
 @guarded
-def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
+def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
               speeds: Optional[str] = SpeedsOpt,
               fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
               plot: Optional[Path] = PlotOpt):
@@ -282,7 +282,7 @@ def stability(setup: Path = typer.Argument(..., help="Setup YAML."),
 
 @app.command()
 @guarded
-def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
+def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
              output: Optional[Path] = typer.Option(None, "--output", "-o", help="Write the time histories (CSV)."),
              fmt: Optional[Format] = typer.Option(None, "--format", "-f", help="Verdict as table | csv | json."),
              fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
@@ -320,7 +320,7 @@ def simulate(setup: Path = typer.Argument(..., help="Setup YAML."),
 
 @app.command()
 @guarded
-def sweep(setup: Path = typer.Argument(..., help="Setup YAML (its sweep: section gives the defaults)."),
+def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (its sweep: section gives the defaults)."),
           front: Optional[str] = typer.Option(None, "--front", help="Front offsets START:STOP:STEP, mm."),
           rear: Optional[str] = typer.Option(None, "--rear", help="Rear offsets START:STOP:STEP, mm."),
           absolute: bool = typer.Option(False, "--absolute", help="--front/--rear are static heights, not offsets."),
@@ -399,8 +399,8 @@ class _progress:
 
 @app.command()
 @guarded
-def compare(a: Path = typer.Argument(..., help="Setup A (the reference)."),
-            b: Path = typer.Argument(..., help="Setup B."),
+def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the reference)."),
+            b: Path = typer.Argument(..., metavar="B", help="Setup B."),
             speeds: Optional[str] = typer.Option(None, "--speeds", help="Speeds for the quasi-static figures, kph "
                                                  "(default: A's reference speeds and top speed)."),
             time_domain: bool = typer.Option(True, "--time-domain/--no-time-domain", help="Include the time domain."),
@@ -430,7 +430,7 @@ def compare(a: Path = typer.Argument(..., help="Setup A (the reference)."),
 
 @app.command(name="map")
 @guarded
-def map_cmd(source: Path = typer.Argument(..., help="An aero-map CSV, or a setup YAML (its three maps)."),
+def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map CSV, or a setup YAML (its three maps)."),
             at: Optional[list[str]] = typer.Option(None, "--at", help="FRH,RRH in mm to evaluate (repeatable)."),
             fit: Optional[str] = typer.Option(None, "--fit", help="polynomial | cubic | linear (map files)."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
@@ -455,7 +455,7 @@ def map_cmd(source: Path = typer.Argument(..., help="An aero-map CSV, or a setup
 
 @app.command()
 @guarded
-def check(setup: Path = typer.Argument(..., help="Setup YAML."),
+def check(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """Validate the car, setup and maps; print the resolved configuration."""
     from ridecalc import mapinfo
@@ -477,10 +477,10 @@ def runs_quarter(setup) -> bool:
 
 def main(argv: Optional[list[str]] = None) -> int:
     """The console command: usage errors as one line and exit 2, like every other bad input."""
-    try:  # typer >= 0.20 carries its own copy of click
-        from typer import _click as click
+    try:  # newer typer carries its own copy of click
+        from typer._click import exceptions as click
     except ImportError:  # pragma: no cover - older typer on plain click
-        import click
+        from click import exceptions as click
 
     try:
         rv = app(args=argv, prog_name="ridecalc", standalone_mode=False)
@@ -491,7 +491,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     except click.ClickException as exc:
         _err(f"error: {exc.format_message()}")
         return exc.exit_code
-    except (click.exceptions.Abort, KeyboardInterrupt):
+    except (typer.Abort, KeyboardInterrupt):
         _err("interrupted")
         return 130
     return rv if isinstance(rv, int) else 0

@@ -18,6 +18,7 @@ import numpy as np
 from ridecalc.errors import InputError
 
 TIDY_QUANTITIES = ("czs_m2", "cds_m2", "balance_front")
+MAX_ABS_VALUE = 1e5  # no ride height [mm], coefficient [m^2], percentage or point count comes near it
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,9 @@ def _number(path: Path, line: int, col: int, text: str, what: str) -> float:
         raise InputError(f"{path}:{line}: column {col}: expected a number for {what}, found {text!r}") from None
     if not math.isfinite(v):
         raise InputError(f"{path}:{line}: column {col}: expected a finite number for {what}, found {text!r}")
+    if abs(v) > MAX_ABS_VALUE:
+        raise InputError(f"{path}:{line}: column {col}: {what} of {text} is beyond any plausible value "
+                         f"(|value| <= {MAX_ABS_VALUE:g}): check the units")
     return v
 
 
@@ -147,22 +151,22 @@ def _read_tidy(path: Path, rows, low: list[str], quantity: str | None) -> MapDat
         raise InputError(f"{path}:{rows[0][0]}: expected a column '{quantity}' (found {', '.join(low)})")
     i_f, i_r, i_q = low.index("frh_mm"), low.index("rrh_mm"), low.index(quantity)
     f, r, v, missing = [], [], [], []
+    first_line: dict[tuple[float, float], int] = {}
     for line, row in rows[1:]:
         if len(row) != len(low):
             raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(low)}")
         fv = _number(path, line, i_f + 1, row[i_f], "frh_mm")
         rv = _number(path, line, i_r + 1, row[i_r], "rrh_mm")
+        if (fv, rv) in first_line:
+            raise InputError(f"{path}:{line}: the point FRH {fv:g}, RRH {rv:g} is given twice "
+                             f"(first on line {first_line[(fv, rv)]})")
+        first_line[(fv, rv)] = line
         if row[i_q] == "":
             missing.append(MissingCell(str(path), line, i_q + 1, fv, rv))
             continue
         f.append(fv)
         r.append(rv)
         v.append(_number(path, line, i_q + 1, row[i_q], quantity))
-    pts = set()
-    for a, b in zip(f, r):
-        if (a, b) in pts:
-            raise InputError(f"{path}: the point FRH {a:g}, RRH {b:g} is given twice")
-        pts.add((a, b))
     return MapData(str(path), np.array(f), np.array(r), np.array(v), missing=missing, quantity=quantity)
 
 

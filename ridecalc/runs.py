@@ -173,23 +173,27 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
     if not quarter and len({s.wheelbase_m for s in setups}) > 1:
         raise InputError("a time-domain batch shares one road, so its setups must share one wheelbase")
     L = 0.0 if quarter else s0.wheelbase_m
-    drv = inputs.drive(trace, road_spec(s0), L, s0.integration.step_s, dur)
+    road = road_spec(s0)
     if quarter:
         b, floor = carmod.quarter_batch(setups)
+    else:
+        b, floor = carmod.batch(setups, maps), None
+
+    def integrate(step_s: float):
+        drv = inputs.drive(trace, road, L, step_s, dur)
+        if not quarter:
+            return simulation.run(b, drv, s0.integration.output_step_s, 0)
         res = qs.solve_quarter(b, floor, [drv.v[0] * 3.6])
         if not np.all(res[..., 5] > 0):
             raise ConvergenceError(f"no quasi-static equilibrium at the start speed {drv.v[0] * 3.6:g} kph")
         x0 = qs.quarter_states(b, res, [drv.v[0] * 3.6])[:, 0, :]
         x0[:, :2] += drv.z_front[0]
         fl = (floor.rh_mm, floor.coeffs)
-        x0 = simulation.settle(b, drv, x0, 1, fl)
-        sim = simulation.run(b, drv, s0.integration.output_step_s, 1, fl, x0)
-    else:
-        b, floor = carmod.batch(setups, maps), None
-        sim = simulation.run(b, drv, s0.integration.output_step_s, 0)
+        return simulation.run(b, drv, s0.integration.output_step_s, 1, fl, simulation.settle(b, drv, x0, 1, fl))
+
+    sim = integrate(s0.integration.step_s)
     if not np.all(np.isfinite(sim.data)):
-        raise ConvergenceError("the time-domain run diverged (non-finite states): try a smaller "
-                               "integration.step_s")
+        raise ConvergenceError(_divergence(sim, integrate(s0.integration.step_s / 2), s0.integration.step_s))
     trend = _trend(b, floor, sim)
     verdicts = []
     for i, s in enumerate(setups):
@@ -201,6 +205,24 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
             sim["accel"][i], trend[i, :3], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter,
             seat_accel_g=sim["accel_seat"][i]))
     return SimOutcome(sim, trend, verdicts, list(setups), b)
+
+
+def _divergence(sim, half, step_s: float) -> str:
+    """Why a run blew up, from the same run at half the step: a physical growth diverges at half
+    the step too, at about the same time; a numerical instability of the integrator does not."""
+    def first_bad(r):
+        bad = ~np.isfinite(r.data).all(axis=(0, 2))  # per sample, over setups and channels
+        return int(np.argmax(bad)) if bad.any() else None
+
+    i = first_bad(sim)
+    t, v = float(sim.t_s[i]), float(sim.speed_kph[i])
+    j = first_bad(half)
+    if j is None:
+        return (f"the time-domain run diverged at t = {t:.2f} s ({v:.0f} kph) with integration.step_s = {step_s:g} s "
+                f"but not at half that step: a numerical instability; set integration.step_s to {step_s / 2:g} or less")
+    return (f"the motion grows without bound from about t = {float(half.t_s[j]):.2f} s ({float(half.speed_kph[j]):.0f} kph), "
+            f"at integration.step_s = {step_s:g} s and at half of it alike: the car itself is unstable there "
+            "(look at its damping and the stability analysis), not the integration")
 
 
 def rake_deg(sim: simulation.SimResult, i: int, wheelbase_m: float) -> np.ndarray:
