@@ -1,0 +1,402 @@
+"""Bad input of every kind gets exit 2 and one line naming the culprit, and nothing on stdout.
+
+Each case runs the real console entry point in-process (``cli.main``), so usage errors go through
+the same path as a user's shell. Plus: random plausible setups (motion-ratio tables included)
+solve, runs are deterministic, and Ctrl-C never shows a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import CONFIGS, ROOT, write_grid
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ridecalc import cli, runs
+from ridecalc.config import load_setup
+from ridecalc.mapfile import read_map
+
+CAR = CONFIGS / "gp2_car.yaml"
+SETUP2 = CONFIGS / "setup2_porpoising.yaml"
+BASE = f"car: {CAR}\nstatic_ride_height_mm: {{front: 14.0, rear: 35.0}}\n"
+
+
+def _nest(dotted: str, value: str) -> str:
+    """``a.b.c`` and a YAML value as one flow-style line: ``a: {b: {c: value}}``."""
+    parts = dotted.split(".")
+    text = value
+    for p in reversed(parts[1:]):
+        text = f"{{{p}: {text}}}"
+    return f"{parts[0]}: {text}\n"
+
+
+def run_cli(argv, capsys):
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line(code, out, err, culprit, expected_code=2):
+    assert code == expected_code, err
+    assert out == "", out
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error:") and "Traceback" not in err, err
+    assert culprit.lower() in lines[0].lower(), (culprit, err)
+
+
+# --- values in the YAML: every key that is a number, with values no car can have -------------
+NUMERIC_KEYS = [
+    "mass.total_kg", "mass.front_axle_share", "mass.unsprung_front_kg", "mass.cg_height_m",
+    "mass.sprung_pitch_inertia_kg_m2", "wheelbase_m", "suspension.front.spring_n_per_mm",
+    "suspension.rear.motion_ratio", "suspension.front.gas_preload_n", "suspension.rear.bump_stop.gap_mm",
+    "suspension.front.damper.bump_n_s_per_mm", "suspension.front.droop_stop_n_per_mm", "tyres.front.camber_deg",
+    "tyres.rear.pressure_bar", "tyres.front.radius_m", "aero.drag_height_m", "aero.floor_length_m",
+    "aero.czs.reference_m2", "conditions.air_density_kg_m3", "top_speed_kph", "integration.step_s",
+    "porpoising.rh_pp_mm", "sweep.balance_tolerance_pct", "plank.contact_stiffness_n_per_mm",
+]
+BAD_VALUES = [".nan", ".inf", "-.inf", "true", "1.0e+308", "abc"]
+YAML_VALUE_CASES = [(k, v) for k in NUMERIC_KEYS for v in BAD_VALUES]
+# values of the right type out of their physical range, and whole numbers that must be whole
+YAML_RANGE_CASES = [
+    ("mass.total_kg", "-700"), ("mass.front_axle_share", "1.5"), ("wheelbase_m", "0"),
+    ("suspension.front.spring_n_per_mm", "-700"), ("suspension.rear.motion_ratio", "0"),
+    ("tyres.front.camber_deg", "90"), ("top_speed_kph", "1.0e7"), ("integration.step_s", "1.0e-9"),
+    ("road.roughness.seed", "-1"), ("road.roughness.seed", "1.5"), ("road.roughness.scale", "-0.1"),
+    ("porpoising.cycles", "0"), ("porpoising.cycles", "2.5"), ("speeds_kph", "[0, .inf, 10]"),
+    ("speeds_kph", "[0, 290, 0]"), ("speeds_kph", "[0, 600, 0.01]"), ("aero.wings", "[{quantity: czs, c: .nan}]"),
+    ("tyres.front.t", "[.nan, 0, 0, 320, 0, 0, 0, 0]"), ("manoeuvre.duration_s", ".inf"),
+    ("manoeuvre.duration_s", "4000"),
+    ("suspension.front.motion_ratio", "[[0, 1.6], [0, 1.5]]"), ("suspension.front.motion_ratio", "[[0, 1.6], [30, -1]]"),
+    ("sweep.reference_speeds_kph", "[]"), ("sweep.absolute", "3"), ("static_ride_height_mm.front", "-5"),
+]
+
+
+@pytest.mark.parametrize("key, value", YAML_VALUE_CASES + YAML_RANGE_CASES)
+def test_bad_value_names_its_key(key, value, tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    text = BASE
+    if key.startswith("static_ride_height_mm"):
+        text = f"car: {CAR}\nstatic_ride_height_mm: {{front: {value}, rear: 35.0}}\n"
+    else:
+        text += _nest(key, value)
+    path.write_text(text)
+    code, out, err = run_cli(["check", path], capsys)
+    assert_one_line(code, out, err, key.split(".")[0])
+    assert key.rsplit(".", 1)[-1] in err or key in err, err
+    assert f"{path}:" in err
+
+
+# --- whole files that are not what they should be ----------------------------------------------
+def _alias_bomb() -> str:
+    lines = ["a0: &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"]
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    return "\n".join(lines) + "\n"
+
+
+YAML_FILE_CASES = {
+    "nul byte": ("name: a\x00b\n", "not allowed"),
+    "escape byte": ("name: a\x1bb\n", "not allowed"),
+    "bad float tag": (BASE + "wheelbase_m: !!float abc\n", "abc"),
+    "bad int tag": (BASE + "top_speed_kph: !!int 29x\n", "29x"),
+    "bad timestamp": (BASE + "name: !!timestamp x\n", "timestamp"),
+    "alias loop": (BASE + "road: &r {bumps: [*r]}\n", "loop"),
+    "alias bomb": (_alias_bomb(), "aliases"),
+    "duplicate key": (BASE + "top_speed_kph: 290\ntop_speed_kph: 300\n", "duplicate key"),
+    "unknown key": (BASE + "top_sped_kph: 290\n", "top_sped_kph"),
+    "unknown nested key": (BASE + "suspension: {front: {damper: {bump: 3}}}\n", "bump_n_s_per_mm"),
+    "empty file": ("", "empty"),
+    "list at top": ("- 1\n- 2\n", "mapping"),
+    "bad indentation": (BASE + "mass:\n  total_kg: 700\n   cg_height_m: 0.3\n", "not valid YAML"),
+    "tab indentation": (BASE + "mass:\n\ttotal_kg: 700\n", "not valid YAML"),
+    "unclosed bracket": (BASE + "mass: {total_kg: 700\n", "not valid YAML"),
+    "car not a name": ("car: [1, 2]\n", "car"),
+    "car file missing": ("car: nowhere.yaml\n", "nowhere.yaml"),
+    "missing static heights": (f"car: {CAR}\n", "static_ride_height_mm"),
+    "key not a name": (BASE + "[a, b]: 1\n", "plain name"),
+    "balance values kind": (BASE + "aero: {balance: {values: percent_of_reference}}\n", "aero.balance.values"),
+    "percent without reference": (BASE + "aero: {czs: {reference_m2: null}}\n", "reference_m2"),
+    "tyre without stiffness": (BASE + "tyres: {front: {t: [0, -1, 0, 320, 0, 0, 0, 0]}}\n", "tyres.front"),
+    "front share too small": (BASE + "mass: {front_axle_share: 0.05}\n", "front_axle_share"),
+    "third element overload": (BASE + "suspension: {front: {third_element: {spring_n_per_mm: 100, gap_mm: -400}}}\n",
+                               "third_element.gap_mm"),
+    "manoeuvre incomplete": (BASE + "manoeuvre: {type: ramp, from_kph: 100}\n", "manoeuvre"),
+    "bump without place": (BASE + "road: {bumps: [{height_mm: 5, length_m: 1}]}\n", "road.bumps"),
+    "output step below step": (BASE + "integration: {step_s: 0.001, output_step_s: 0.0001}\n", "output_step_s"),
+    "quarter without floor": ("model: quarter_car\nmass: {sprung_kg: 150, unsprung_kg: 20}\n"
+                              "suspension: {spring_n_per_mm: 120}\ntyre: {vertical_stiffness_n_per_mm: 300}\n"
+                              "static_ride_height_mm: 30\naero: {upper_czs_m2: 0.4}\n", "aero.floor"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(YAML_FILE_CASES))
+def test_bad_yaml_file(case, tmp_path, capsys):
+    text, culprit = YAML_FILE_CASES[case]
+    path = tmp_path / "s.yaml"
+    path.write_bytes(text.encode("utf-8"))
+    code, out, err = run_cli(["check", path], capsys)
+    assert_one_line(code, out, err, culprit)
+
+
+def test_not_utf8_and_folder_and_missing(tmp_path, capsys):
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    for target, culprit in ((bad, "UTF-8"), (tmp_path, "folder"), (tmp_path / "none.yaml", "not found")):
+        code, out, err = run_cli(["check", target], capsys)
+        assert_one_line(code, out, err, culprit)
+
+
+# --- aero-map and trace CSV files ----------------------------------------------------------------
+GRID_HEAD = "frh\\rrh,10,20,30\n"
+CSV_CASES = {
+    "text cell": (GRID_HEAD + "0,1,2,x\n10,1,2,3\n", "x"),
+    "ragged row": (GRID_HEAD + "0,1,2\n10,1,2,3\n", "ragged"),
+    "repeated rrh": ("frh\\rrh,10,10,30\n0,1,2,3\n10,1,2,3\n", "repeated"),
+    "unsorted rrh": ("frh\\rrh,30,20,10\n0,1,2,3\n10,1,2,3\n", "increase"),
+    "repeated frh": (GRID_HEAD + "0,1,2,3\n0,1,2,3\n", "repeated"),
+    "unsorted frh": (GRID_HEAD + "10,1,2,3\n0,1,2,3\n", "increase"),
+    "huge cell": (GRID_HEAD + "0,1,2,1e308\n10,1,2,3\n", "plausible"),
+    "nan cell": (GRID_HEAD + "0,1,2,nan\n10,1,2,3\n", "finite"),
+    "inf axis": ("frh\\rrh,10,20,inf\n0,1,2,3\n10,1,2,3\n", "finite"),
+    "one row": (GRID_HEAD + "0,1,2,3\n", "two FRH rows"),
+    "only comments": ("# nothing here\n", "no data"),
+    "too few rrh": ("frh\\rrh,10\n0,1\n10,1\n", "at least two RRH"),
+    "tidy duplicate": ("frh_mm,rrh_mm,czs_m2\n0,10,1\n0,10,2\n5,20,3\n", "line 2"),
+    "tidy text": ("frh_mm,rrh_mm,czs_m2\n0,10,1\n0,x,2\n", "rrh_mm"),
+    "tidy ragged": ("frh_mm,rrh_mm,czs_m2\n0,10\n", "ragged"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CSV_CASES))
+def test_bad_map_file(case, tmp_path, capsys):
+    text, culprit = CSV_CASES[case]
+    path = tmp_path / "m.csv"
+    path.write_text(text)
+    code, out, err = run_cli(["map", path], capsys)
+    assert_one_line(code, out, err, culprit)
+    assert str(path) in err
+
+
+@pytest.mark.parametrize("case, text, culprit", [
+    ("floor unsorted", "rh_mm,czs_m2\n0,1\n10,2\n5,3\n20,4\n", "increase"),
+    ("floor too short", "rh_mm,czs_m2\n0,1\n10,2\n", "at least"),
+    ("floor columns", "h,c\n0,1\n10,2\n", "rh_mm"),
+])
+def test_bad_floor_map(case, text, culprit, tmp_path, capsys):
+    floor = tmp_path / "floor.csv"
+    floor.write_text(text)
+    setup = tmp_path / "q.yaml"
+    setup.write_text((CONFIGS / "quarter_static_floor.yaml").read_text().replace("../aero_maps/quarter_floor.csv",
+                                                                                str(floor)))
+    code, out, err = run_cli(["solve", setup], capsys)
+    assert_one_line(code, out, err, culprit)
+
+
+@pytest.mark.parametrize("trace, culprit", [
+    ("time_s,speed_kph\n0,100\n1,-5\n", "negative"),
+    ("time_s,speed_kph\n0,100\n0,120\n", "increase"),
+    ("t,v\n0,100\n1,120\n", "time_s"),
+])
+def test_bad_speed_trace(trace, culprit, tmp_path, capsys):
+    (tmp_path / "lap.csv").write_text(trace)
+    setup = tmp_path / "s.yaml"
+    setup.write_text(BASE + f"manoeuvre: {{type: csv, file: {tmp_path / 'lap.csv'}}}\n")
+    code, out, err = run_cli(["simulate", setup], capsys)
+    assert_one_line(code, out, err, culprit)
+
+
+# --- command-line options ------------------------------------------------------------------------
+S1 = CONFIGS / "setup1_baseline.yaml"
+OPTION_CASES = [
+    (["solve", S1, "--speeds", "nan"], "--speeds"), (["solve", S1, "--speeds", "0:inf:10"], "--speeds"),
+    (["solve", S1, "--speeds", "300:0:10"], "below START"), (["solve", S1, "--speeds", "0:290:0"], "STEP"),
+    (["solve", S1, "--speeds", "0:1e7:0.01"], "--speeds"), (["solve", S1, "--speeds", "0:10"], "--speeds"),
+    (["solve", S1, "--speeds", "a,b"], "--speeds"), (["solve", S1, "--speeds", "-10,20"], "--speeds"),
+    (["solve", S1, "--speeds", ","], "--speeds"),
+    (["sweep", SETUP2, "--top-speed", "inf"], "--top-speed"), (["sweep", SETUP2, "--top-speed", "-1"], "--top-speed"),
+    (["sweep", SETUP2, "--at", "nan"], "--at"), (["sweep", SETUP2, "--balance-tolerance", "nan"], "--balance-tolerance"),
+    (["sweep", SETUP2, "--roughness", "nan"], "--roughness"), (["sweep", SETUP2, "--roughness", "-1"], "--roughness"),
+    (["sweep", SETUP2, "--seed", "-1"], "--seed"), (["sweep", SETUP2, "--ref-speeds", ","], "--ref-speeds"),
+    (["sweep", SETUP2, "--ref-speeds", "0,250"], "--ref-speeds"), (["sweep", SETUP2, "--front", "0:nan:1"], "--front"),
+    (["sweep", SETUP2, "--rear", "0:10"], "--rear"), (["sweep", SETUP2, "--front", "10:0:2"], "--front"),
+    (["simulate", SETUP2, "--duration", "inf"], "--duration"), (["simulate", SETUP2, "--duration", "0"], "--duration"),
+    (["simulate", SETUP2, "--roughness", "nan"], "--roughness"),
+    (["compare", S1, S1, "--fail-if", "a.downforce_250kph_n < 1e"], "--fail-if"),
+    (["compare", S1, S1, "--fail-if", "a.downforce_250kph_n < ."], "--fail-if"),
+    (["compare", S1, S1, "--fail-if", "a.downforce_250kph_n < 1-2"], "--fail-if"),
+    (["compare", S1, S1, "--fail-if", "c.downforce_250kph_n < 1"], "--fail-if"),
+    (["compare", S1, S1, "--fail-if", "a.nosuch < 1"], "nosuch"),
+    (["compare", S1, S1, "--no-time-domain", "--fail-if", "b.td_onset_kph < 260"], "--time-domain"),
+    (["map", ROOT / "aero_maps" / "gp2_czs.csv", "--at", "nan,nan"], "--at"),
+    (["map", ROOT / "aero_maps" / "gp2_czs.csv", "--at", "10"], "--at"),
+    (["map", ROOT / "aero_maps" / "gp2_czs.csv", "--fit", "spline"], "--fit"),
+    (["solve", S1, "-f", "json", "-o", "x.csv"], "contradicts"), (["solve", S1, "-f", "xml"], "xml"),
+    (["solve", S1, "--plot", "p.txt"], ".png"), (["solve", S1, "--bogus"], "--bogus"), (["solve"], "SETUP"),
+    (["solve", S1, S1], "extra argument"), (["nosuchcommand"], "nosuchcommand"),
+    (["sweep", CONFIGS / "quarter_dynamic.yaml"], "half-car"),
+]
+
+
+@pytest.mark.parametrize("argv, culprit", OPTION_CASES, ids=[" ".join(map(str, a[2:] or a[:1])) for a, _ in OPTION_CASES])
+def test_bad_option(argv, culprit, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(argv, capsys)
+    assert_one_line(code, out, err, culprit)
+    assert not any(tmp_path.iterdir()), "nothing is written on bad usage"
+
+
+# --- the filesystem ------------------------------------------------------------------------------
+def test_outputs_checked_before_any_work(tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    cases = [(["simulate", SETUP2, "-o", tmp_path / "nodir" / "t.csv"], "does not exist"),
+             (["simulate", SETUP2, "-o", tmp_path / "t.txt"], ".csv or .json"),
+             (["solve", S1, "-o", tmp_path], "folder"),
+             (["solve", S1, "-o", afile / "x.csv"], "does not exist"),
+             (["sweep", SETUP2, "--plot", tmp_path / "nodir" / "p.png"], "does not exist")]
+    for argv, culprit in cases:
+        t0 = time.perf_counter()
+        code, out, err = run_cli(argv, capsys)
+        assert_one_line(code, out, err, culprit)
+        assert time.perf_counter() - t0 < 5.0, "refused before the computation"
+
+
+def test_map_file_symlink_loop_and_folder(tmp_path, capsys):
+    loop = tmp_path / "loop.csv"
+    os.symlink(loop, loop)
+    (tmp_path / "dir.csv").mkdir()
+    for name, culprit in (("loop.csv", "loop.csv"), ("dir.csv", "dir.csv")):
+        setup = tmp_path / "s.yaml"
+        setup.write_text(BASE + f"aero: {{czs: {{file: {tmp_path / name}}}}}\n")
+        code, out, err = run_cli(["solve", setup], capsys)
+        assert_one_line(code, out, err, culprit)
+
+
+def test_output_mode_follows_umask_and_existing_file(tmp_path, capsys):
+    old = os.umask(0o022)
+    try:
+        out = tmp_path / "a.csv"
+        assert run_cli(["solve", S1, "-o", out], capsys)[0] == 0
+        assert out.stat().st_mode & 0o777 == 0o644
+        out.chmod(0o640)
+        assert run_cli(["solve", S1, "-o", out], capsys)[0] == 0
+        assert out.stat().st_mode & 0o777 == 0o640
+    finally:
+        os.umask(old)
+
+
+def test_solve_failure_prints_only_converged_rows_and_writes_nothing(tmp_path, capsys):
+    # so soft a front spring that the floor lands on its plank: no equilibrium from some speed on
+    setup = tmp_path / "soft.yaml"
+    setup.write_text(BASE + "suspension: {front: {spring_n_per_mm: 100, bump_stop: null, gas_preload_n: 0}}\n"
+                     "plank: {contact_stiffness_n_per_mm: 1.0e-3}\n")
+    out = tmp_path / "t.csv"
+    code, stdout, err = run_cli(["solve", setup, "-o", out], capsys)
+    if code == 0:
+        pytest.fail("the soft car was expected to bottom out")
+    assert code == 3 and not out.exists() and "--partial" in err
+    code, stdout, err = run_cli(["solve", setup, "-f", "csv"], capsys)
+    assert code == 3 and "did not converge" in err
+    rows = stdout.strip().splitlines()[1:]
+    assert rows and all(r.split(",")[-1] == "true" for r in rows)  # every row shown converged
+
+
+def test_physical_divergence_is_named(tmp_path, capsys):
+    setup = tmp_path / "undamped.yaml"
+    setup.write_text(SETUP2.read_text().replace("car: gp2_car.yaml", f"car: {CAR}") +
+                     "suspension: {front: {damper: {bump_n_s_per_mm: 0, rebound_n_s_per_mm: 0}},\n"
+                     "             rear: {damper: {bump_n_s_per_mm: 0, rebound_n_s_per_mm: 0}}}\n")
+    code, out, err = run_cli(["simulate", setup], capsys)
+    assert code == 3 and out == ""
+    assert "half of it alike" in err and "unstable" in err
+
+
+# --- random plausible setups, and determinism ----------------------------------------------------
+@st.composite
+def motion_ratio_table(draw):
+    """A plausible tabled motion ratio: 2-4 rows 8 mm or more apart, MR 1.2-2.0 changing by at
+    most 0.02 per mm of wheel travel (a linkage, not a cam)."""
+    n = draw(st.integers(2, 4))
+    w = sorted(draw(st.lists(st.sampled_from(range(0, 48, 8)), min_size=n, max_size=n, unique=True)))
+    mr = [draw(st.floats(1.3, 1.9))]
+    for a, b in zip(w, w[1:]):
+        mr.append(float(np.clip(mr[-1] + draw(st.floats(-0.02, 0.02)) * (b - a), 1.2, 2.0)))
+    return [[float(a), m] for a, m in zip(w, mr)]
+
+
+@st.composite
+def plausible_setup(draw, base):
+    def unit(u):
+        mr = draw(st.one_of(st.floats(1.2, 2.0), motion_ratio_table()))
+        bs = u.bump_stop.model_copy(update={"gap_mm": draw(st.floats(-2.0, 8.0))})
+        return u.model_copy(update={"motion_ratio": mr, "spring_n_per_mm": draw(st.floats(200, 1200)),
+                                    "gas_preload_n": draw(st.floats(0, 800)), "bump_stop": bs})
+    sus = base.suspension.model_copy(update={"front": unit(base.suspension.front), "rear": unit(base.suspension.rear)})
+    rh = base.static_ride_height_mm.model_copy(update={"front": draw(st.floats(8, 30)), "rear": draw(st.floats(20, 60))})
+    mass = base.mass.model_copy(update={"total_kg": draw(st.floats(600, 800)),
+                                        "front_axle_share": draw(st.floats(0.40, 0.50))})
+    return base.model_copy(update={"suspension": sus, "static_ride_height_mm": rh, "mass": mass})
+
+
+_BASE2 = load_setup(SETUP2)
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.large_base_example])
+@given(st.lists(plausible_setup(_BASE2), min_size=50, max_size=50))
+def test_random_plausible_setups_solve(setups):
+    """500 random setups in all (10 batches of 50): each solves at every speed, or fails only where
+    the car bottoms (plank on the ground or a bump stop compressed), and says so."""
+    speeds = np.arange(0.0, 291.0, 10.0)
+    _, res, _ = runs.solve(setups, speeds)
+    for b in np.where(~res.converged.all(axis=1))[0]:
+        msg = runs.convergence_message(setups[b], res, int(b))
+        assert "bottoms" in msg, msg
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 8), st.integers(3, 8), st.floats(50.0, 110.0), st.integers(0, 3), st.randoms())
+def test_random_grid_maps_read_back(tmp_path_factory, nf, nr, level, holes, rnd):
+    """A grid map with missing cells reads back its values and reports each missing cell."""
+    frh = np.arange(nf) * 2.5
+    rrh = 5.0 + np.arange(nr) * 5.0
+    vals = level + np.add.outer(0.3 * frh, -0.1 * rrh) + np.array([[rnd.uniform(-1, 1) for _ in rrh] for _ in frh])
+    cells = [(i, j) for i in range(nf) for j in range(nr)]
+    gone = rnd.sample(cells, min(holes, len(cells) - 4))
+    for i, j in gone:
+        vals[i, j] = np.nan
+    path = write_grid(tmp_path_factory.mktemp("map") / "m.csv", frh, rrh, vals)
+    data = read_map(path)
+    assert len(data.missing) == len(gone)
+    assert {(m.frh_mm, m.rrh_mm) for m in data.missing} == {(frh[i], rrh[j]) for i, j in gone}
+    np.testing.assert_allclose(np.sort(data.values), np.sort(vals[np.isfinite(vals)]), rtol=1e-11)
+
+
+def test_runs_are_deterministic(capsys):
+    first = run_cli(["simulate", SETUP2, "-f", "json"], capsys)
+    second = run_cli(["simulate", SETUP2, "-f", "json"], capsys)
+    assert first[0] == 0 and first[1] == second[1]
+    a = run_cli(["sweep", SETUP2, "--no-time-domain", "-f", "csv"], capsys)
+    b = run_cli(["sweep", SETUP2, "--no-time-domain", "-f", "csv"], capsys)
+    assert a[0] == 0 and a[1] == b[1]
+
+
+# --- signals -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("delay_s", [0.1, 0.25, 0.8])
+def test_ctrl_c_never_shows_a_traceback(delay_s, tmp_path):
+    out = tmp_path / "sweep.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "sweep", str(SETUP2), "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, stderr)
+    assert "Traceback" not in stderr and stdout == ""
+    assert not out.exists() and not list(tmp_path.glob(".sweep*"))
