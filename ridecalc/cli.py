@@ -469,6 +469,40 @@ def check(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
     info(f"{setup}: ok")
 
 
+@app.command()
+@guarded
+def examples(dest: Path = typer.Argument(..., metavar="DEST", help="Folder to copy the examples into."),
+             force: bool = typer.Option(False, "--force", help="Overwrite files that are already there.")):
+    """Copy the bundled car, setups, aero maps and a CI recipe into DEST."""
+    from ridecalc import examples as examplesmod
+
+    files = examplesmod.copy(dest, force)
+    info(f"copied {len(files)} files into {dest}; try: ridecalc sweep {dest / 'configs' / 'setup2_porpoising.yaml'}")
+
+
+cache_app = typer.Typer(help="The compiled-kernel cache.", no_args_is_help=True)
+app.add_typer(cache_app, name="cache")
+
+
+@cache_app.command("clear")
+@guarded
+def cache_clear():
+    """Remove every cached kernel of this user (they compile again on the next run)."""
+    from ridecalc import kernel_cache
+
+    root, n = kernel_cache.clear()
+    info(f"removed {n} files from {root}")
+
+
+@cache_app.command("path")
+@guarded
+def cache_path():
+    """Print the folder this installation's kernels are cached in."""
+    from ridecalc import KERNEL_CACHE_DIR
+
+    typer.echo(str(KERNEL_CACHE_DIR))
+
+
 def runs_quarter(setup) -> bool:
     from ridecalc.config import QuarterCarSetup
 

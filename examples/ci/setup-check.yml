@@ -1,0 +1,25 @@
+# Setup check for a generic CI runner (GitLab CI, Woodpecker, Drone, GitHub Actions: the steps are
+# plain shell). It installs ridecalc, compares the proposed setup against the base one and fails
+# the job when the new setup porpoises earlier or loses downforce; the comparison CSV is kept as
+# an artefact. Copy it, set BASE and NEW to your files, and adapt the few runner-specific keys.
+name: setup-check
+variables:
+  BASE: configs/setup1_baseline.yaml
+  NEW: configs/setup3_raised_5_10.yaml
+steps:
+  - name: install
+    run: |
+      python3 -m venv .venv
+      . .venv/bin/activate
+      pip install ridecalc
+  - name: compare
+    run: |
+      . .venv/bin/activate
+      mkdir -p artefacts
+      ridecalc compare "$BASE" "$NEW" -o artefacts/compare.csv \
+        --fail-if 'b.stability_onset_kph < 290' \
+        --fail-if 'delta.downforce_250kph_n < -1500'
+      ridecalc compare "$BASE" "$NEW" --no-time-domain
+artifacts:
+  paths:
+    - artefacts/compare.csv

@@ -1,0 +1,99 @@
+"""What a team installing the package gets: version in one place, licence, examples, caches that
+follow the source, and a CI recipe that runs as written."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+from conftest import ROOT
+
+import ridecalc
+from ridecalc import cli, examples, kernel_cache
+
+
+def test_version_in_one_place():
+    text = (ROOT / "pyproject.toml").read_text()
+    assert 'dynamic = ["version"]' in text and 'attr = "ridecalc.__version__"' in text
+    assert f"## {ridecalc.__version__}" in (ROOT / "CHANGELOG.md").read_text()
+    assert "MIT License" in (ROOT / "LICENSE").read_text()
+
+
+def test_examples_copy_and_refuse_to_overwrite(tmp_path, capsys):
+    dest = tmp_path / "my"
+    assert cli.main(["examples", str(dest)]) == 0
+    assert (dest / "configs" / "setup2_porpoising.yaml").is_file()
+    assert (dest / "aero_maps" / "gp2_czs.csv").is_file() and (dest / "ci" / "setup-check.yml").is_file()
+    capsys.readouterr()
+    assert cli.main(["examples", str(dest)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert cli.main(["examples", str(dest), "--force"]) == 0
+    assert cli.main(["check", str(dest / "configs" / "setup2_porpoising.yaml")]) == 0
+
+
+def test_cache_is_keyed_on_the_source(tmp_path):
+    """Edit a copy of the package: the kernels compile afresh and the result follows the edit."""
+    pkg = tmp_path / "src" / "ridecalc"
+    import shutil
+
+    shutil.copytree(ROOT / "ridecalc", pkg, ignore=shutil.ignore_patterns("__pycache__", "examples"))
+    env = dict(os.environ, PYTHONPATH=str(pkg.parent), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    env.pop("NUMBA_CACHE_DIR", None)
+    env.pop("RIDECALC_CACHE_DIR", None)
+    # an editable install's import hook would win over PYTHONPATH: drop it, so the copy is imported
+    probe = ("import sys; sys.meta_path[:] = [m for m in sys.meta_path if 'editable' not in repr(m)]; "
+             "import ridecalc, numpy as np; from ridecalc.forces import wheel_force; "
+             "from ridecalc.elements import MotionRatio; "
+             "p = np.zeros((1, 200)); import ridecalc.car as c; o = c.AX; "
+             "p[0, o['K']] = 1e5; p[0, o['DBS']] = 0.001; p[0, o['E1']] = 1e6; p[0, o['KSTOP']] = 1e7; "
+             "d = np.zeros((1, 2, 2 * 801)); d[0, 0] = MotionRatio.constant(1.0).deflection_table(); "
+             "assert ridecalc.__file__.startswith(sys.argv[1]), ridecalc.__file__; "
+             "print(ridecalc.KERNEL_CACHE_DIR); print(wheel_force(p, 0, 0, d, 0.002)[0])")
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", probe, str(pkg)], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        folder, force = out.stdout.split()
+        return Path(folder), float(force)
+
+    dir1, f1 = run()
+    assert str(dir1).startswith(str(tmp_path / "cache" / "ridecalc"))
+    assert run() == (dir1, f1)  # warm: same folder, same answer
+    elements = pkg / "elements.py"
+    text = elements.read_text()
+    assert "    f = ((((e4 * x) + e3) * x + e2) * x + e1) * x\n" in text
+    elements.write_text(text.replace("    f = ((((e4 * x) + e3) * x + e2) * x + e1) * x\n",
+                                     "    f = 2.0 * ((((e4 * x) + e3) * x + e2) * x + e1) * x\n"))
+    dir2, f2 = run()
+    assert dir2 != dir1
+    # spring 1e5 N/m x 2 mm = 200 N; bump stop 1e6 N/m x 1 mm past contact = 1000 N, doubled by the edit
+    assert abs(f1 - 1200.0) < 1e-6 and abs(f2 - 2200.0) < 1e-6
+
+
+def test_cache_clear(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("RIDECALC_CACHE_DIR", str(tmp_path / "c"))
+    (tmp_path / "c" / "x").mkdir(parents=True)
+    (tmp_path / "c" / "x" / "k.nbi").write_text("")
+    assert kernel_cache.cache_root() == tmp_path / "c"
+    assert cli.main(["cache", "clear"]) == 0
+    assert not (tmp_path / "c").exists() and "removed 1 files" in capsys.readouterr().err
+
+
+def test_ci_recipe_runs_as_written(tmp_path):
+    """The example workflow's steps, run by bash in a copy of the examples (the install step is
+    the runner's: here ridecalc is already installed)."""
+    recipe = yaml.safe_load((ROOT / "examples" / "ci" / "setup-check.yml").read_text())
+    examples.copy(tmp_path)
+    env = dict(os.environ, **recipe["variables"], PATH=str(Path(sys.executable).parent) + os.pathsep + os.environ["PATH"])
+    (tmp_path / ".venv" / "bin").mkdir(parents=True)
+    (tmp_path / ".venv" / "bin" / "activate").write_text("")  # the runner's venv is this one
+    for step in recipe["steps"]:
+        if step["name"] == "install":
+            continue
+        out = subprocess.run(["bash", "-euo", "pipefail", "-c", step["run"]], cwd=tmp_path, env=env,
+                             capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
+    assert (tmp_path / recipe["artifacts"]["paths"][0]).read_text().startswith("figure")
