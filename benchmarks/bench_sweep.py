@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from ridecalc import car as carmod
-from ridecalc import runs, sweep
+from ridecalc import ride_height_sweep as sweep
+from ridecalc import runs
 from ridecalc.config import load_setup
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -335,7 +335,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
     from ridecalc import car as carmod
     from ridecalc import report
-    from ridecalc import sweep as sweepmod
+    from ridecalc import ride_height_sweep as sweepmod
 
     outputs(fmt, output, plot)
     for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
@@ -408,7 +408,7 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
                                                        "exit 1 when one holds (repeatable)."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """Side-by-side figures of two setups and their deltas (b - a); --fail-if for CI."""
-    from ridecalc import compare as comparemod
+    from ridecalc import comparison as comparemod
     from ridecalc import report
 
     outputs(fmt, output)

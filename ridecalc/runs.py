@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ridecalc import car as carmod
-from ridecalc import inputs, porpoising, simulation, stability
+from ridecalc import inputs, porpoising, simulation
+from ridecalc import stability_analysis as stability
 from ridecalc import quasistatic as qs
 from ridecalc.aero import NO_FLOOR
 from ridecalc.config import QuarterCarSetup, Setup

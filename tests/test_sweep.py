@@ -10,7 +10,8 @@ from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc import car as carmod
-from ridecalc import runs, sweep
+from ridecalc import ride_height_sweep as sweep
+from ridecalc import runs
 from ridecalc.cli import app
 from ridecalc.config import load_setup
 
