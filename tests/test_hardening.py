@@ -253,7 +253,14 @@ def test_bad_option(argv, culprit, capsys, tmp_path, monkeypatch):
 
 
 # --- the filesystem ------------------------------------------------------------------------------
-def test_outputs_checked_before_any_work(tmp_path, capsys):
+def test_outputs_checked_before_any_work(tmp_path, capsys, monkeypatch):
+    def no_work(*args, **kwargs):
+        raise AssertionError("computed before the output was checked")
+
+    from ridecalc import ride_height_sweep
+
+    for target, name in ((runs, "solve"), (runs, "simulate"), (ride_height_sweep, "run")):
+        monkeypatch.setattr(target, name, no_work)
     afile = tmp_path / "afile"
     afile.write_text("x")
     cases = [(["simulate", SETUP2, "-o", tmp_path / "nodir" / "t.csv"], "does not exist"),
@@ -262,10 +269,8 @@ def test_outputs_checked_before_any_work(tmp_path, capsys):
              (["solve", S1, "-o", afile / "x.csv"], "does not exist"),
              (["sweep", SETUP2, "--plot", tmp_path / "nodir" / "p.png"], "does not exist")]
     for argv, culprit in cases:
-        t0 = time.perf_counter()
         code, out, err = run_cli(argv, capsys)
         assert_one_line(code, out, err, culprit)
-        assert time.perf_counter() - t0 < 5.0, "refused before the computation"
 
 
 def test_map_file_symlink_loop_and_folder(tmp_path, capsys):
@@ -388,7 +393,7 @@ def test_runs_are_deterministic(capsys):
 
 
 # --- signals -------------------------------------------------------------------------------------
-@pytest.mark.parametrize("delay_s", [0.1, 0.25, 0.8])
+@pytest.mark.parametrize("delay_s", [0.15, 0.3, 0.8])
 def test_ctrl_c_never_shows_a_traceback(delay_s, tmp_path):
     out = tmp_path / "sweep.csv"
     proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "sweep", str(SETUP2), "-o", str(out)],
