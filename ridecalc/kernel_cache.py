@@ -7,7 +7,7 @@ version and a hash of all the package's ``.py`` files: any edit or upgrade compi
 
 The folder is under the user's cache folder (``$XDG_CACHE_HOME/ridecalc``, default
 ``~/.cache/ridecalc``), never in site-packages, so a read-only install works; ``RIDECALC_CACHE_DIR``
-moves it. This module must be imported before any module that defines a kernel (the package's
+(or a ``NUMBA_CACHE_DIR`` set by the user) moves it. This module must be imported before any module that defines a kernel (the package's
 ``__init__`` does that); it imports nothing numeric.
 """
 
@@ -32,10 +32,15 @@ def source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+_INHERITED = "_RIDECALC_CACHE_ROOT"  # set by install(), so that child processes keep the same root
+
+
 def cache_root() -> Path:
-    """The folder holding every ridecalc kernel cache of this user."""
-    if os.environ.get("RIDECALC_CACHE_DIR"):
-        return Path(os.environ["RIDECALC_CACHE_DIR"])
+    """The folder holding every ridecalc kernel cache of this user: ``RIDECALC_CACHE_DIR``, else a
+    ``NUMBA_CACHE_DIR`` the user set (ours go in folders inside it), else the user's cache folder."""
+    for var in ("RIDECALC_CACHE_DIR", _INHERITED, "NUMBA_CACHE_DIR"):
+        if os.environ.get(var):
+            return Path(os.environ[var])
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "ridecalc"
 
@@ -66,16 +71,25 @@ def is_cold(folder: Path) -> bool:
 
 
 def clear() -> tuple[Path, int]:
-    """Remove every cached kernel of this user; return the folder and how many files went."""
+    """Remove every ridecalc kernel folder (``<version>-<hash>``) under the cache root; other
+    things there (another program's numba cache) stay. Return the root and how many files went."""
+    import re
+
     root = cache_root()
-    n = sum(1 for p in root.rglob("*") if p.is_file()) if root.exists() else 0
-    shutil.rmtree(root, ignore_errors=True)
+    n = 0
+    if root.is_dir():
+        for folder in root.iterdir():
+            if folder.is_dir() and re.fullmatch(r"[0-9A-Za-z.+_-]+-[0-9a-f]{16}", folder.name):
+                n += sum(1 for p in folder.rglob("*") if p.is_file())
+                shutil.rmtree(folder, ignore_errors=True)
     return root, n
 
 
 def install(version: str) -> Path:
     """Point numba's cache at this source's folder (before any kernel is defined)."""
+    root = cache_root()
     folder = kernel_dir(version)
+    os.environ[_INHERITED] = str(root)
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
     numba = sys.modules.get("numba")
     if numba is not None:  # numba imported before ridecalc (a notebook): set its live config too

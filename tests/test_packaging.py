@@ -43,6 +43,7 @@ def test_cache_is_keyed_on_the_source(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(pkg.parent), XDG_CACHE_HOME=str(tmp_path / "cache"))
     env.pop("NUMBA_CACHE_DIR", None)
     env.pop("RIDECALC_CACHE_DIR", None)
+    env.pop("_RIDECALC_CACHE_ROOT", None)
     # an editable install's import hook would win over PYTHONPATH: drop it, so the copy is imported
     probe = ("import sys; sys.meta_path[:] = [m for m in sys.meta_path if 'editable' not in repr(m)]; "
              "import ridecalc, numpy as np; from ridecalc.forces import wheel_force; "
@@ -75,11 +76,14 @@ def test_cache_is_keyed_on_the_source(tmp_path):
 
 def test_cache_clear(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("RIDECALC_CACHE_DIR", str(tmp_path / "c"))
-    (tmp_path / "c" / "x").mkdir(parents=True)
-    (tmp_path / "c" / "x" / "k.nbi").write_text("")
+    ours = tmp_path / "c" / "0.2.0-0123456789abcdef"
+    ours.mkdir(parents=True)
+    (ours / "k.nbi").write_text("")
+    (tmp_path / "c" / "other").mkdir()
     assert kernel_cache.cache_root() == tmp_path / "c"
     assert cli.main(["cache", "clear"]) == 0
-    assert not (tmp_path / "c").exists() and "removed 1 files" in capsys.readouterr().err
+    assert not ours.exists() and (tmp_path / "c" / "other").exists()
+    assert "removed 1 files" in capsys.readouterr().err
 
 
 def test_ci_recipe_runs_as_written(tmp_path):
