@@ -261,8 +261,7 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
         hc = half_car(s)
         m = s.mass
         L = s.wheelbase_m
-        w = m.total_kg * G
-        tyre_f, tyre_r = 0.5 * w * m.front_axle_share, 0.5 * w * (1 - m.front_axle_share)
+        tyre_f, tyre_r = static_tyre_loads_n(s)
         rh = s.static_ride_height_mm
         dec = s.aero.decay
         if dec is not None and dec.reference != "static":
@@ -288,6 +287,13 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
     return CarBatch(p, dtab, maps, list(setups))
 
 
+def static_tyre_loads_n(setup: HalfCarSetup) -> tuple[float, float]:
+    """Static load on each front and each rear tyre [N]."""
+    m = setup.mass
+    w = m.total_kg * G
+    return 0.5 * w * m.front_axle_share, 0.5 * w * (1 - m.front_axle_share)
+
+
 def static_problems(setup) -> list[tuple[tuple, str]]:
     """What makes a validated setup impossible before any solve, each with the key at fault: a
     corner whose static load cannot be carried, a tyre with no positive stiffness at some speed
@@ -296,11 +302,9 @@ def static_problems(setup) -> list[tuple[tuple, str]]:
     v_top = max([setup.top_speed_kph] + [v for v in (setup.manoeuvre.from_kph, setup.manoeuvre.to_kph,
                                                      setup.manoeuvre.speed_kph) if v is not None]) / 3.6
     if isinstance(setup, HalfCarSetup):
-        m = setup.mass
-        w = m.total_kg * G
         hc = half_car(setup)
-        corners = [(hc.front, 0.5 * w * m.front_axle_share, ("suspension", "front"), ("tyres", "front")),
-                   (hc.rear, 0.5 * w * (1 - m.front_axle_share), ("suspension", "rear"), ("tyres", "rear"))]
+        corners = [(c, load, ("suspension", axle), ("tyres", axle))
+                   for c, load, axle in zip((hc.front, hc.rear), static_tyre_loads_n(setup), AXLES)]
     else:
         c = _corner(setup.suspension, setup.tyre, setup.mass.unsprung_kg)
         corners = [(c, (setup.mass.sprung_kg + setup.mass.unsprung_kg) * G, ("suspension",), ("tyre",))]

@@ -143,9 +143,6 @@ def draw(picture, path: Path, *args) -> None:
     info(f"wrote {path}")
 
 
-MAX_KPH = 600.0
-
-
 def bounded(value, name: str, lo: float, hi: float, *, lo_open: bool = False):
     """An option's number, checked finite and within [lo, hi] (or (lo, hi]); None passes."""
     if value is None:
@@ -174,7 +171,7 @@ def _numbers(text: str, name: str, sep: str, what: str) -> list[float]:
 
 def parse_speeds(text: Optional[str], setup) -> list[float]:
     """``START:STOP:STEP`` or a comma list, in kph; default from the setup."""
-    from ridecalc.config import MAX_SPEED_POINTS, speed_range, speeds_of
+    from ridecalc.config import MAX_KPH, MAX_SPEED_POINTS, speed_range, speeds_of
 
     if text is None:
         return speeds_of(setup)
@@ -337,6 +334,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     from ridecalc import report
     from ridecalc import ride_height_sweep as sweepmod
 
+    from ridecalc.config import MAX_KPH
+
     outputs(fmt, output, plot)
     for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
         bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
@@ -409,7 +408,7 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """Side-by-side figures of two setups and their deltas (b - a); --fail-if for CI."""
     from ridecalc import comparison as comparemod
-    from ridecalc import report
+    from ridecalc import report, runs
 
     outputs(fmt, output)
     conditions = list(fail_if or [])
@@ -420,7 +419,7 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
         sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
     else:
         sp = parse_speeds(speeds, sa)
-    comparemod.check_conditions(conditions, runs_quarter(sa), sp, time_domain)
+    comparemod.check_conditions(conditions, runs.is_quarter(sa), sp, time_domain)
     cmp = comparemod.compare(sa, sb, sp, time_domain)
     emit(report.compare_report(cmp), fmt, output)
     held = comparemod.failing(cmp, conditions)
@@ -501,12 +500,6 @@ def cache_path():
     from ridecalc import KERNEL_CACHE_DIR
 
     typer.echo(str(KERNEL_CACHE_DIR))
-
-
-def runs_quarter(setup) -> bool:
-    from ridecalc.config import QuarterCarSetup
-
-    return isinstance(setup, QuarterCarSetup)
 
 
 def main(argv: Optional[list[str]] = None) -> int:

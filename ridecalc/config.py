@@ -25,6 +25,7 @@ from pydantic import (
 from ridecalc.errors import InputError
 from ridecalc.yamlio import Locations, deep_merge, load_yaml
 
+MAX_KPH = 600.0                # any speed, in a file or an option
 MAX_DURATION_S = 3600.0        # one time-domain run
 MAX_SPEED_POINTS = 10_000      # speeds of one solve or stability run
 MAX_TIME_STEPS = 20_000_000    # integration steps of one run (duration / step_s)
@@ -46,8 +47,8 @@ BIG = 1e7
 Real = num(ge=-BIG, le=BIG)
 Pos = num(gt=0, le=BIG)
 NonNeg = num(ge=0, le=BIG)
-Kph = num(ge=0, le=600)
-PosKph = num(gt=0, le=600)
+Kph = num(ge=0, le=MAX_KPH)
+PosKph = num(gt=0, le=MAX_KPH)
 Mm = num(ge=-500, le=500)
 
 

@@ -65,11 +65,6 @@ def kernel_dir(version: str) -> Path:
     return folder
 
 
-def is_cold(folder: Path) -> bool:
-    """True when nothing has been compiled into ``folder`` yet."""
-    return not any(folder.rglob("*.nbi"))
-
-
 def clear() -> tuple[Path, int]:
     """Remove every ridecalc kernel folder (``<version>-<hash>``) under the cache root; other
     things there (another program's numba cache) stay. Return the root and how many files went."""
