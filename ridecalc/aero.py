@@ -78,6 +78,24 @@ def eval_surface(xe, ye, c, x, y):
 
 
 @njit(cache=True)
+def eval_surface_value(xe, ye, c, x, y):
+    """Value only of a patch surface at (x, y) [mm] (the time domain needs no slopes), by Horner."""
+    nx = xe.shape[0] - 1
+    ny = ye.shape[0] - 1
+    i = np.searchsorted(xe, x) - 1
+    j = np.searchsorted(ye, y) - 1
+    i = min(max(i, 0), nx - 1)
+    j = min(max(j, 0), ny - 1)
+    u = (x - xe[i]) / (xe[i + 1] - xe[i])
+    v = (y - ye[j]) / (ye[j + 1] - ye[j])
+    val = 0.0
+    for pp in range(3, -1, -1):
+        row = ((c[i, j, pp, 3] * v + c[i, j, pp, 2]) * v + c[i, j, pp, 1]) * v + c[i, j, pp, 0]
+        val = val * u + row
+    return val
+
+
+@njit(cache=True)
 def _eval_many(xe, ye, c, x, y, out):
     for k in range(x.shape[0]):
         out[0, k], out[1, k], out[2, k] = eval_surface(xe, ye, c, x[k], y[k])

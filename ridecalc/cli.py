@@ -205,20 +205,24 @@ def _load(path: Path):
 
 
 SeedOpt = typer.Option(None, "--seed", help="Road roughness seed (default: the setup's).")
+SeedsOpt = typer.Option(None, "--seeds", metavar="N",
+                        help="Roads in the ensemble: the seed and the next N-1 (default: the setup's, 5).")
 RoughOpt = typer.Option(None, "--roughness", help="Road roughness scale on its ISO 8608 class (0 = smooth).")
 
 
-def _with_road(setup, seed: Optional[int], scale: Optional[float]):
-    """The setup with its roughness seed or scale replaced from the command line."""
+def _with_road(setup, seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None):
+    """The setup with its roughness seed, scale or ensemble size replaced from the command line."""
     from ridecalc.config import Roughness
 
     bounded(scale, "--roughness", 0.0, 1000.0)
     if seed is not None and not 0 <= seed <= 2**32 - 1:
         raise InputError(f"--seed {seed}: expected a whole number from 0 to {2**32 - 1}")
-    if seed is None and scale is None:
+    if seeds is not None and not 1 <= seeds <= 100:
+        raise InputError(f"--seeds {seeds}: expected a whole number of roads from 1 to 100")
+    if seed is None and scale is None and seeds is None:
         return setup
     rough = setup.road.roughness or Roughness(scale=0.0)
-    update = {k: v for k, v in (("seed", seed), ("scale", scale)) if v is not None}
+    update = {k: v for k, v in (("seed", seed), ("scale", scale), ("seeds", seeds)) if v is not None}
     road = setup.road.model_copy(update={"roughness": rough.model_copy(update=update)})
     return setup.model_copy(update={"road": road})
 
@@ -285,8 +289,8 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
              fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
                                                      help="Exit 1 when the run porpoises."),
              duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this many seconds."),
-             seed: Optional[int] = SeedOpt, roughness: Optional[float] = RoughOpt,
-             plot: Optional[Path] = PlotOpt):
+             seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt,
+             roughness: Optional[float] = RoughOpt, plot: Optional[Path] = PlotOpt):
     """Time-domain run of the setup's manoeuvre: porpoising verdict, onset, frequency, driver metrics."""
     import numpy as np
 
@@ -299,7 +303,7 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     if output is not None:
         outfile.check_target(output, (".csv", ".json"), "the trace")
     bounded(duration, "--duration", 0.0, MAX_DURATION_S, lo_open=True)
-    s = _with_road(_load(setup), seed, roughness)
+    s = _with_road(_load(setup), seed, roughness, seeds)
     outcome = runs.simulate([s], duration_s=duration)
     rep = report.simulate_report(s.name, outcome)
     sys.stdout.write(report.render(rep, fmt.value if fmt else "table", color=_color()))
@@ -326,7 +330,10 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           at: Optional[float] = typer.Option(None, "--at", help="Decision speed, kph (default: last reference)."),
           tolerance: Optional[float] = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points."),
           no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Stability only (fast)."),
-          seed: Optional[int] = SeedOpt, roughness: Optional[float] = RoughOpt,
+          margin: float = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph."),
+          rh_tolerance: float = typer.Option(1.0, "--rh-tolerance-mm",
+                                             help="The pick must hold with both static heights this far either way, mm."),
+          seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
@@ -339,7 +346,9 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     outputs(fmt, output, plot)
     for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
         bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
-    s = _with_road(carmod.require_half(_load(setup), "sweep"), seed, roughness)
+    bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
+    bounded(rh_tolerance, "--rh-tolerance-mm", 0.0, 50.0)
+    s = _with_road(carmod.require_half(_load(setup), "sweep"), seed, roughness, seeds)
     cfg = s.sweep
     fa = sweepmod.axis(_triple(front, "--front") if front else cfg.front_mm, "--front" if front else "sweep.front_mm")
     ra = sweepmod.axis(_triple(rear, "--rear") if rear else cfg.rear_mm, "--rear" if rear else "sweep.rear_mm")
@@ -351,7 +360,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         raise InputError("sweep: speeds must be > 0 kph and the balance tolerance >= 0")
     grid = sweepmod.Grid(fa, ra, absolute or cfg.absolute)
     with _progress(f"sweep of {fa.size * ra.size} setups") as tick:
-        res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick)
+        res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick, margin, rh_tolerance)
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
         draw(plots.sweep_plot, plot, res)

@@ -249,6 +249,7 @@ class Roughness(_Model):
     gd_n0_m3: num(gt=0, le=1) | None = None
     scale: num(ge=0, le=1000) = 0.025
     seed: whole(ge=0, le=2**32 - 1) = 1
+    seeds: whole(ge=1, le=100) = 5
 
 
 class Road(_Model):
@@ -264,6 +265,7 @@ class Porpoising(_Model):
     pitch_pp_deg: num(gt=0, le=90) = 0.1
     accel_g: num(gt=0, le=100) = 0.2
     cycles: whole(ge=1, le=1000) = 3
+    decay_pct_per_cycle: num(gt=0, lt=100) = 5.0
 
 
 class SweepCfg(_Model):

@@ -18,8 +18,8 @@ from numba import njit, prange
 
 from ridecalc.aero import eval_floor
 from ridecalc.car import AX, GL, NA
-from ridecalc.elements import G, damper_force, motion_ratio_map, tyre_force
-from ridecalc.forces import axle_aero, wheel_force
+from ridecalc.elements import G, damper_force, tyre_force
+from ridecalc.forces import axle_loads, wheel_force
 
 NX_HALF = 10
 NX_QUARTER = 5
@@ -50,8 +50,7 @@ def _tau(p, b, v):
 def _corner(p, b, axle, dtab, w, vw, zr, vzr, zu, vu, v):
     """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels]."""
     o = axle * _NA
-    fw, _ = wheel_force(p, b, axle, dtab, w)
-    s = motion_ratio_map(w, dtab[b, axle])[1]
+    fw, _, s = wheel_force(p, b, axle, dtab, w)
     fd = damper_force(s * vw, p[b, o + _CB], p[b, o + _CR], p[b, o + _KNEE], p[b, o + _CBH], p[b, o + _CRH],
                       p[b, o + _MULT]) * s
     dr = p[b, o + _DRS] + zr - zu
@@ -62,7 +61,7 @@ def _corner(p, b, axle, dtab, w, vw, zr, vzr, zu, vu, v):
 
 
 @njit(cache=True)
-def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_r, dx, rec, aer):
+def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_r, dx, rec):
     """Right-hand side of the half car for setup ``b``; ``rec`` receives the recorded channels."""
     a = p[b, _A]
     bb = p[b, _B]
@@ -82,21 +81,21 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
         pl_f = max(-p[b, _KPL] * rh_f - p[b, _CPL] * (vbf - vzr_f), 0.0)
     if rh_r < 0.0:
         pl_r = max(-p[b, _KPL] * rh_r - p[b, _CPL] * (vbr - vzr_r), 0.0)
-    axle_aero(p, b, czs_s, cds_s, bal_s, rh_f, rh_r, v, aer)
+    f_qs, r_qs, drag = axle_loads(p, b, czs_s, cds_s, bal_s, rh_f, rh_r, v)
     if p[b, _LAG] > 0.0:
         tau = _tau(p, b, v)
         af = x[8]
         ar = x[9]
-        dx[8] = (aer[0] - af) / tau
-        dx[9] = (aer[1] - ar) / tau
+        dx[8] = (f_qs - af) / tau
+        dx[9] = (r_qs - ar) / tau
     else:
-        af = aer[0]
-        ar = aer[1]
+        af = f_qs
+        ar = r_qs
         dx[8] = 0.0
         dx[9] = 0.0
     ms = p[b, _MS]
     fz = fs_f + fs_r + pl_f + pl_r - af - ar - ms * G
-    my = a * (fs_f + pl_f - af) - bb * (fs_r + pl_r - ar) + aer[2] * p[b, _HD] + p[b, _MTOT] * acc * p[b, _HCG]
+    my = a * (fs_f + pl_f - af) - bb * (fs_r + pl_r - ar) + drag * p[b, _HD] + p[b, _MTOT] * acc * p[b, _HCG]
     dx[0] = x[4]
     dx[1] = x[5]
     dx[2] = x[6]
@@ -118,7 +117,7 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
     rec[10] = ft_f
     rec[11] = ft_r
     rec[12] = pl_f + pl_r
-    rec[13] = aer[2]
+    rec[13] = drag
     rec[14] = x[0]
     rec[15] = x[2]
     rec[16] = x[3]
@@ -173,37 +172,43 @@ def rhs_quarter(p, b, dtab, fx, fc, x, v, zr, vzr, dx, rec):
 
 
 @njit(cache=True)
-def _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zrr, vzf, vzr, dx, rec, aer):
+def _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zrr, vzf, vzr, dx, rec):
     if model == 0:
-        rhs_half(p, b, dtab, s0, s1, s2, x, v, acc, zf, zrr, vzf, vzr, dx, rec, aer)
+        rhs_half(p, b, dtab, s0, s1, s2, x, v, acc, zf, zrr, vzf, vzr, dx, rec)
     else:
         rhs_quarter(p, b, dtab, fx, fc, x, v, zf, vzf, dx, rec)
 
 
 @njit(cache=True, parallel=True)
 def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half, zr_half, vzf_half,
-              vzr_half, every, out):
-    """RK4 with step ``h``; inputs (speed, acceleration, road under each axle: shared by the whole
-    batch) sampled at every half step; records every ``every`` steps."""
-    nb = p.shape[0]
+              vzr_half, setup_of, road_of, every, out):
+    """RK4 with step ``h``; inputs sampled at every half step: speed and acceleration shared by the
+    whole batch, the road under each axle one row per road (``zf_half[r]``...). Run ``m`` is setup
+    ``setup_of[m]`` (its row of ``p``) on road ``road_of[m]``; records every ``every`` steps."""
+    nm = x0.shape[0]
     nx = x0.shape[1]
     nsteps = (v_half.shape[0] - 1) // 2
-    for b in prange(nb):
-        x = x0[b].copy()
+    for m_ in prange(nm):
+        b = setup_of[m_]
+        r = road_of[m_]
+        zf = zf_half[r]
+        zr = zr_half[r]
+        vzf = vzf_half[r]
+        vzr = vzr_half[r]
+        x = x0[m_].copy()
         k1 = np.empty(nx)
         k2 = np.empty(nx)
         k3 = np.empty(nx)
         k4 = np.empty(nx)
         xt = np.empty(nx)
         rec = np.empty(out.shape[2])
-        aer = np.empty(12)
         j = 0
         for n in range(nsteps + 1):
             i0 = 2 * n
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v_half[i0], a_half[i0], zf_half[i0], zr_half[i0],
-                 vzf_half[i0], vzr_half[i0], k1, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v_half[i0], a_half[i0], zf[i0], zr[i0],
+                 vzf[i0], vzr[i0], k1, rec)
             if n % every == 0:
-                out[b, j, :] = rec
+                out[m_, j, :] = rec
                 j += 1
             if n == nsteps:
                 break
@@ -211,16 +216,16 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
             i2 = i0 + 2
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k1[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[i1], zr_half[i1],
-                 vzf_half[i1], vzr_half[i1], k2, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf[i1], zr[i1],
+                 vzf[i1], vzr[i1], k2, rec)
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k2[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf_half[i1], zr_half[i1],
-                 vzf_half[i1], vzr_half[i1], k3, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf[i1], zr[i1],
+                 vzf[i1], vzr[i1], k3, rec)
             for m in range(nx):
                 xt[m] = x[m] + h * k3[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i2], a_half[i2], zf_half[i2], zr_half[i2],
-                 vzf_half[i2], vzr_half[i2], k4, rec, aer)
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i2], a_half[i2], zf[i2], zr[i2],
+                 vzf[i2], vzr[i2], k4, rec)
             for m in range(nx):
                 x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
 
@@ -230,6 +235,5 @@ def rhs_one(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr):
     """One right-hand-side evaluation (for the linearisation and for scipy cross-checks)."""
     dx = np.empty(x.shape[0])
     rec = np.empty(NO)
-    aer = np.empty(12)
-    _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr, dx, rec, aer)
+    _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr, dx, rec)
     return dx, rec

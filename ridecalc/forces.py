@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ridecalc.aero import decay_factor, eval_surface
+from ridecalc.aero import decay_factor, eval_surface, eval_surface_value
 from ridecalc.car import AX, GL, NA
 from ridecalc.elements import (
     MM,
@@ -29,8 +29,8 @@ _NA = NA
 
 @njit(cache=True)
 def wheel_force(p, b, axle, dtab, w):
-    """Suspension force at one wheel [N] and its rate [N/m] at wheel travel ``w`` (Eq. 13),
-    including that wheel's half of the axle's third element."""
+    """Suspension force at one wheel [N], its rate [N/m] at wheel travel ``w`` (Eq. 13), including
+    that wheel's half of the axle's third element, and dD/dW = 1/MR there (for the damper)."""
     o = axle * _NA
     d, s, ds = motion_ratio_map(w, dtab[b, axle])
     f, k = spring_unit_force(d, p[b, o + _P], p[b, o + _K], p[b, o + _DBS], p[b, o + _E1], p[b, o + _E2],
@@ -43,7 +43,23 @@ def wheel_force(p, b, axle, dtab, w):
                                      p[b, o + _T_E4], p[b, o + _KSTOP])
         fw += 0.5 * f3
         kw += 0.5 * k3
-    return fw, kw
+    return fw, kw, s
+
+
+@njit(cache=True)
+def axle_loads(p, b, czs_s, cds_s, bal_s, frh, rrh, v):
+    """Front and rear axle downforce and drag [N] at ride heights ``frh``, ``rrh`` [m] and speed
+    ``v`` [m/s]: the values of :func:`axle_aero` without its slopes (the time-domain kernel)."""
+    q = 0.5 * p[b, _RHO] * v * v
+    x = frh / MM
+    y = rrh / MM
+    cz = eval_surface_value(czs_s[0], czs_s[1], czs_s[2], x, y)
+    cd = eval_surface_value(cds_s[0], cds_s[1], cds_s[2], x, y)
+    ab = eval_surface_value(bal_s[0], bal_s[1], bal_s[2], x, y)
+    inv_a = p[b, _INV_A]
+    dfac, _ = decay_factor(frh, p[b, _RHREF], inv_a)
+    dfac_r, _ = decay_factor(rrh, p[b, _NA + _RHREF], inv_a)
+    return q * cz * ab * dfac, q * cz * (1.0 - ab) * dfac_r, q * cd
 
 
 @njit(cache=True)

@@ -10,6 +10,7 @@ earlier: its height is the profile at ``s - L``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -67,31 +68,46 @@ class RoadSpec:
     seed: int = 1
 
 
-def roughness(gd_n0: float, length_m: float, seed: int, start_m: float = 0.0):
-    """ISO 8608 profile on a regular grid by inverse FFT of the PSD with random phases.
+# One realisation per (level, seed): a periodic profile 2^17 samples long (6.55 km, longer than any
+# straight), so the road under the car depends on the distance travelled and nothing else; a
+# run longer than that meets the same road again (the inverse FFT is periodic, so it joins up).
+ROUGH_SAMPLES = 2 ** 17
+ROUGH_PERIOD_M = ROUGH_SAMPLES * ROUGH_DS_M
 
-    Spatial frequencies outside the standard's band (0.011 to 2.83 cycles/m) are left out; the
-    same seed gives the same road.
-    """
+
+@lru_cache(maxsize=8)
+def _unit_roughness(seed: int) -> np.ndarray:
+    """Profile of Gd(n0) = 1 m^3 for ``seed``, sampled every ROUGH_DS_M from distance 0."""
     rng = np.random.default_rng(seed)
-    m = int(2 ** np.ceil(np.log2(max(length_m, 1.0 / ROUGH_N_MIN) / ROUGH_DS_M + 1)))
+    m = ROUGH_SAMPLES
     n = np.fft.rfftfreq(m, ROUGH_DS_M)
     dn = n[1]
     band = (n >= ROUGH_N_MIN) & (n <= ROUGH_N_MAX)
     amp = np.zeros_like(n)
-    amp[band] = np.sqrt(2.0 * gd_n0 * (n[band] / ISO8608_N0) ** -2 * dn)
+    amp[band] = np.sqrt(2.0 * (n[band] / ISO8608_N0) ** -2 * dn)
     spec = amp * np.exp(1j * rng.uniform(0, 2 * np.pi, n.size))
     z = np.fft.irfft(spec, m) * (m / 2.0)
-    return start_m + ROUGH_DS_M * np.arange(m), z
+    z.setflags(write=False)
+    return z
+
+
+def roughness(gd_n0: float, seed: int, dist_m: np.ndarray) -> np.ndarray:
+    """ISO 8608 random road height [m] at distances ``dist_m`` (any sign), from the inverse FFT of
+    the displacement PSD with random phases; spatial frequencies outside the standard's band
+    (0.011 to 2.83 cycles/m) are left out. The same seed gives the same road at the same distance."""
+    z = _unit_roughness(int(seed))
+    u = np.mod(np.asarray(dist_m, float), ROUGH_PERIOD_M) / ROUGH_DS_M
+    i = np.floor(u).astype(np.int64)
+    f = u - i
+    i %= ROUGH_SAMPLES
+    return np.sqrt(gd_n0) * ((1.0 - f) * z[i] + f * z[(i + 1) % ROUGH_SAMPLES])
 
 
 def road_heights(spec: RoadSpec, dist_m: np.ndarray, time_s: np.ndarray) -> np.ndarray:
     """Road height [m] under a point that has travelled ``dist_m`` (front axle time base ``time_s``)."""
     z = np.zeros_like(dist_m)
     if spec.rough_scale > 0 and spec.rough_gd_m3 > 0:
-        lo, hi = float(dist_m.min()) - 1.0, float(dist_m.max()) + 1.0
-        s, r = roughness(spec.rough_gd_m3, hi - lo, spec.seed, lo)
-        z += spec.rough_scale * np.interp(dist_m, s, r)
+        z += spec.rough_scale * roughness(spec.rough_gd_m3, spec.seed, dist_m)
     if spec.profile_m is not None:
         z += np.interp(dist_m, spec.profile_m[0], spec.profile_m[1], left=0.0, right=0.0)
     return z

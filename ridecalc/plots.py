@@ -103,15 +103,7 @@ def sweep_plot(res, path: Path) -> None:
     nf, nr = res.shape
     frh = res.frh_mm.reshape(nf, nr)[:, 0]
     rrh = res.rrh_mm.reshape(nf, nr)[0]
-    onset = np.full(res.frh_mm.size, res.top_kph)
-    for i in range(onset.size):
-        cands = [res.stab_onset_kph[i]]
-        v = res.td[i]
-        if v is not None and v.porpoising:
-            cands.append(v.onset_kph)
-        cands = [c for c in cands if np.isfinite(c)]
-        if cands:
-            onset[i] = min(min(cands), res.top_kph)
+    onset = np.minimum(np.nan_to_num(res.onset_kph, nan=res.top_kph), res.top_kph)
     k = res.ref_kph.index(res.decision_kph)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
     for a, z, title, cmap in ((ax[0], onset, f"porpoising onset [kph] ({res.top_kph:g} = none)", "RdYlGn"),

@@ -1,13 +1,22 @@
-"""Porpoising verdicts from time histories, and the driver's exposure (SPEC section 5).
+"""Porpoising verdicts from time histories, and the driver's exposure.
 
 Detection: each signal has its slow trend removed (the quasi-static solution at the instantaneous
 speed), then a causal band-pass (1 to 30 Hz) keeps the oscillation (causal, so that nothing is
 flagged before its cause: a zero-phase filter rings ahead of a bump). Cycles run between
 upward zero crossings (with a small hysteresis) of the reference signal, the ride height that
-moves most. A cycle porpoises when the peak-to-peak of either ride height exceeds its threshold
-and either the pitch peak-to-peak or the vertical acceleration amplitude exceeds its own (for the
-quarter car, ride height and acceleration); porpoising is at least ``cycles`` such cycles in a
-row, and its onset is the start of the first of them.
+moves most. A cycle is over the thresholds when the peak-to-peak of either ride height exceeds
+its threshold and either the pitch peak-to-peak or the vertical acceleration amplitude exceeds its
+own (for the quarter car, ride height and acceleration).
+
+Porpoising is a self-sustained or growing oscillation, judged from its envelope: the ride-height
+peak-to-peak of successive cycles. Over every window of ``cycles`` cycles over the thresholds in
+a row (one cycle under them may interrupt a run: two modes beating), the least-squares slope of
+the logarithm of the envelope per cycle is its growth; an oscillation whose envelope shrinks by
+less than ``decay_pct_per_cycle`` per cycle, and whose last cycle in the window is within that
+decay of the window's largest, is sustained (porpoising); one that shrinks faster is a bump response (reported with its peak, the cycles over the thresholds and the time it took to
+decay), never porpoising. The onset is the first sustained window, dated at the first sample in
+it where a ride height leaves the trend by half its peak-to-peak threshold: never before the
+disturbance that starts it.
 
 Driver: vertical acceleration weighted by ISO 2631-1 Wk (band limiting high-pass 0.4 Hz,
 acceleration-velocity transition 12.5 Hz, upward step 2.37/3.35 Hz; the 100 Hz low-pass is
@@ -17,7 +26,8 @@ largest 1 s running RMS.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -50,6 +60,7 @@ def wk_analog(f_hz, include_lowpass: bool = True):
     return np.abs(np.polyval(num, s) / np.polyval(den, s))
 
 
+@lru_cache(maxsize=16)
 def wk_filter(fs_hz: float):
     """Second-order sections of the Wk weighting for sampling rate ``fs_hz`` (bilinear transform);
     the 100 Hz low-pass is kept only when the sampling rate leaves room for it."""
@@ -69,28 +80,46 @@ class DriverMetrics:
 
 
 def driver_metrics(accel_m_s2: np.ndarray, fs_hz: float) -> DriverMetrics:
+    """Metrics of one signal (see :func:`driver_metrics_batch`)."""
+    rms, vdv, mtvv = driver_metrics_batch(np.asarray(accel_m_s2)[None, :], fs_hz)
+    return DriverMetrics(float(rms[0]), float(vdv[0]), float(mtvv[0]))
+
+
+def driver_metrics_batch(accel_m_s2: np.ndarray, fs_hz: float):
+    """Wk-weighted RMS, VDV and MTVV of each row of ``accel_m_s2`` (B, samples)."""
     from scipy import signal
 
-    aw = signal.sosfilt(wk_filter(fs_hz), accel_m_s2)
+    aw = signal.sosfilt(wk_filter(float(fs_hz)), accel_m_s2, axis=-1)
     dt = 1 / fs_hz
-    rms = float(np.sqrt(np.mean(aw ** 2)))
-    vdv = float((np.sum(aw ** 4) * dt) ** 0.25)
+    a2 = aw ** 2
+    rms = np.sqrt(a2.mean(axis=-1))
+    vdv = (np.sum(a2 ** 2, axis=-1) * dt) ** 0.25
     n = max(1, int(round(fs_hz)))
-    run = np.sqrt(np.convolve(aw ** 2, np.ones(n) / n, mode="valid")) if aw.size >= n else np.array([rms])
-    return DriverMetrics(rms, vdv, float(run.max()))
+    if aw.shape[-1] >= n:
+        c = np.cumsum(np.pad(a2, ((0, 0), (1, 0))), axis=-1)
+        mtvv = np.sqrt(np.maximum((c[:, n:] - c[:, :-n]) / n, 0.0).max(axis=-1))
+    else:
+        mtvv = rms
+    return rms, vdv, mtvv
 
 
-@dataclass
+@dataclass(frozen=True)
 class Thresholds:
     rh_pp_mm: float = 2.0
     pitch_pp_deg: float = 0.1
     accel_g: float = 0.2
     cycles: int = 3
+    decay_pct_per_cycle: float = 5.0
+
+    @property
+    def decay_per_cycle(self) -> float:
+        """The same as a logarithmic decrement (ln of one cycle's amplitude over the next's)."""
+        return -np.log1p(-self.decay_pct_per_cycle / 100.0)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Verdict:
-    """Time-domain verdict of one run."""
+    """Time-domain verdict of one run (one setup on one road)."""
 
     porpoising: bool
     onset_kph: float
@@ -106,84 +135,174 @@ class Verdict:
     vdv_m_s175: float
     mtvv_m_s2: float
     cycles: int
-    sustained: bool = False   # still over the thresholds in the last cycles of the run
+    sustained: bool = False       # still over the thresholds in the last cycles of the run
+    growth_pct_per_cycle: float = np.nan   # envelope growth at the onset (or over the bump response)
+    bump_response: bool = False   # over the thresholds, then decaying
+    bump_peak_pp_mm: float = np.nan
+    bump_cycles: int = 0
+    decay_s: float = np.nan
+    seeds: int = 1                # runs (road seeds) this verdict summarises
+    seeds_porpoising: int = 0
+    onset_median_kph: float = np.nan
+    onset_max_kph: float = np.nan
+
+
+def _events(flag: np.ndarray) -> np.ndarray:
+    """Number of times each row of ``flag`` switches on."""
+    starts = flag[:, 1:] & ~flag[:, :-1]
+    return starts.sum(axis=1) + flag[:, 0]
+
+
+@lru_cache(maxsize=16)
+def _band_sos(fs: float):
+    from scipy import signal
+
+    return signal.butter(2, [BAND_HZ[0], min(BAND_HZ[1], 0.45 * fs)], btype="band", fs=fs, output="sos")
 
 
 def _band(x: np.ndarray, fs: float) -> np.ndarray:
     from scipy import signal
 
-    sos = signal.butter(2, [BAND_HZ[0], min(BAND_HZ[1], 0.45 * fs)], btype="band", fs=fs, output="sos")
     # causal on purpose: a zero-phase filter would smear a bump's response to before the bump
-    return signal.sosfilt(sos, x)
+    return signal.sosfilt(_band_sos(float(fs)), x, axis=-1)
 
 
-def _upward_crossings(x: np.ndarray, eps: float) -> list[int]:
-    """Indices where ``x`` crosses zero upwards after having been below ``-eps`` (hysteresis)."""
+def _upward_crossings(x: np.ndarray, eps: float) -> np.ndarray:
+    """Indices where ``x`` crosses zero upwards after having been below ``-eps`` since the last
+    such crossing (hysteresis)."""
     cross = np.flatnonzero((x[1:] >= 0) & (x[:-1] < 0)) + 1
-    below = np.flatnonzero(x < -eps)
+    if cross.size < 2:
+        return cross
+    # was x below -eps somewhere between the previous accepted crossing and this one? Counting
+    # the samples below -eps up to each index answers it without a loop over the samples.
+    below = np.concatenate([[0], np.cumsum(x < -eps)])
     out = []
     last = 0
     for i in cross:  # one pass over the crossings (tens to hundreds), not the samples
-        j = np.searchsorted(below, last)
-        if j < below.size and below[j] < i:
+        if below[i] > below[last]:
             out.append(int(i))
             last = i
-    return out
+    return np.array(out, dtype=np.int64)
 
 
-def _events(flag: np.ndarray) -> int:
-    return int(np.count_nonzero(flag[1:] & ~flag[:-1]) + (1 if flag.size and flag[0] else 0))
+def _slopes(y: np.ndarray, w: int) -> np.ndarray:
+    """Least-squares slope of every window of ``w`` consecutive values of ``y``."""
+    k = np.arange(w) - (w - 1) / 2.0
+    return np.convolve(y, k[::-1] / np.sum(k * k), mode="valid")
 
 
-def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, tyre_f_n, tyre_r_n,
-           thr: Thresholds, quarter: bool = False, seat_accel_g=None) -> Verdict:
-    """Verdict of one run; ``trend`` holds the quasi-static frh, rrh, pitch at each sample.
+def _runs_with_gaps(flags: np.ndarray, gap: int = 1) -> list[np.ndarray]:
+    """Runs of flagged cycles that one unflagged cycle at a time may interrupt (beating modes)."""
+    idx = np.flatnonzero(flags)
+    if idx.size == 0:
+        return []
+    cut = np.flatnonzero(np.diff(idx) > gap + 1) + 1
+    return np.split(idx, cut)
+
+
+def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, tyre_f_n, tyre_r_n,
+                 thr, quarter: bool = False, seat_accel_g=None) -> list[Verdict]:
+    """Verdicts of a batch of runs sharing their time base; the signals are (B, samples), ``trend``
+    (B, 3, samples) the quasi-static frh, rrh and pitch; ``thr`` one Thresholds or one per run.
 
     ``accel_g`` is the body's vertical acceleration at its CG (detection, peak g); the driver
     metrics use ``seat_accel_g`` (the driver's seat) when given.
     """
+    nb = frh_mm.shape[0]
+    thrs = list(thr) if isinstance(thr, (list, tuple)) else [thr] * nb
     fs = 1.0 / float(np.median(np.diff(t_s)))
-    f = _band(frh_mm - trend[0], fs)
-    r = _band(rrh_mm - trend[1], fs)
-    p = _band(pitch_deg - trend[2], fs) if not quarter else np.zeros_like(f)
-    a = _band(accel_g, fs)
+    f = _band(frh_mm - trend[:, 0], fs)
+    r = _band(rrh_mm - trend[:, 1], fs)
+    p = np.zeros_like(f) if quarter else _band(pitch_deg - trend[:, 2], fs)
+    a = np.abs(_band(accel_g, fs))
+    rms, vdv, mtvv = driver_metrics_batch((accel_g if seat_accel_g is None else seat_accel_g) * G, fs)
+    peak = np.abs(accel_g).max(axis=1)
+    strikes = _events(plank_n > 0)
+    lift = _events((tyre_f_n <= 0) | (tyre_r_n <= 0))
+    out = []
+    for i in range(nb):
+        common = dict(peak_g=float(peak[i]), plank_strikes=int(strikes[i]), tyre_liftoffs=int(lift[i]),
+                      wk_rms_m_s2=float(rms[i]), vdv_m_s175=float(vdv[i]), mtvv_m_s2=float(mtvv[i]))
+        out.append(_verdict(t_s, speed_kph, f[i], r[i], p[i], a[i], thrs[i], quarter, common))
+    return out
+
+
+def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common: dict) -> Verdict:
     ref = r if np.std(r) >= np.std(f) else f
-    eps = 0.05 * thr.rh_pp_mm / 2
-    ups = _upward_crossings(ref, eps)
-    starts = np.array(ups[:-1], dtype=int)
-    ends = np.array(ups[1:], dtype=int)
-    flags = []
-    pp = []
-    for s0, s1 in zip(starts, ends):
-        seg = slice(s0, s1)
-        rh_pp = max(np.ptp(f[seg]), np.ptp(r[seg]))
-        pi_pp = np.ptp(p[seg])
-        acc = np.max(np.abs(a[seg]))
-        second = acc >= thr.accel_g if quarter else (pi_pp >= thr.pitch_pp_deg or acc >= thr.accel_g)
-        # a "cycle" longer than the band's longest period is a quiet stretch, not an oscillation
-        short = t_s[s1] - t_s[s0] <= 1.0 / BAND_HZ[0]
-        flags.append(rh_pp >= thr.rh_pp_mm and second and short)
-        pp.append((np.ptp(f[seg]), np.ptp(r[seg]), pi_pp))
-    flags = np.array(flags, dtype=bool)
-    onset_i = -1
-    run = 0
-    for k, fl in enumerate(flags):
-        run = run + 1 if fl else 0
-        if run >= thr.cycles:
-            onset_i = k - thr.cycles + 1
+    ups = _upward_crossings(ref, 0.05 * thr.rh_pp_mm / 2)
+    if ups.size < 2:
+        return Verdict(False, np.nan, np.nan, np.nan, float(np.ptp(f)), float(np.ptp(r)), float(np.ptp(p)),
+                       cycles=0, **common)
+    starts, ends = ups[:-1], ups[1:]
+    # per cycle, by segment reductions over the whole signal at once
+    def pp(x):
+        return np.maximum.reduceat(x, starts)[: starts.size] - np.minimum.reduceat(x, starts)[: starts.size]
+
+    seg_f, seg_r, seg_p = pp(f[: ends[-1]]), pp(r[: ends[-1]]), pp(p[: ends[-1]])
+    acc = np.maximum.reduceat(a[: ends[-1]], starts)[: starts.size]
+    rh_pp = np.maximum(seg_f, seg_r)
+    second = acc >= thr.accel_g if quarter else (seg_p >= thr.pitch_pp_deg) | (acc >= thr.accel_g)
+    # a "cycle" longer than the band's longest period is a quiet stretch, not an oscillation
+    short = (t_s[ends] - t_s[starts]) <= 1.0 / BAND_HZ[0]
+    flags = (rh_pp >= thr.rh_pp_mm) & second & short
+    w = max(int(thr.cycles), 2)
+    log_env = np.log(np.maximum(rh_pp, 1e-9))
+    onset_k, growth = -1, np.nan
+    bump = None
+    for run in _runs_with_gaps(flags):
+        if run.size < w:
+            continue
+        span = np.arange(run[0], run[-1] + 1)
+        g = _slopes(log_env[span], w)
+        # ... and the window ends near its own peak: the forced rise into a bump's response (small
+        # cycle, big cycle, smaller ones) has a rising slope but falls away from its peak
+        peak = np.lib.stride_tricks.sliding_window_view(log_env[span], w).max(axis=1)
+        ends_high = log_env[span][w - 1:] >= peak - (w - 1) * thr.decay_per_cycle
+        ok = np.flatnonzero((g >= -thr.decay_per_cycle) & ends_high)
+        if ok.size:
+            onset_k, growth = int(span[ok[0]]), float(g[ok[0]])
             break
-    metrics = driver_metrics((accel_g if seat_accel_g is None else seat_accel_g) * G, fs)
-    common = dict(peak_g=float(np.max(np.abs(accel_g))), plank_strikes=_events(plank_n > 0),
-                  tyre_liftoffs=_events((tyre_f_n <= 0) | (tyre_r_n <= 0)), wk_rms_m_s2=metrics.wk_rms_m_s2,
-                  vdv_m_s175=metrics.vdv_m_s175, mtvv_m_s2=metrics.mtvv_m_s2)
-    if onset_i < 0:
-        allpp = np.array(pp) if pp else np.zeros((1, 3))
-        return Verdict(False, np.nan, np.nan, np.nan, float(allpp[:, 0].max()), float(allpp[:, 1].max()),
-                       float(allpp[:, 2].max()), cycles=0, **common)
-    i0 = starts[onset_i]
-    sel = np.flatnonzero(flags[onset_i:]) + onset_i
-    durations = (t_s[ends[sel]] - t_s[starts[sel]])
-    after = np.array(pp)[onset_i:]
+        if bump is None:
+            bump = (span, float(np.polyfit(np.arange(span.size), log_env[span], 1)[0]))
+    bump_fields = {}
+    if bump is not None:
+        span, gr = bump
+        bump_fields = dict(bump_response=True, bump_peak_pp_mm=float(rh_pp[span].max()),
+                           bump_cycles=int(flags[span].sum()), decay_s=float(t_s[ends[span[-1]]] - t_s[starts[span[0]]]),
+                           growth_pct_per_cycle=100.0 * float(np.expm1(gr)))
+    if onset_k < 0:
+        return Verdict(False, np.nan, np.nan, np.nan, float(seg_f.max()), float(seg_r.max()), float(seg_p.max()),
+                       cycles=0, **bump_fields, **common)
+    s0, s1 = starts[onset_k], ends[min(onset_k + w - 1, ends.size - 1)]
+    dev = np.maximum(np.abs(f[s0:s1]), np.abs(r[s0:s1]))
+    i0 = s0 + int(np.argmax(dev >= thr.rh_pp_mm / 2)) if (dev >= thr.rh_pp_mm / 2).any() else s0
+    sel = np.flatnonzero(flags[onset_k:]) + onset_k
+    durations = t_s[ends[sel]] - t_s[starts[sel]]
+    tail = flags[-w:]
     return Verdict(True, float(speed_kph[i0]), float(t_s[i0]), float(1.0 / np.median(durations)),
-                   float(after[:, 0].max()), float(after[:, 1].max()), float(after[:, 2].max()),
-                   cycles=int(flags[onset_i:].sum()), sustained=bool(flags[-thr.cycles:].all()), **common)
+                   float(seg_f[onset_k:].max()), float(seg_r[onset_k:].max()), float(seg_p[onset_k:].max()),
+                   cycles=int(sel.size), sustained=bool(tail.sum() >= tail.size - 1 and tail[-1]),
+                   growth_pct_per_cycle=100.0 * float(np.expm1(growth)), **common)
+
+
+def detect(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, tyre_f_n, tyre_r_n,
+           thr: Thresholds, quarter: bool = False, seat_accel_g=None) -> Verdict:
+    """Verdict of one run (see :func:`detect_batch`); ``trend`` holds the quasi-static frh, rrh,
+    pitch at each sample."""
+    row = lambda x: None if x is None else np.asarray(x, float)[None, :]  # noqa: E731
+    return detect_batch(t_s, speed_kph, row(frh_mm), row(rrh_mm), row(pitch_deg), row(accel_g),
+                        np.asarray(trend, float)[None, :3], row(plank_n), row(tyre_f_n), row(tyre_r_n), thr,
+                        quarter, row(seat_accel_g))[0]
+
+
+def ensemble(verdicts: list[Verdict]) -> Verdict:
+    """One verdict over runs of one setup on several roads: decided on the earliest onset (its run
+    gives the other figures), with the median and the latest onset among the runs that porpoise."""
+    hits = [v for v in verdicts if v.porpoising]
+    if not hits:
+        pick = max(verdicts, key=lambda v: (v.bump_peak_pp_mm if v.bump_response else -1.0))
+        return replace(pick, seeds=len(verdicts))
+    on = np.array([v.onset_kph for v in hits])
+    first = hits[int(np.argmin(on))]
+    return replace(first, seeds=len(verdicts), seeds_porpoising=len(hits), onset_median_kph=float(np.median(on)),
+                   onset_max_kph=float(on.max()))

@@ -61,7 +61,7 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
     for ax in range(2):
         o = ax * _NA
         w = w_f if ax == 0 else w_r
-        fw[ax], kw[ax] = wheel_force(p, b, ax, dtab, w)
+        fw[ax], kw[ax], _ = wheel_force(p, b, ax, dtab, w)
         kt = tyre_rate(v, p[b, o + _KT0], p[b, o + _KT2], p[b, o + _KT3])
         ft[ax] = fw[ax] + p[b, o + _MU] * G
         dr[ax] = ft[ax] / kt + tyre_growth(v, p[b, o + _G7], p[b, o + _G8])
@@ -266,7 +266,7 @@ def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
 
 @njit(cache=True)
 def _quarter_residual(p, b, dtab, fx, fc, w, v):
-    fw, kw = wheel_force(p, b, 0, dtab, w)
+    fw, kw, _ = wheel_force(p, b, 0, dtab, w)
     kt = tyre_rate(v, p[b, _KT0], p[b, _KT2], p[b, _KT3])
     ft = fw + p[b, _MU] * G
     dr = ft / kt + tyre_growth(v, p[b, _G7], p[b, _G8])

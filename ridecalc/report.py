@@ -257,7 +257,8 @@ def stability_report(name: str, st, b: int = 0) -> Report:
 
 VERDICT_FIELDS = ["porpoising", "onset_kph", "onset_s", "freq_hz", "frh_pp_mm", "rrh_pp_mm", "pitch_pp_deg",
                   "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s175", "mtvv_m_s2", "cycles",
-                  "sustained"]
+                  "sustained", "growth_pct_per_cycle", "bump_response", "bump_peak_pp_mm", "bump_cycles", "decay_s",
+                  "seeds", "seeds_porpoising", "onset_median_kph", "onset_max_kph"]
 
 
 def verdict_text(v, top_kph: float) -> str:
@@ -266,17 +267,31 @@ def verdict_text(v, top_kph: float) -> str:
     return f"none < {top_kph:.0f}"
 
 
+def bump_text(v) -> str:
+    return (f"bump response: peak {v.bump_peak_pp_mm:.1f} mm peak-to-peak, {v.bump_cycles} cycles over the "
+            f"thresholds, decayed in {v.decay_s:.2f} s ({v.growth_pct_per_cycle:+.0f} % per cycle)")
+
+
 def simulate_report(name: str, outcome, b: int = 0) -> Report:
     v = outcome.verdicts[b]
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
     td, qs_mean = outcome.mean_downforce_n(b)
     rows += [["mean_downforce_n", td], ["mean_downforce_quasi_static_n", qs_mean]]
     top = float(outcome.sim.speed_kph.max())
-    verdict = ("PORPOISING from " + verdict_text(v, top)) if v.porpoising else f"no porpoising up to {top:.0f} kph"
     if v.porpoising:
-        verdict += f", {v.cycles} cycles over the thresholds, " + (
-            "still going at the end of the run" if v.sustained else "dying out before the end of the run")
+        verdict = (f"PORPOISING from {verdict_text(v, top)}, envelope {v.growth_pct_per_cycle:+.0f} % per cycle at "
+                   f"the onset, {v.cycles} cycles over the thresholds, "
+                   + ("still going at the end of the run" if v.sustained else "over before the end of the run"))
+    else:
+        verdict = f"no porpoising up to {top:.0f} kph"
     notes = [f"verdict: {verdict}"]
+    if v.seeds > 1:
+        notes.append(f"roads: {v.seeds} roughness seeds ({outcome.seeds[0]} to {outcome.seeds[-1]}); "
+                     + (f"{v.seeds_porpoising} porpoise, onset earliest {v.onset_kph:.0f}, median "
+                        f"{v.onset_median_kph:.0f}, latest {v.onset_max_kph:.0f} kph; the verdict is the earliest"
+                        if v.porpoising else "none porpoises"))
+    if v.bump_response and not v.porpoising:
+        notes.append(bump_text(v))
     summary = {"setup": name} | {f: getattr(v, f) for f in VERDICT_FIELDS} | {
         "mean_downforce_n": td, "mean_downforce_quasi_static_n": qs_mean}
     return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary)
@@ -305,33 +320,35 @@ def sweep_report(res) -> Report:
         cols += [f"downforce_{v:g}kph_n"]
     d = res.decision_kph
     cols += [f"drag_{d:g}kph_n", f"efficiency_{d:g}kph", f"balance_{d:g}kph_pct", "balance_shift_max_pct",
-             "stability_onset_kph", "stability_hz", "td_porpoising", "td_onset_kph", "td_hz", "td_peak_g",
-             "td_wk_rms_m_s2", "plank_contact", "onset", "eligible", "recommended", "base"]
+             "stability_onset_kph", "stability_hz", "divergence_kph", "td_porpoising", "td_onset_kph", "td_hz",
+             "td_peak_g", "td_wk_rms_m_s2", "plank_contact", "onset_kph", "onset_margin_kph", "onset", "eligible",
+             "recommended", "base"]
     k = res.ref_kph.index(d)
     shift = np.abs(res.balance_shift_pct).max(axis=1)
+    onset_kph, source, margin = res.onset_kph, res.onset_source, res.onset_margin_kph
+    reach = min(res.stab_max_kph, res.td_max_kph)
     rows = []
     for i in range(res.frh_mm.size):
         v = res.td[i]
-        stab = res.stab_onset_kph[i]
-        stab_in = np.isfinite(stab) and stab < res.top_kph
-        td_in = v is not None and v.porpoising and v.onset_kph < res.top_kph
-        if td_in or stab_in:
-            # the earlier of the two verdicts is what the driver meets first
-            if td_in and (not stab_in or v.onset_kph <= stab):
-                onset = f"{v.onset_kph:.0f} kph, {v.freq_hz:.1f} Hz"
-            else:
-                onset = f"{stab:.0f} kph, {res.stab_hz[i]:.1f} Hz (linear)"
+        if not np.isfinite(onset_kph[i]):
+            onset = f"none < {reach:.0f}"
+        elif source[i] == "time domain":
+            onset = f"{onset_kph[i]:.0f} kph, {v.freq_hz:.1f} Hz"
+        elif source[i] == "linear":
+            onset = f"{onset_kph[i]:.0f} kph, {res.stab_hz[i]:.1f} Hz (linear)"
         else:
-            onset = f"none < {res.top_kph:.0f}"
+            onset = f"{onset_kph[i]:.0f} kph (divergence)"
         fz, fd = res.downforce_n[i, k], res.drag_n[i, k]
         row = [i, res.d_front_mm[i], res.d_rear_mm[i], res.frh_mm[i], res.rrh_mm[i]]
         row += list(res.downforce_n[i])
-        row += [fd, fz / fd if fd > 0 else np.nan, res.balance_pct[i, k], shift[i], stab, res.stab_hz[i]]
+        row += [fd, fz / fd if fd > 0 else np.nan, res.balance_pct[i, k], shift[i], res.stab_onset_kph[i],
+                res.stab_hz[i], res.stab_divergence_kph[i]]
         if v is None:
             row += [None, None, None, None, None]
         else:
             row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2]
-        row += [bool(res.plank[i]), onset, bool(res.eligible[i]), i == res.best, i == res.base_index]
+        row += [bool(res.plank[i]), onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best,
+                i == res.base_index]
         rows.append(row)
     marks = {}
     for i in range(len(rows)):
@@ -339,27 +356,42 @@ def sweep_report(res) -> Report:
         if label:
             marks[i] = label
     notes = [_grid_view(res), ""]
+    by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
+    clear = res.top_kph + res.margin_kph
     if res.best >= 0:
         b = res.best
+        m = margin[b]
+        held = f"{m:+.0f} kph" if np.isfinite(m) else f"more than {reach - res.top_kph:+.0f} kph (no onset found)"
+        roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
         notes.append(f"recommended: point {b}: static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
                      f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm): {res.downforce_n[b, k]:.0f} N at {d:g} kph "
-                     f"vs {res.downforce_n[res.base_index, k]:.0f} N for the base")
+                     f"vs {res.downforce_n[res.base_index, k]:.0f} N for the base; onset margin {held} over "
+                     f"{res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
+                     f"{res.rh_tolerance_mm:g} mm either way{roads}")
     else:
-        notes.append("recommended: none: every point porpoises below the top speed or moves the balance too far")
-    by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
-    notes.append(f"rule: most downforce at {d:g} kph among points with no porpoising below {res.top_kph:g} kph "
-                 f"({by}) and balance within {res.tolerance_pct:g} %-points of the base at "
-                 f"{', '.join(f'{v:g}' for v in res.ref_kph)} kph; {int(res.eligible.sum())} of {len(rows)} qualify")
+        notes.append(f"recommended: none: no point clears {clear:g} kph in both analyses with its balance within "
+                     "the tolerance" + (" and holds it within the height tolerance" if res.checked else ""))
+    for i, passed, why in res.checked:
+        if not passed:
+            notes.append(f"  point {i} ({res.frh_mm[i]:g}/{res.rrh_mm[i]:g} mm) ruled out: {why}")
+    notes.append(f"rule: most downforce at {d:g} kph among points whose onset ({by}) is at least "
+                 f"{res.margin_kph:g} kph above the top speed {res.top_kph:g} kph, with balance within "
+                 f"{res.tolerance_pct:g} %-points of the base at {', '.join(f'{v:g}' for v in res.ref_kph)} kph, "
+                 f"still so with both static heights {res.rh_tolerance_mm:g} mm either way"
+                 + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "")
+                 + f"; {int(res.eligible.sum())} of {len(rows)} qualify on the grid, {len(res.checked)} checked"
+                 + (f" ({res.extra_runs} extra time-domain runs)" if res.extra_runs else ""))
     summary = {"setup": res.base.name, "points": len(rows), "recommended_point": res.best if res.best >= 0 else None,
                "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
-               "balance_tolerance_pct": res.tolerance_pct}
+               "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
+               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds}
     if res.best >= 0:
         summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
     table = ["d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"] + \
             [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
-            [f"efficiency_{d:g}kph", "balance_shift_max_pct", "onset", "td_peak_g"]
+            [f"efficiency_{d:g}kph", "balance_shift_max_pct", "onset", "onset_margin_kph", "td_peak_g"]
     digits = {"d_front_mm": 0, "d_rear_mm": 0, "frh_static_mm": 1, "rrh_static_mm": 1, "balance_shift_max_pct": 2,
-              "td_peak_g": 2, f"efficiency_{d:g}kph": 3} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
+              "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
     return Report(f"{res.base.name}: static ride-height sweep ({len(rows)} points)", cols, rows, notes, summary,
                   marks, digits, table)
 
@@ -372,14 +404,12 @@ def _grid_view(res) -> str:
     lines = ["onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none below "
              f"{res.top_kph:g}; * recommended, [ ] base"]
     lines.append("FRH\\RRH " + "".join(f"{r:>8g}" for r in rrh))
+    onset = res.onset_kph
     for a in range(nf):
         cells = []
         for c in range(nr):
             i = a * nr + c
-            v = res.td[i]
-            on = [x for x in (res.stab_onset_kph[i], v.onset_kph if v is not None and v.porpoising else np.nan)
-                  if np.isfinite(x) and x < res.top_kph]
-            txt = f"{min(on):.0f}" if on else "-"
+            txt = f"{onset[i]:.0f}" if np.isfinite(onset[i]) and onset[i] < res.top_kph else "-"
             if i == res.best:
                 txt = "*" + txt
             if i == res.base_index:

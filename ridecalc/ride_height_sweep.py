@@ -1,14 +1,16 @@
-"""Static ride-height sweep (SPEC section 6): what each front x rear static ride height buys and risks.
+"""Static ride-height sweep: what each front x rear static ride height buys and risks.
 
 Every grid point is the base setup at other static ride heights (the decay reference follows the
 static heights when it is ``static``, as in the paper). All points run as one batch: the
-quasi-static solve at the reference speeds, the linear stability from 0 kph to the top speed,
-and the time-domain run of the setup's manoeuvre on its road.
+quasi-static solve at the reference speeds, the linear stability from 0 kph to past the top
+speed, and the time-domain run of the setup's manoeuvre on its road (its own seed).
 
-Recommendation: among the points that porpoise neither in the stability analysis nor in the time
-domain below the top speed, and whose balance stays within the tolerance of the base setup's at
-every reference speed, the one with the most downforce at the decision speed (the last
-reference speed unless given).
+Recommendation: the most downforce at the decision speed (the last reference speed unless given)
+among the points whose balance stays within the tolerance of the base setup's at every reference
+speed and whose porpoising onset, in both analyses, is at least ``margin_kph`` above the top speed;
+and the pick must still qualify with both static heights moved by ``rh_tolerance_mm`` either
+way (its eight neighbours) and on every road of the seed ensemble. Those extra runs are spent
+only on the candidates, best first, until one holds: they are what can change the decision.
 """
 
 from __future__ import annotations
@@ -56,9 +58,10 @@ class SweepResult:
     drag_n: np.ndarray
     balance_pct: np.ndarray
     plank: np.ndarray             # (P,) plank contact at any reference speed
-    stab_onset_kph: np.ndarray
+    stab_onset_kph: np.ndarray    # flutter onset of the linear analysis, NaN if none up to stab_max_kph
     stab_hz: np.ndarray
     stab_mode: list
+    stab_divergence_kph: np.ndarray  # static divergence (snap-down or bottoming), NaN if none
     td: list                      # verdicts or None
     top_kph: float
     base_index: int
@@ -68,30 +71,67 @@ class SweepResult:
     eligible: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     best: int = -1
     shape: tuple = (0, 0)
+    margin_kph: float = 10.0
+    rh_tolerance_mm: float = 1.0
+    stab_max_kph: float = np.inf  # highest speed of the stability analysis
+    td_max_kph: float = np.inf    # highest speed of the time-domain run
+    checked: list = field(default_factory=list)   # candidates tried, best first: (point, passed, why)
+    extra_runs: int = 0           # time-domain runs spent on the candidates
+    seeds: int = 1
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
         return self.balance_pct - self.base_balance_pct[None, :]
 
+    @property
+    def td_onset_kph(self) -> np.ndarray:
+        return np.array([v.onset_kph if v is not None and v.porpoising else np.nan for v in self.td])
+
+    @property
+    def onset_kph(self) -> np.ndarray:
+        """The earlier of the two analyses' onsets (what the driver meets first), NaN for none."""
+        return np.fmin(np.fmin(self.stab_onset_kph, self.stab_divergence_kph), self.td_onset_kph)
+
+    @property
+    def onset_source(self) -> list[str]:
+        td = self.td_onset_kph
+        out = []
+        for i, o in enumerate(self.onset_kph):
+            if not np.isfinite(o):
+                out.append("")
+            elif td[i] == o:
+                out.append("time domain")
+            else:
+                out.append("linear" if self.stab_onset_kph[i] == o else "divergence")
+        return out
+
+    @property
+    def onset_margin_kph(self) -> np.ndarray:
+        """Onset minus the top speed; NaN when neither analysis finds an onset in its range."""
+        return self.onset_kph - self.top_kph
+
     def porpoises(self) -> np.ndarray:
         """Porpoising below the top speed, by either verdict."""
-        stab = np.isfinite(self.stab_onset_kph) & (self.stab_onset_kph < self.top_kph)
-        td = np.array([v is not None and v.porpoising and v.onset_kph < self.top_kph for v in self.td])
-        return stab | td
+        return np.nan_to_num(self.onset_kph, nan=np.inf) < self.top_kph
 
 
 def recommend(downforce_at_decision: np.ndarray, porpoises: np.ndarray, max_shift_pct: np.ndarray,
               tolerance_pct: float) -> tuple[np.ndarray, int]:
-    """The rule of SPEC section 6: eligible points and the index of the best (-1 if none)."""
+    """Eligible points (no porpoising, balance within the tolerance) and the index of the one
+    with the most downforce (-1 if none)."""
     eligible = ~porpoises & (max_shift_pct <= tolerance_pct + 1e-12)
     if not eligible.any():
         return eligible, -1
     return eligible, int(np.flatnonzero(eligible)[np.argmax(downforce_at_decision[eligible])])
 
 
+MAX_CANDIDATES = 8
+
+
 def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, tolerance_pct: float,
         decision_kph: float | None = None, time_domain: bool = True,
-        progress: Callable[[str, float], None] | None = None) -> SweepResult:
+        progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
+        rh_tolerance_mm: float = 1.0) -> SweepResult:
     """Run the whole grid as one batch. ``progress(stage, fraction)`` is told how far it got."""
     tick = progress or (lambda stage, frac: None)
     f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
@@ -107,24 +147,95 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
     ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
     tick("quasi-static", 0.0)
-    b, qsres, _ = runs.solve(setups, ref, maps)
-    runs.check_converged(qsres, setups)
+    qsres = _quasi_static(setups, ref, maps)
     fz = qsres["aero_f"] + qsres["aero_r"]
+    _, base_qs, _ = runs.solve([base], ref, maps)
+    base_bal = 100 * base_qs.balance_front[0]
     tick("stability", 0.1)
-    speeds = np.arange(0.0, top_kph + 1e-9, STABILITY_STEP_KPH)
-    if speeds[-1] < top_kph:
-        speeds = np.append(speeds, top_kph)
-    st, _ = runs.stability_of(setups, speeds, maps)
+    speeds = stability_speeds(top_kph, margin_kph)
+    st = _stability(setups, speeds, maps)
     tick("time domain", 0.4)
     td = [None] * len(setups)
+    td_max = np.inf
     if time_domain:
-        td = runs.simulate(setups, maps).verdicts
-    tick("done", 1.0)
+        out = runs.simulate(setups, maps, seeds=1)
+        td, td_max = out.verdicts, float(out.sim.speed_kph.max())
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, qsres["drag"], 100 * qsres.balance_front,
-                      qsres.plank_contact.any(axis=1), st.onset_kph, st.onset_hz, st.onset_mode, td, top_kph,
-                      base_index, decision, tolerance_pct, shape=ff.shape)
-    _, base_qs, _ = runs.solve([base], ref, maps)
-    res.base_balance_pct = 100 * base_qs.balance_front[0]
-    shift = np.abs(res.balance_shift_pct).max(axis=1)
-    res.eligible, res.best = recommend(fz[:, ref.index(decision)], res.porpoises(), shift, tolerance_pct)
+                      qsres.plank_contact.any(axis=1), st[0], st[1], st[2], st[3], td, top_kph,
+                      base_index, decision, tolerance_pct, base_bal, shape=ff.shape, margin_kph=margin_kph,
+                      rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max)
+    k = ref.index(decision)
+    ok = _qualifies(res.onset_kph, res.balance_shift_pct, top_kph + margin_kph, tolerance_pct)
+    res.eligible = ok
+    order = [int(i) for i in np.argsort(-fz[:, k], kind="stable") if ok[i]]
+    tick("candidates", 0.7)
+    for n, cand in enumerate(order[:MAX_CANDIDATES]):
+        passed, why, spent, seeds = _holds(base, setups[cand], ref, speeds, maps, time_domain, top_kph + margin_kph,
+                                           tolerance_pct, base_bal, rh_tolerance_mm)
+        res.extra_runs += spent
+        res.seeds = seeds
+        res.checked.append((cand, passed, why))
+        tick("candidates", 0.7 + 0.3 * (n + 1) / min(len(order), MAX_CANDIDATES))
+        if passed:
+            res.best = cand
+            break
+    tick("done", 1.0)
     return res
+
+
+def stability_speeds(top_kph: float, margin_kph: float) -> np.ndarray:
+    """0 kph to the top speed plus the margin (and a little past it, so that a margin is a number)."""
+    hi = top_kph + max(margin_kph, 0.0) + STABILITY_STEP_KPH * 4
+    speeds = np.arange(0.0, hi + 1e-9, STABILITY_STEP_KPH)
+    return np.unique(np.concatenate([speeds, [top_kph, top_kph + margin_kph]]))
+
+
+def _quasi_static(setups, ref, maps):
+    _, qsres, _ = runs.solve(setups, ref, maps)
+    runs.check_converged(qsres, setups)
+    return qsres
+
+
+def _stability(setups, speeds, maps):
+    """Flutter onset, its frequency and mode, and the static divergence speed, per setup."""
+    st, _ = runs.stability_of(setups, speeds, maps, bottoming_ends=True)
+    return st.onset_kph, st.onset_hz, st.onset_mode, st.divergence_kph
+
+
+def _qualifies(onset_kph, balance_shift_pct, clear_kph: float, tolerance_pct: float) -> np.ndarray:
+    clear = np.nan_to_num(onset_kph, nan=np.inf) >= clear_kph - 1e-9
+    return clear & (np.abs(balance_shift_pct).max(axis=1) <= tolerance_pct + 1e-12)
+
+
+def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm):
+    """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way and
+    on every road of the seed ensemble? Returns (passed, why not, runs spent, roads)."""
+    f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
+    offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
+    if tol_mm <= 0:
+        offs = []
+    hood = [carmod.with_static_heights(base, f + df, r + dr) for df, dr in offs]
+    if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
+        return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1
+    group = [cand] + hood
+    onset = np.full(len(group), np.nan)
+    shift = np.zeros((len(group), len(ref)))
+    if hood:
+        qsres = _quasi_static(hood, ref, maps)
+        shift[1:] = 100 * qsres.balance_front - base_bal[None, :]
+        hs = _stability(hood, speeds, maps)
+        onset[1:] = np.fmin(hs[0], hs[3])
+    spent, seeds = 0, 1
+    if time_domain:
+        seeds = len(runs.road_seeds(base))
+        out = runs.simulate(group, maps)
+        spent = len(out.runs) - 1  # the candidate's own seed was run with the grid
+        onset = np.fmin(onset, np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts]))
+    ok = _qualifies(onset, shift, clear_kph, tolerance_pct)
+    if ok.all():
+        return True, "", spent, seeds
+    bad = int(np.flatnonzero(~ok)[0])
+    where = "itself" if bad == 0 else f"at {offs[bad - 1][0]:+g}/{offs[bad - 1][1]:+g} mm"
+    if np.nan_to_num(onset[bad], nan=np.inf) < clear_kph - 1e-9:
+        return False, f"porpoises from {onset[bad]:.0f} kph {where}", spent, seeds
+    return False, f"balance moves {np.abs(shift[bad]).max():.2f} %-points {where}", spent, seeds

@@ -80,17 +80,27 @@ def check_converged(res, setups) -> None:
 
 
 # --- stability --------------------------------------------------------------------------------
-def stability_of(setups: list[Setup], speed_kph, maps=None):
+def stability_of(setups: list[Setup], speed_kph, maps=None, bottoming_ends: bool = False):
     """Modes about each quasi-static equilibrium; a jump of the equilibrium to another branch
-    (snap-down) counts as a static divergence from that speed."""
+    (snap-down) counts as a static divergence from that speed. With ``bottoming_ends`` a speed
+    without equilibrium (the car bottoms) is a divergence too, instead of an error: the sweep
+    looks past the top speed, where a low setup may run out of travel."""
     b, res, floor = solve(setups, speed_kph, maps)
-    check_converged(res, setups)
+    if not bottoming_ends:
+        check_converged(res, setups)
     sp = np.asarray(speed_kph, float)
     if floor is not None:
         x = qs.quarter_states(b, res.raw, speed_kph)
-        st = stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x, sp)
     else:
         x = qs.equilibrium_states(b, res)
+    bad = ~res.converged
+    if bad.any():
+        # hold the last equilibrium found: no mode changes past the failure, which is the divergence
+        for i, k in zip(*np.nonzero(bad)):
+            x[i, k] = x[i, k - 1] if k > 0 else x[i, k]
+    if floor is not None:
+        st = stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x, sp)
+    else:
         st = stability.analyse(0, b.p, b.dtab, qs.surfaces(b), NO_FLOOR, x, sp)
     fold = res.fold
     for i in range(len(setups)):
@@ -112,25 +122,38 @@ def speed_trace(setup: Setup) -> inputs.SpeedTrace:
     return inputs.SpeedTrace(t, v / 3.6)
 
 
-def road_spec(setup: Setup) -> inputs.RoadSpec:
+def road_spec(setup: Setup, seed: int | None = None) -> inputs.RoadSpec:
+    """The setup's road; ``seed`` replaces its roughness seed (an ensemble's other roads)."""
     r = setup.road
     bumps = tuple(inputs.Bump(b.height_mm * MM, b.length_m, b.at_m, b.at_s) for b in r.bumps)
     profile = read_road_profile(r.file) if r.file else None
-    gd, scale, seed = 0.0, 0.0, 1
+    gd, scale, s = 0.0, 0.0, 1
     if r.roughness is not None:
         rough = r.roughness
         gd = rough.gd_n0_m3 if rough.gd_n0_m3 is not None else inputs.ISO8608_GD[rough.iso8608_class or "A"]
-        scale, seed = rough.scale, rough.seed
-    return inputs.RoadSpec(bumps, profile, gd, scale, seed)
+        scale, s = rough.scale, rough.seed
+    return inputs.RoadSpec(bumps, profile, gd, scale, s if seed is None else seed)
+
+
+def road_seeds(setup: Setup, seeds: int | None = None) -> list[int]:
+    """The roughness seeds of the ensemble: the setup's seed and the next ones (``seeds`` of them,
+    default ``road.roughness.seeds``); one road when there is no roughness to vary."""
+    rough = setup.road.roughness
+    if rough is None or rough.scale == 0:
+        return [rough.seed if rough is not None else 1]
+    n = rough.seeds if seeds is None else int(seeds)
+    return [(rough.seed + k) % 2**32 for k in range(n)]
 
 
 @dataclass
 class SimOutcome:
-    sim: simulation.SimResult
+    sim: simulation.SimResult  # runs road-major: run k * B + b is setup b on road k (the first B: the setup's own seed)
     trend: np.ndarray          # (B, 4, samples): quasi-static frh, rrh [mm], pitch [deg], downforce [N]
-    verdicts: list
+    verdicts: list             # per setup, over the ensemble of roads (porpoising.ensemble)
     setups: list
     batch: carmod.CarBatch
+    seeds: list = None         # the roads' roughness seeds
+    runs: list = None          # per run: its own verdict
 
     def static_travel_m(self, b: int) -> tuple[float, float]:
         """Static wheel travel of setup ``b``, front and rear: the zero of the reported travels
@@ -147,26 +170,27 @@ class SimOutcome:
 
 def _trend(b, floor, sim):
     """Quasi-static frh, rrh, pitch and downforce at each sample's speed (detection removes the
-    first three as the slow part of the motion)."""
+    first three as the slow part of the motion); one interpolation per channel for the batch."""
     lo, hi = float(sim.speed_kph.min()), float(sim.speed_kph.max())
     grid = np.arange(np.floor(lo), np.ceil(hi) + 1.0, 1.0)
-    res = qs.solve(b, grid) if floor is None else QuarterQS(grid, qs.solve_quarter(b, floor, grid))
-    out = np.zeros((b.size, 4, sim.t_s.size))
-    for i in range(b.size):
-        if floor is not None:
-            rh = np.interp(sim.speed_kph, grid, res.raw[i, :, 0] / MM)
-            out[i, 0] = out[i, 1] = rh
-            out[i, 3] = np.interp(sim.speed_kph, grid, res.raw[i, :, 4])
-        else:
-            out[i, 0] = np.interp(sim.speed_kph, grid, res["frh"][i] / MM)
-            out[i, 1] = np.interp(sim.speed_kph, grid, res["rrh"][i] / MM)
-            out[i, 2] = np.interp(sim.speed_kph, grid, res.rake_deg[i])
-            out[i, 3] = np.interp(sim.speed_kph, grid, res["aero_f"][i] + res["aero_r"][i])
-    return out
+    if floor is not None:
+        res = QuarterQS(grid, qs.solve_quarter(b, floor, grid))
+        rh = res.raw[..., 0] / MM
+        chans = [rh, rh, np.zeros_like(rh), res.raw[..., 4]]
+    else:
+        res = qs.solve(b, grid)
+        chans = [res["frh"] / MM, res["rrh"] / MM, res.rake_deg, res["aero_f"] + res["aero_r"]]
+    # every sample's position on the 1 kph grid, found once for the whole batch
+    u = np.clip(sim.speed_kph - grid[0], 0.0, grid.size - 1.0)
+    i = np.minimum(np.floor(u).astype(np.int64), grid.size - 2) if grid.size > 1 else np.zeros(u.size, np.int64)
+    w = u - i if grid.size > 1 else np.zeros(u.size)
+    j = np.minimum(i + 1, grid.size - 1)
+    return np.stack([c[:, i] * (1.0 - w) + c[:, j] * w for c in chans], axis=1)
 
 
-def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) -> SimOutcome:
-    """Time-domain run of every setup (same manoeuvre and road as the first) and their verdicts."""
+def simulate(setups: list[Setup], maps=None, duration_s: float | None = None, seeds: int | None = None) -> SimOutcome:
+    """Time-domain run of every setup (same manoeuvre and road as the first) on each road of the
+    seed ensemble (see :func:`road_seeds`), and their verdicts."""
     s0 = setups[0]
     trace = speed_trace(s0)
     dur = duration_s or trace.duration_s
@@ -174,38 +198,47 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None) ->
     if not quarter and len({s.wheelbase_m for s in setups}) > 1:
         raise InputError("a time-domain batch shares one road, so its setups must share one wheelbase")
     L = 0.0 if quarter else s0.wheelbase_m
-    road = road_spec(s0)
+    seed_list = road_seeds(s0, seeds)
+    roads = [road_spec(s0, k) for k in seed_list]
+    nb, nr = len(setups), len(roads)
+    members = (np.tile(np.arange(nb), nr), np.repeat(np.arange(nr), nb))
     if quarter:
         b, floor = carmod.quarter_batch(setups)
     else:
         b, floor = carmod.batch(setups, maps), None
 
     def integrate(step_s: float):
-        drv = inputs.drive(trace, road, L, step_s, dur)
+        drives = [inputs.drive(trace, road, L, step_s, dur) for road in roads]
         if not quarter:
-            return simulation.run(b, drv, s0.integration.output_step_s, 0)
-        res = qs.solve_quarter(b, floor, [drv.v[0] * 3.6])
+            return simulation.run(b, drives, s0.integration.output_step_s, 0, runs=members)
+        v0 = drives[0].v[0] * 3.6
+        res = qs.solve_quarter(b, floor, [v0])
         if not np.all(res[..., 5] > 0):
-            raise ConvergenceError(f"no quasi-static equilibrium at the start speed {drv.v[0] * 3.6:g} kph")
-        x0 = qs.quarter_states(b, res, [drv.v[0] * 3.6])[:, 0, :]
-        x0[:, :2] += drv.z_front[0]
+            raise ConvergenceError(f"no quasi-static equilibrium at the start speed {v0:g} kph")
+        x0 = qs.quarter_states(b, res, [v0])[members[0], 0, :]
+        x0[:, :2] += np.array([d.z_front[0] for d in drives])[members[1], None]
         fl = (floor.rh_mm, floor.coeffs)
-        return simulation.run(b, drv, s0.integration.output_step_s, 1, fl, simulation.settle(b, drv, x0, 1, fl))
+        x0 = simulation.settle(b, drives, x0, 1, fl, members)
+        return simulation.run(b, drives, s0.integration.output_step_s, 1, fl, x0, runs=members)
 
     sim = integrate(s0.integration.step_s)
     if not np.all(np.isfinite(sim.data)):
         raise ConvergenceError(_divergence(sim, integrate(s0.integration.step_s / 2), s0.integration.step_s))
     trend = _trend(b, floor, sim)
-    verdicts = []
-    for i, s in enumerate(setups):
-        pitch = np.zeros(sim.t_s.size) if quarter else rake_deg(sim, i, s.wheelbase_m)
+    thr = []
+    for s in setups:
         p = s.porpoising
-        thr = porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles)
-        verdicts.append(porpoising.detect(
-            sim.t_s, sim.speed_kph, sim["frh"][i] / MM, sim["rrh"][i] / MM, pitch,
-            sim["accel"][i], trend[i, :3], sim["plank"][i], sim["tyre_f"][i], sim["tyre_r"][i], thr, quarter,
-            seat_accel_g=sim["accel_seat"][i]))
-    return SimOutcome(sim, trend, verdicts, list(setups), b)
+        thr.append(porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles, p.decay_pct_per_cycle))
+    m = members[0]
+    if quarter:
+        pitch = np.zeros((m.size, sim.t_s.size))
+    else:
+        pitch = np.degrees(np.arctan((sim["rrh"] - sim["frh"]) / b.col("L")[m, None]))
+    per_run = porpoising.detect_batch(
+        sim.t_s, sim.speed_kph, sim["frh"] / MM, sim["rrh"] / MM, pitch, sim["accel"], trend[m, :3],
+        sim["plank"], sim["tyre_f"], sim["tyre_r"], [thr[i] for i in m], quarter, seat_accel_g=sim["accel_seat"])
+    verdicts = [porpoising.ensemble(per_run[i::nb]) for i in range(nb)]
+    return SimOutcome(sim, trend, verdicts, list(setups), b, seed_list, per_run)
 
 
 def _divergence(sim, half, step_s: float) -> str:

@@ -37,12 +37,18 @@ class SimResult:
         return self.v_m_s * 3.6
 
 
-def initial_state(batch: CarBatch, speed_kph: float, zf0: float, zr0: float) -> np.ndarray:
+SETTLE_TOL = 1e-9  # scaled residual of a start at rest: accelerations [0.1 m/s^2], lag rates
+
+
+def initial_state(batch: CarBatch, speed_kph: float, zf0, zr0, setup_of=None) -> np.ndarray:
+    """Quasi-static rest state at ``speed_kph`` of each run (setup ``setup_of[m]``, default every
+    setup once) on the road heights ``zf0``, ``zr0`` under its axles at t = 0."""
     res = qs.solve(batch, [speed_kph])
     if not np.all(res.converged):
         raise ConvergenceError(f"no quasi-static equilibrium at the start speed {speed_kph:g} kph")
-    x = qs.equilibrium_states(batch, res)[:, 0, :]
-    a, b, L = batch.col("A"), batch.col("B"), batch.col("L")
+    sel = np.arange(batch.size) if setup_of is None else np.asarray(setup_of)
+    x = qs.equilibrium_states(batch, res)[sel, 0, :]
+    a, b, L = batch.col("A")[sel], batch.col("B")[sel], batch.col("L")[sel]
     # the same equilibrium relative to the road under each axle at t = 0
     x[:, 0] += (b * zf0 + a * zr0) / L
     x[:, 1] += (zf0 - zr0) / L
@@ -51,57 +57,80 @@ def initial_state(batch: CarBatch, speed_kph: float, zf0: float, zr0: float) -> 
     return x
 
 
-def settle(batch: CarBatch, drv: Drive, x0: np.ndarray, model: int, floor) -> np.ndarray:
+def settle(batch: CarBatch, drv, x0: np.ndarray, model: int, floor, runs=None) -> np.ndarray:
     """The rest state of the dynamic model under the inputs at t = 0, from the quasi-static guess.
 
     It differs from the quasi-static equilibrium only by what the quasi-static model leaves out
     (the inertial pitch of an accelerating start); starting here avoids a start-up transient.
+    ``drv`` is one :class:`Drive` or a list of them; ``runs`` (see :func:`run`) pairs setups and roads.
     """
     from scipy.optimize import root
 
     from ridecalc.dynamics import rhs_one
 
+    drives, setup_of, road_of = _runs(drv, runs, batch.size)
     fx, fc = floor if floor is not None else NO_FLOOR
     surf = qs.surfaces(batch)
     npos = 4 if model == 0 else 2
     lags = [8, 9] if model == 0 else [4]
     free = list(range(npos)) + lags
     out = x0.copy()
-    for b in range(batch.size):
-        x = x0[b].copy()
+    v0, a0 = drives[0].v[0], drives[0].a[0]
+    for m in range(setup_of.size):
+        b = int(setup_of[m])
+        d = drives[road_of[m]]
+        z = (d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0])
+        x = x0[m].copy()
         scale = np.where(np.arange(x.size) < npos, 1e-3, np.maximum(1.0, np.abs(x)))[free]
 
-        def resid(u, b=b, x=x, scale=scale):
+        def resid(u, b=b, x=x, scale=scale, z=z):
             x[free] = u * scale
-            dx, _ = rhs_one(model, batch.p, b, batch.dtab, *surf, fx, fc, x, drv.v[0], drv.a[0], drv.z_front[0],
-                            drv.z_rear[0], drv.vz_front[0], drv.vz_rear[0])
+            dx, _ = rhs_one(model, batch.p, b, batch.dtab, *surf, fx, fc, x, v0, a0, *z)
             return np.concatenate([dx[npos:2 * npos] * 1e-1, dx[lags] / scale[npos:] * 1e-2])
 
-        sol = root(resid, x0[b][free] / scale, method="hybr", options={"xtol": 1e-13})
-        if sol.success and np.all(np.isfinite(sol.x)):
-            out[b, free] = sol.x * scale
+        sol = root(resid, x0[m][free] / scale, method="hybr", options={"xtol": 1e-13})
+        # judged by its residual: hybr may stop short of its (strict) step tolerance at a point
+        # that is already at rest to round-off, and that must not depend on round-off
+        if np.all(np.isfinite(sol.x)) and np.abs(resid(sol.x)).max() < SETTLE_TOL:
+            out[m, free] = sol.x * scale
     return out
 
 
-def run(batch: CarBatch, drv: Drive, output_step_s: float, model: int = 0, floor=None,
-        x0: np.ndarray | None = None) -> SimResult:
-    """Integrate every setup of ``batch`` over ``drv``; record every ``output_step_s``.
+def _runs(drv, runs, n):
+    drives = list(drv) if isinstance(drv, (list, tuple)) else [drv]
+    if runs is None:
+        return drives, np.arange(n, dtype=np.int64), np.zeros(n, np.int64)
+    setup_of, road_of = (np.asarray(x, np.int64) for x in runs)
+    return drives, setup_of, road_of
 
-    Without ``x0`` the run starts at rest under the first inputs (see :func:`settle`).
+
+def run(batch: CarBatch, drv, output_step_s: float, model: int = 0, floor=None,
+        x0: np.ndarray | None = None, runs=None) -> SimResult:
+    """Integrate setups of ``batch`` over ``drv``; record every ``output_step_s``.
+
+    ``drv`` is one :class:`Drive` for the whole batch, or a list of drives that share the speed
+    trace and differ in their road; ``runs = (setup_of, road_of)`` lists the runs, run ``m`` being
+    setup ``setup_of[m]`` on ``drv[road_of[m]]`` (default: every setup once, on the first road).
+    Without ``x0`` (one row per run) each run starts at rest under its first inputs (see :func:`settle`).
     """
-    every = max(1, int(round(output_step_s / drv.h)))
-    nsteps = (drv.t.size - 1) // 2
+    drives, setup_of, road_of = _runs(drv, runs, batch.size)
+    d0 = drives[0]
+    every = max(1, int(round(output_step_s / d0.h)))
+    nsteps = (d0.t.size - 1) // 2
     nrec = nsteps // every + 1
-    nb = batch.size
+    nm = setup_of.size
     if x0 is None:
-        x0 = initial_state(batch, drv.v[0] * 3.6, drv.z_front[0], drv.z_rear[0])
-        x0 = settle(batch, drv, x0, model, floor)
+        zf0 = np.array([d.z_front[0] for d in drives])[road_of]
+        zr0 = np.array([d.z_rear[0] for d in drives])[road_of]
+        x0 = initial_state(batch, d0.v[0] * 3.6, zf0, zr0, setup_of)
+        x0 = settle(batch, drives, x0, model, floor, (setup_of, road_of))
     nx = NX_HALF if model == 0 else NX_QUARTER
-    assert x0.shape == (nb, nx)
-    out = np.zeros((nb, nrec, NO))
+    assert x0.shape == (nm, nx)
+    out = np.zeros((nm, nrec, NO))
     fx, fc = floor if floor is not None else NO_FLOOR
-    integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), drv.h,
-              drv.v, drv.a, drv.z_front, drv.z_rear, drv.vz_front, drv.vz_rear,
-              every, out)
+    road = [np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
+            for k in ("z_front", "z_rear", "vz_front", "vz_rear")]
+    integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), d0.h,
+              d0.v, d0.a, *road, setup_of, road_of, every, out)
     idx = 2 * every * np.arange(nrec)
-    return SimResult(drv.t[idx], drv.v[idx], drv.a[idx], out, model)
+    return SimResult(d0.t[idx], d0.v[idx], d0.a[idx], out, model)

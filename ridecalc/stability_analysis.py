@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ridecalc.dynamics import NO, _rhs
 
@@ -42,29 +42,29 @@ class StabilityResult:
     divergence_kph: np.ndarray  # (B,)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def jacobians(model, p, dtab, s0, s1, s2, fx, fc, x_eq, v, out):
     """Central-difference Jacobians of the right-hand side at every equilibrium x_eq[b, k] and
     speed v[k] (constant speed, flat road): out[b, k] is n x n."""
     nb, nk, n = x_eq.shape
     n_mech = 8 if model == 0 else 4
-    fp = np.empty(n)
-    fm = np.empty(n)
-    rec = np.empty(NO)
-    aer = np.empty(12)
-    for b in range(nb):
-        for k in range(nk):
-            x = x_eq[b, k].copy()
-            for i in range(n):
-                h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
-                xi = x[i]
-                x[i] = xi + h
-                _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fp, rec, aer)
-                x[i] = xi - h
-                _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fm, rec, aer)
-                x[i] = xi
-                for r in range(n):
-                    out[b, k, r, i] = (fp[r] - fm[r]) / (2.0 * h)
+    for job in prange(nb * nk):
+        b = job // nk
+        k = job % nk
+        fp = np.empty(n)
+        fm = np.empty(n)
+        rec = np.empty(NO)
+        x = x_eq[b, k].copy()
+        for i in range(n):
+            h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
+            xi = x[i]
+            x[i] = xi + h
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fp, rec)
+            x[i] = xi - h
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fm, rec)
+            x[i] = xi
+            for r in range(n):
+                out[b, k, r, i] = (fp[r] - fm[r]) / (2.0 * h)
 
 
 def _masses(model: int, p) -> np.ndarray:
