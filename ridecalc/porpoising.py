@@ -250,9 +250,12 @@ def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common:
     onset_k, growth = -1, np.nan
     bump = None
     for run in _runs_with_gaps(flags):
-        if run.size < w:
-            continue
         span = np.arange(run[0], run[-1] + 1)
+        if run.size < w:
+            if bump is None:  # too short to sustain anything: a bump response of a cycle or two
+                gr = float(np.polyfit(np.arange(span.size), log_env[span], 1)[0]) if span.size > 1 else np.nan
+                bump = (span, gr)
+            continue
         g = _slopes(log_env[span], w)
         # ... and the window ends near its own peak: the forced rise into a bump's response (small
         # cycle, big cycle, smaller ones) has a rising slope but falls away from its peak
@@ -267,7 +270,11 @@ def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common:
     bump_fields = {}
     if bump is not None:
         span, gr = bump
-        bump_fields = dict(bump_response=True, bump_peak_pp_mm=float(rh_pp[span].max()),
+        # the peak includes the half cycle before the first upward crossing (a bump's first dip)
+        i1 = ends[span[-1]]
+        i0 = max(0, starts[span[0]] - int(np.median(ends[span] - starts[span])))
+        peak = max(float(np.ptp(f[i0:i1])), float(np.ptp(r[i0:i1])))
+        bump_fields = dict(bump_response=True, bump_peak_pp_mm=peak,
                            bump_cycles=int(flags[span].sum()), decay_s=float(t_s[ends[span[-1]]] - t_s[starts[span[0]]]),
                            growth_pct_per_cycle=100.0 * float(np.expm1(gr)))
     if onset_k < 0:

@@ -123,12 +123,14 @@ def test_map_of_a_tidy_file_reports_each_quantity(tmp_path):
 
 
 def test_seed_and_roughness_options_change_the_road():
-    base = runner.invoke(app, ["simulate", S2, "-f", "json"])
-    other = runner.invoke(app, ["simulate", S2, "-f", "json", "--seed", "2"])
+    base = runner.invoke(app, ["simulate", S2, "-f", "json", "--seeds", "1"])
+    other = runner.invoke(app, ["simulate", S2, "-f", "json", "--seed", "2", "--seeds", "1"])
     smooth = runner.invoke(app, ["simulate", S2, "-f", "json", "--roughness", "0"])
-    on = [json.loads(r.stdout)["summary"]["onset_kph"] for r in (base, other, smooth)]
-    assert on[0] != on[1]
-    assert on[2] is None     # nothing excites the mode on a perfectly smooth road
+    summ = [json.loads(r.stdout)["summary"] for r in (base, other, smooth)]
+    assert summ[0]["onset_kph"] != summ[1]["onset_kph"]
+    assert summ[0]["seeds"] == summ[1]["seeds"] == 1
+    assert summ[2]["onset_kph"] is None     # nothing excites the mode on a perfectly smooth road
+    assert summ[2]["seeds"] == 1            # one road: a smooth road has no seeds to vary
 
 
 def test_quarter_car_trace_reports_its_one_corner_twice(tmp_path):

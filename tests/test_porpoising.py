@@ -9,6 +9,7 @@ from reference_values import (
     SETUP2_FREQ_HZ,
     SETUP2_ONSET_KPH,
     SETUP3_DELAY_KPH,
+    TD_RAMP_LAG_KPH,
     TD_VS_STABILITY_KPH,
 )
 from typer.testing import CliRunner
@@ -78,6 +79,60 @@ def test_small_steady_oscillation_is_not_porpoising():
     assert not v.porpoising and v.rrh_pp_mm == pytest.approx(0.4, rel=0.1)
 
 
+def _signals(amp, fs=200.0, f_hz=7.0, duration_s=10.0):
+    """Ride heights oscillating at ``f_hz`` with the envelope ``amp(t)`` [mm pp of the rear],
+    starting downwards (over a bump the ride height dips first)."""
+    t = np.arange(0, duration_s, 1 / fs)
+    a = amp(t)
+    osc = -0.5 * a * np.sin(2 * np.pi * f_hz * t)
+    trend = np.vstack([np.full_like(t, 10.0), np.full_like(t, 25.0), np.zeros_like(t)])
+    frh, rrh = trend[0] + 0.5 * osc, trend[1] + osc
+    pitch = np.degrees(np.arctan((rrh - frh) / 3120.0))
+    accel = -(2 * np.pi * f_hz) ** 2 * osc * 1e-3 / 9.80665
+    z = np.zeros_like(t)
+    return t, 150 + 10 * t, frh, rrh, pitch, accel, trend, z, z + 1000, z + 1000
+
+
+@pytest.mark.parametrize("zeta", [0.02, 0.05, 0.15])
+def test_a_decaying_response_is_a_bump_response_not_porpoising(zeta):
+    """A lightly damped mode struck at t = 3 s: 10 mm peak-to-peak, then the envelope of a linear
+    oscillator, exp(-zeta w t). Over the thresholds for several cycles, but it decays."""
+    w = 2 * np.pi * 7.0
+    sig = _signals(lambda t: np.where(t >= 3.0, 10.0 * np.exp(-zeta * w * (t - 3.0)), 0.0))
+    v = porpoising.detect(*sig, porpoising.Thresholds())
+    assert not v.porpoising and v.bump_response
+    # the largest cycle of the rear ride height itself (one period = 200 / 7 samples)
+    rrh = sig[3] - sig[6][1]
+    first = np.ptp(rrh[600:600 + 29])
+    assert v.bump_peak_pp_mm == pytest.approx(first, rel=0.15)
+    # the envelope shrinks by the logarithmic decrement each cycle
+    per_cycle = np.exp(-2 * np.pi * zeta / np.sqrt(1 - zeta ** 2)) - 1
+    if v.bump_cycles > 2:
+        assert v.growth_pct_per_cycle == pytest.approx(100 * per_cycle, abs=4.0)
+    # over the 2 mm threshold until the peak-to-peak has decayed to 2 mm: that many cycles, that long
+    t_over = np.log(first / 2.0) / (zeta * w)
+    assert v.decay_s == pytest.approx(t_over, abs=1.5 / 7.0)
+    assert abs(v.bump_cycles - t_over * 7.0) <= 1.5
+
+
+def test_a_steady_oscillation_over_the_thresholds_is_porpoising():
+    """A limit cycle (constant 6 mm peak-to-peak from t = 4 s) does not decay: porpoising, dated at
+    its start, never before it."""
+    v = porpoising.detect(*_signals(lambda t: np.where(t >= 4.0, 6.0, 0.05)), porpoising.Thresholds())
+    assert v.porpoising and v.sustained and not v.bump_response
+    assert 4.0 <= v.onset_s < 4.0 + 2 / 7.0   # within the first cycles (the band-pass rings in)
+    assert abs(v.growth_pct_per_cycle) < 3.0   # flat, but for the band-pass ringing in
+
+
+def test_slow_decay_below_the_threshold_rate_counts_as_sustained():
+    """The line between the two is ``decay_pct_per_cycle``: 3 % a cycle is sustained at the
+    default 5 %, a bump response at 2 %."""
+    amp = lambda t: np.where(t >= 2.0, 12.0 * 0.97 ** ((t - 2.0) * 7.0), 0.0)  # noqa: E731
+    assert porpoising.detect(*_signals(amp), porpoising.Thresholds()).porpoising
+    v = porpoising.detect(*_signals(amp), porpoising.Thresholds(decay_pct_per_cycle=2.0))
+    assert not v.porpoising and v.bump_response
+
+
 @pytest.fixture(scope="module")
 def verdicts():
     names = ["setup1_baseline", "setup2_porpoising", "setup3_raised_5_10", "setup4_raised_10_20",
@@ -93,14 +148,38 @@ def test_setup1_does_not_porpoise_on_the_default_road(verdicts):
     assert not verdicts["setup1_baseline"].verdicts[0].porpoising
 
 
-def test_setup2_porpoises_near_its_stability_onset(verdicts):
+def test_setup2_porpoises_after_its_stability_onset(verdicts):
+    """The stability onset lies in the spec's range; on the 7.5 kph/s ramp the time domain sees the
+    oscillation later, once it has grown from the road's level to the thresholds (README)."""
     v = verdicts["setup2_porpoising"].verdicts[0]
     st, _ = runs.stability_of([load_setup(CONFIGS / "setup2_porpoising.yaml")], np.arange(150, 291, 5.0))
-    assert v.porpoising and SETUP2_ONSET_KPH[0] <= v.onset_kph <= SETUP2_ONSET_KPH[1]
-    # the time domain lags the linear onset while the oscillation grows, by at most 15 kph (SPEC 4)
-    assert abs(v.onset_kph - st.onset_kph[0]) <= TD_VS_STABILITY_KPH
+    assert SETUP2_ONSET_KPH[0] <= st.onset_kph[0] <= SETUP2_ONSET_KPH[1]
+    assert v.porpoising and v.seeds == 5 and v.seeds_porpoising == 5
+    assert st.onset_kph[0] < v.onset_kph <= v.onset_median_kph <= v.onset_max_kph
+    assert v.onset_median_kph - st.onset_kph[0] <= TD_RAMP_LAG_KPH
+    assert v.onset_max_kph - v.onset_kph <= 10.0      # the seed ensemble's spread
     assert SETUP2_FREQ_HZ[0] <= v.freq_hz <= SETUP2_FREQ_HZ[1]
     assert v.pitch_pp_deg > 0.1
+
+
+def test_a_slower_ramp_brings_the_time_domain_onset_to_the_stability_onset(tmp_path):
+    """The lag is the ramp's: over 160 s instead of 20 s the oscillation has time to grow, and the
+    ensemble's median onset comes within TD_VS_STABILITY_KPH of the linear one."""
+    text = (CONFIGS / "setup2_porpoising.yaml").read_text().replace("duration_s: 20}", "duration_s: 160}")
+    path = tmp_path / "slow.yaml"
+    path.write_text(text.replace("car: gp2_car.yaml", f"car: {CONFIGS / 'gp2_car.yaml'}"))
+    s = load_setup(path)
+    v = runs.simulate([s]).verdicts[0]
+    st, _ = runs.stability_of([s], np.arange(150, 291, 5.0))
+    assert v.porpoising and abs(v.onset_median_kph - st.onset_kph[0]) <= TD_VS_STABILITY_KPH
+
+
+def test_the_road_does_not_depend_on_the_run_length():
+    """Same seed, same road under the car at the same distance: --duration 20, 25 and 50 on #2's
+    20 s ramp give one onset (the ramp holds 300 kph after 20 s)."""
+    s = load_setup(CONFIGS / "setup2_porpoising.yaml")
+    on = {d: runs.simulate([s], duration_s=d, seeds=2).verdicts[0] for d in (20.0, 25.0, 50.0)}
+    assert len({(v.onset_kph, v.onset_s, v.onset_median_kph) for v in on.values()}) == 1
 
 
 def test_setup2_has_less_average_downforce_than_setup1(verdicts):
@@ -131,8 +210,10 @@ def test_quarter_car_cases_of_the_article(quarter):
     assert v["quarter_dynamic"].porpoising and v["quarter_dynamic"].sustained
     assert not v["quarter_damping_up"].porpoising              # more damping removes it
     assert v["quarter_damping_far_up"].porpoising              # far more brings it back
-    assert v["quarter_damping_up_bump"].porpoising             # a bump sets it off again
-    assert v["quarter_damping_up_bump"].onset_s >= 9.9
+    # the bump at 10 s sets off a large oscillation that dies out: a bump response, not porpoising
+    bump = v["quarter_damping_up_bump"]
+    assert not bump.porpoising and bump.bump_response
+    assert bump.bump_peak_pp_mm > 10.0 and bump.growth_pct_per_cycle < -10.0 and bump.decay_s < 2.0
 
 
 def test_far_more_damping_bounces_on_the_tyres(quarter):

@@ -23,7 +23,8 @@ runner = CliRunner()
 def small():
     base = load_setup(S2)
     grid = sweep.Grid(np.array([0.0, 5.0]), np.array([0.0, 10.0]))
-    return base, sweep.run(base, grid, [150.0, 250.0], 290.0, 1.0)
+    # no margin and no height tolerance: the rule as it was before they existed
+    return base, sweep.run(base, grid, [150.0, 250.0], 290.0, 1.0, margin_kph=0.0, rh_tolerance_mm=0.0)
 
 
 def test_points_equal_single_runs(small):
@@ -59,9 +60,28 @@ def test_sweep_recommends_setup3_on_the_papers_grid(small):
     assert res.porpoises()[0]           # the base porpoises
 
 
+def test_margin_and_height_tolerance_rule_out_a_pick_that_is_on_the_edge():
+    """#3 (19/45 mm) clears 290 kph, but 1 mm lower at both ends it porpoises before 300 kph: with
+    the default 10 kph margin and 1 mm tolerance it is not recommended, and the reason names it."""
+    base = load_setup(S2)
+    grid = sweep.Grid(np.array([0.0, 5.0]), np.array([0.0, 10.0]))
+    res = sweep.run(base, grid, [150.0, 250.0], 290.0, 1.0, time_domain=False)
+    low = carmod.with_static_heights(base, 18.0, 44.0)
+    st, _ = runs.stability_of([low], sweep.stability_speeds(290.0, 10.0))
+    assert 290.0 <= st.onset_kph[0] < 300.0          # the neighbour's own onset, by itself
+    tried = {i: why for i, ok, why in res.checked}
+    assert 3 in tried and f"porpoises from {st.onset_kph[0]:.0f} kph at -1/-1 mm" == tried[3]
+    assert res.best != 3
+    assert np.isfinite(res.onset_margin_kph[0]) and res.onset_margin_kph[0] == pytest.approx(
+        res.stab_onset_kph[0] - 290.0)
+    # every point the rule calls eligible clears the top speed by the margin
+    assert (np.nan_to_num(res.onset_kph[res.eligible], nan=np.inf) >= 300.0).all()
+
+
 def test_sweep_cli_marks_base_and_best_and_exports(tmp_path):
     out = tmp_path / "sweep.csv"
-    args = ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain"]
+    args = ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain", "--margin-kph", "0",
+            "--rh-tolerance-mm", "0"]
     r = runner.invoke(app, args)
     assert r.exit_code == 0
     assert "base" in r.stdout and "BEST" in r.stdout and "recommended: point" in r.stdout
@@ -91,7 +111,7 @@ def test_sweep_refuses_a_quarter_car():
 
 def test_absolute_grid():
     r = runner.invoke(app, ["sweep", str(S2), "--front", "14:19:5", "--rear", "35:45:10", "--absolute",
-                            "--no-time-domain", "-f", "json"])
+                            "--no-time-domain", "-f", "json", "--margin-kph", "0", "--rh-tolerance-mm", "0"])
     assert r.exit_code == 0
     rows = json.loads(r.stdout)["rows"]
     assert [(row["frh_static_mm"], row["rrh_static_mm"]) for row in rows] == [(14, 35), (14, 45), (19, 35), (19, 45)]
