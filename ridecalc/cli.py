@@ -268,15 +268,27 @@ def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
 @guarded
 def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
               speeds: Optional[str] = SpeedsOpt,
+              kerb: bool = typer.Option(False, "--kerb", help="Also the smallest kerb that sets off porpoising, "
+                                                               "per speed (time-domain runs)."),
               fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
               plot: Optional[Path] = PlotOpt):
     """Modes (frequency, damping ratio) vs speed and the predicted porpoising onset."""
+    import numpy as np
+
     from ridecalc import report, runs
 
     outputs(fmt, output, plot)
     s = _load(setup)
-    st, _ = runs.stability_of([s], parse_speeds(speeds, s))
-    emit(report.stability_report(s.name, st), fmt, output)
+    sp = parse_speeds(speeds, s)
+    st, _ = runs.stability_of([s], sp)
+    kerb_mm = None
+    if kerb:
+        zmin = np.nanmin(np.where(np.isnan(st.zeta[0]), np.inf, st.zeta[0]), axis=1)
+        stable = (zmin > 0) & (st.max_real_eig[0] <= 0)
+        kerb_mm = np.where(stable, np.nan, 0.0)
+        probe = stable & (np.asarray(sp) > 0)
+        kerb_mm[probe] = runs.kerb_thresholds(s, np.asarray(sp)[probe])
+    emit(report.stability_report(s.name, st, kerb_mm=kerb_mm), fmt, output)
     if plot is not None:
         draw(plots.stability_plot, plot, s.name, st)
 

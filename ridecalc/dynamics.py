@@ -182,15 +182,17 @@ def _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zrr, vzf, vzr, dx
 @njit(cache=True, parallel=True)
 def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half, zr_half, vzf_half,
               vzr_half, setup_of, road_of, every, out):
-    """RK4 with step ``h``; inputs sampled at every half step: speed and acceleration shared by the
-    whole batch, the road under each axle one row per road (``zf_half[r]``...). Run ``m`` is setup
-    ``setup_of[m]`` (its row of ``p``) on road ``road_of[m]``; records every ``every`` steps."""
+    """RK4 with step ``h``; inputs sampled at every half step, one row per drive (a speed trace and
+    the road under each axle: ``v_half[r]``, ``zf_half[r]``...). Run ``m`` is setup ``setup_of[m]``
+    (its row of ``p``) on drive ``road_of[m]``; records every ``every`` steps."""
     nm = x0.shape[0]
     nx = x0.shape[1]
-    nsteps = (v_half.shape[0] - 1) // 2
+    nsteps = (v_half.shape[1] - 1) // 2
     for m_ in prange(nm):
         b = setup_of[m_]
         r = road_of[m_]
+        vv = v_half[r]
+        aa = a_half[r]
         zf = zf_half[r]
         zr = zr_half[r]
         vzf = vzf_half[r]
@@ -205,7 +207,7 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
         j = 0
         for n in range(nsteps + 1):
             i0 = 2 * n
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v_half[i0], a_half[i0], zf[i0], zr[i0],
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, vv[i0], aa[i0], zf[i0], zr[i0],
                  vzf[i0], vzr[i0], k1, rec)
             if n % every == 0:
                 out[m_, j, :] = rec
@@ -216,15 +218,15 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
             i2 = i0 + 2
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k1[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf[i1], zr[i1],
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, vv[i1], aa[i1], zf[i1], zr[i1],
                  vzf[i1], vzr[i1], k2, rec)
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k2[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i1], a_half[i1], zf[i1], zr[i1],
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, vv[i1], aa[i1], zf[i1], zr[i1],
                  vzf[i1], vzr[i1], k3, rec)
             for m in range(nx):
                 xt[m] = x[m] + h * k3[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, v_half[i2], a_half[i2], zf[i2], zr[i2],
+            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, vv[i2], aa[i2], zf[i2], zr[i2],
                  vzf[i2], vzr[i2], k4, rec)
             for m in range(nx):
                 x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])

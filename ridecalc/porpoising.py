@@ -203,7 +203,8 @@ def _runs_with_gaps(flags: np.ndarray, gap: int = 1) -> list[np.ndarray]:
 def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plank_n, tyre_f_n, tyre_r_n,
                  thr, quarter: bool = False, seat_accel_g=None) -> list[Verdict]:
     """Verdicts of a batch of runs sharing their time base; the signals are (B, samples), ``trend``
-    (B, 3, samples) the quasi-static frh, rrh and pitch; ``thr`` one Thresholds or one per run.
+    (B, 3, samples) the quasi-static frh, rrh and pitch; ``thr`` one Thresholds or one per run;
+    ``speed_kph`` (samples,) for all runs or (B, samples).
 
     ``accel_g`` is the body's vertical acceleration at its CG (detection, peak g); the driver
     metrics use ``seat_accel_g`` (the driver's seat) when given.
@@ -223,7 +224,8 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
     for i in range(nb):
         common = dict(peak_g=float(peak[i]), plank_strikes=int(strikes[i]), tyre_liftoffs=int(lift[i]),
                       wk_rms_m_s2=float(rms[i]), vdv_m_s175=float(vdv[i]), mtvv_m_s2=float(mtvv[i]))
-        out.append(_verdict(t_s, speed_kph, f[i], r[i], p[i], a[i], thrs[i], quarter, common))
+        spd = speed_kph[i] if np.ndim(speed_kph) == 2 else speed_kph
+        out.append(_verdict(t_s, spd, f[i], r[i], p[i], a[i], thrs[i], quarter, common))
     return out
 
 

@@ -225,12 +225,13 @@ def quarter_solve_report(name: str, batch, res, b: int = 0) -> Report:
                   digits={"speed_kph": 0, "tyre_load_n": 0, "downforce_n": 0}, warnings=warnings)
 
 
-def stability_report(name: str, st, b: int = 0) -> Report:
+def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
+    """Modes per speed; with ``kerb_mm`` (per speed) the smallest kerb that sets off porpoising."""
     nm = st.freq_hz.shape[2]
     cols = ["speed_kph"]
     for m in range(nm):
         cols += [f"mode{m + 1}", f"mode{m + 1}_hz", f"mode{m + 1}_zeta"]
-    cols += ["min_zeta", "stable"]
+    cols += ["min_zeta", "stable"] + (["kerb_trigger_mm"] if kerb_mm is not None else [])
     rows = []
     for k, v in enumerate(st.speed_kph):
         row = [v]
@@ -239,6 +240,8 @@ def stability_report(name: str, st, b: int = 0) -> Report:
             row += [st.names[kind] if kind >= 0 else "-", st.freq_hz[b, k, m], st.zeta[b, k, m]]
         z = np.nanmin(st.zeta[b, k]) if np.isfinite(st.zeta[b, k]).any() else np.nan
         row += [z, bool(z > 0 and st.max_real_eig[b, k] <= 0)]
+        if kerb_mm is not None:
+            row.append(kerb_mm[k])
         rows.append(row)
     onset = st.onset_kph[b]
     notes = []
@@ -248,9 +251,21 @@ def stability_report(name: str, st, b: int = 0) -> Report:
         notes.append(f"onset: none up to {st.speed_kph[-1]:g} kph (every mode damped)")
     if np.isfinite(st.divergence_kph[b]):
         notes.append(f"static divergence (snap-down) from {st.divergence_kph[b]:g} kph")
+    if kerb_mm is not None:
+        from ridecalc.runs import KERB_AT_S, KERB_HEIGHTS_MM, KERB_LENGTH_M
+
+        stable = np.array([r[-2] for r in rows], bool)
+        trig = np.asarray(kerb_mm, float)
+        low = [f"{v:g}" for v, k, ok in zip(st.speed_kph, trig, stable) if ok and np.isfinite(k)]
+        notes.append(f"kerb_trigger_mm: the smallest kerb ({KERB_LENGTH_M:g} m raised cosine met at constant speed, "
+                     f"tried at {', '.join(f'{h:g}' for h in KERB_HEIGHTS_MM)} mm) after which the car porpoises "
+                     "on its own; 0 where it needs none (linearly unstable), none where even the largest decays")
+        if low:
+            notes.append(f"kerb-triggered porpoising: linearly stable but set off by a kerb at {', '.join(low)} kph")
     summary = {"setup": name, "onset_kph": onset, "onset_hz": st.onset_hz[b], "onset_mode": st.onset_mode[b],
                "divergence_kph": st.divergence_kph[b]}
-    digits = {c: 2 for c in cols if c.endswith("_hz")} | {c: 3 for c in cols if "zeta" in c} | {"speed_kph": 0}
+    digits = {c: 2 for c in cols if c.endswith("_hz")} | {c: 3 for c in cols if "zeta" in c} | {
+        "speed_kph": 0, "kerb_trigger_mm": 0}
     return Report(f"{name}: modes vs speed (linearised about the quasi-static equilibrium)", cols, rows, notes,
                   summary, digits=digits)
 

@@ -225,20 +225,79 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None, se
     if not np.all(np.isfinite(sim.data)):
         raise ConvergenceError(_divergence(sim, integrate(s0.integration.step_s / 2), s0.integration.step_s))
     trend = _trend(b, floor, sim)
+    per_run = _detect(sim, b, setups, members[0], trend[members[0], :3], sim.speed_kph, quarter)
+    verdicts = [porpoising.ensemble(per_run[i::nb]) for i in range(nb)]
+    return SimOutcome(sim, trend, verdicts, list(setups), b, seed_list, per_run)
+
+
+def _detect(sim, b, setups, setup_of, trend, speed_kph, quarter: bool) -> list:
+    """Verdict of every run of ``sim`` (run m is setup ``setup_of[m]``, its slow trend ``trend[m]``)."""
     thr = []
     for s in setups:
         p = s.porpoising
         thr.append(porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles, p.decay_pct_per_cycle))
-    m = members[0]
     if quarter:
-        pitch = np.zeros((m.size, sim.t_s.size))
+        pitch = np.zeros((setup_of.size, sim.t_s.size))
     else:
-        pitch = np.degrees(np.arctan((sim["rrh"] - sim["frh"]) / b.col("L")[m, None]))
-    per_run = porpoising.detect_batch(
-        sim.t_s, sim.speed_kph, sim["frh"] / MM, sim["rrh"] / MM, pitch, sim["accel"], trend[m, :3],
-        sim["plank"], sim["tyre_f"], sim["tyre_r"], [thr[i] for i in m], quarter, seat_accel_g=sim["accel_seat"])
-    verdicts = [porpoising.ensemble(per_run[i::nb]) for i in range(nb)]
-    return SimOutcome(sim, trend, verdicts, list(setups), b, seed_list, per_run)
+        pitch = np.degrees(np.arctan((sim["rrh"] - sim["frh"]) / b.col("L")[setup_of, None]))
+    return porpoising.detect_batch(
+        sim.t_s, speed_kph, sim["frh"] / MM, sim["rrh"] / MM, pitch, sim["accel"], trend, sim["plank"],
+        sim["tyre_f"], sim["tyre_r"], [thr[i] for i in setup_of], quarter, seat_accel_g=sim["accel_seat"])
+
+
+# Kerb strikes: a raised-cosine bump KERB_LENGTH_M long, met KERB_AT_S into a constant-speed run
+# of KERB_RUN_S on an otherwise flat road, at each of these heights.
+KERB_HEIGHTS_MM = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0)
+KERB_LENGTH_M = 1.0
+KERB_AT_S = 1.0
+KERB_RUN_S = 6.0
+
+
+def kerb_thresholds(setup: Setup, speed_kph, heights_mm=KERB_HEIGHTS_MM, maps=None) -> np.ndarray:
+    """At each speed, the smallest kerb height [mm] (of ``heights_mm``) that sets off sustained
+    porpoising of a car that is otherwise at rest in its equilibrium; NaN when none of them does
+    (or there is no equilibrium at that speed). All speeds and heights run as one batch."""
+    sp = np.asarray(speed_kph, float)
+    hs = np.asarray(sorted(heights_mm), float)
+    quarter = is_quarter(setup)
+    if quarter:
+        b, floor = carmod.quarter_batch([setup])
+        res = qs.solve_quarter(b, floor, sp)
+        ok = res[0, :, 5] > 0
+        eq = qs.quarter_states(b, res, sp)[0]
+        trend_k = np.stack([res[0, :, 0] / MM, res[0, :, 0] / MM, np.zeros(sp.size)], axis=1)
+        fl, L, model = (floor.rh_mm, floor.coeffs), 0.0, 1
+    else:
+        b = carmod.batch([setup], maps)
+        res = qs.solve(b, sp)
+        ok = res.converged[0]
+        eq = qs.equilibrium_states(b, res)[0]
+        trend_k = np.stack([res["frh"][0] / MM, res["rrh"][0] / MM, res.rake_deg[0]], axis=1)
+        fl, L, model = None, setup.wheelbase_m, 0
+    out = np.full(sp.size, np.nan)
+    ks = np.flatnonzero(ok & (sp > 0))
+    if ks.size == 0:
+        return out
+    pairs = [(k, h) for k in ks for h in hs]
+    step = setup.integration.step_s
+    drives = [inputs.drive(inputs.constant(sp[k], KERB_RUN_S),
+                           inputs.RoadSpec(bumps=(inputs.Bump(h * MM, KERB_LENGTH_M, None, KERB_AT_S),)),
+                           L, step, KERB_RUN_S) for k, h in pairs]
+    n = len(pairs)
+    kk = np.array([k for k, _ in pairs])
+    members = (np.zeros(n, np.int64), np.arange(n))
+    sim = simulation.run(b, drives, setup.integration.output_step_s, model, fl, eq[kk].copy(), runs=members)
+    trend = np.repeat(trend_k[kk][:, :, None], sim.t_s.size, axis=2)
+    speeds = np.repeat(sp[kk][:, None], sim.t_s.size, axis=1)
+    finite = np.isfinite(sim.data).all(axis=(1, 2))
+    sim.data[~finite] = 0.0
+    hit = np.array([v.porpoising for v in _detect(sim, b, [setup], members[0], trend, speeds, quarter)])
+    hit |= ~finite  # a strike that makes the motion grow without bound has set it off too
+    for k in ks:
+        mine = np.flatnonzero((kk == k) & hit)
+        if mine.size:
+            out[k] = pairs[mine[0]][1]
+    return out
 
 
 def _divergence(sim, half, step_s: float) -> str:

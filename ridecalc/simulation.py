@@ -75,15 +75,15 @@ def settle(batch: CarBatch, drv, x0: np.ndarray, model: int, floor, runs=None) -
     lags = [8, 9] if model == 0 else [4]
     free = list(range(npos)) + lags
     out = x0.copy()
-    v0, a0 = drives[0].v[0], drives[0].a[0]
     for m in range(setup_of.size):
         b = int(setup_of[m])
         d = drives[road_of[m]]
+        v0, a0 = d.v[0], d.a[0]
         z = (d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0])
         x = x0[m].copy()
         scale = np.where(np.arange(x.size) < npos, 1e-3, np.maximum(1.0, np.abs(x)))[free]
 
-        def resid(u, b=b, x=x, scale=scale, z=z):
+        def resid(u, b=b, x=x, scale=scale, z=z, v0=v0, a0=a0):
             x[free] = u * scale
             dx, _ = rhs_one(model, batch.p, b, batch.dtab, *surf, fx, fc, x, v0, a0, *z)
             return np.concatenate([dx[npos:2 * npos] * 1e-1, dx[lags] / scale[npos:] * 1e-2])
@@ -108,9 +108,10 @@ def run(batch: CarBatch, drv, output_step_s: float, model: int = 0, floor=None,
         x0: np.ndarray | None = None, runs=None) -> SimResult:
     """Integrate setups of ``batch`` over ``drv``; record every ``output_step_s``.
 
-    ``drv`` is one :class:`Drive` for the whole batch, or a list of drives that share the speed
-    trace and differ in their road; ``runs = (setup_of, road_of)`` lists the runs, run ``m`` being
-    setup ``setup_of[m]`` on ``drv[road_of[m]]`` (default: every setup once, on the first road).
+    ``drv`` is one :class:`Drive` for the whole batch, or a list of drives of one length and step
+    (their speed traces and roads may differ; ``t_s`` and ``v_m_s`` of the result are the first
+    drive's); ``runs = (setup_of, road_of)`` lists the runs, run ``m`` being setup ``setup_of[m]``
+    on ``drv[road_of[m]]`` (default: every setup once, on the first drive).
     Without ``x0`` (one row per run) each run starts at rest under its first inputs (see :func:`settle`).
     """
     drives, setup_of, road_of = _runs(drv, runs, batch.size)
@@ -128,9 +129,9 @@ def run(batch: CarBatch, drv, output_step_s: float, model: int = 0, floor=None,
     assert x0.shape == (nm, nx)
     out = np.zeros((nm, nrec, NO))
     fx, fc = floor if floor is not None else NO_FLOOR
-    road = [np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
-            for k in ("z_front", "z_rear", "vz_front", "vz_rear")]
+    inputs = [np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
+              for k in ("v", "a", "z_front", "z_rear", "vz_front", "vz_rear")]
     integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), d0.h,
-              d0.v, d0.a, *road, setup_of, road_of, every, out)
+              *inputs, setup_of, road_of, every, out)
     idx = 2 * every * np.arange(nrec)
     return SimResult(d0.t[idx], d0.v[idx], d0.a[idx], out, model)

@@ -216,6 +216,49 @@ def test_quarter_car_cases_of_the_article(quarter):
     assert bump.bump_peak_pp_mm > 10.0 and bump.growth_pct_per_cycle < -10.0 and bump.decay_s < 2.0
 
 
+def test_a_kerb_sets_off_porpoising_on_a_linearly_stable_car(tmp_path):
+    """The article's kerb: on the stalling floor at 182 kph the car is linearly stable and stays
+    quiet without a kerb, a 10 mm kerb dies out, and the bundled 20 mm kerb starts a limit cycle
+    that is still going 10 s later (dated after the kerb, never before)."""
+    path = CONFIGS / "quarter_stall_kerb.yaml"
+    s = load_setup(path)
+    st, _ = runs.stability_of([s], [182.0])
+    assert np.nanmin(st.zeta[0, 0]) > 0.02                      # linearly stable, clearly
+    v = runs.simulate([s]).verdicts[0]
+    assert v.porpoising and v.sustained and v.onset_s >= 2.0
+    o = runs.simulate([s])
+    late = o.sim.t_s > 8.0
+    assert np.ptp(o.sim["frh"][0][late]) > 20e-3                 # 10 s after the kerb: > 20 mm pp
+    for h, porpoises in ((0.0, False), (10.0, False)):
+        text = path.read_text().replace("height_mm: 20.0", f"height_mm: {h}")
+        other = tmp_path / f"kerb{h:g}.yaml"
+        other.write_text(text.replace("../aero_maps/", f"{CONFIGS.parent / 'aero_maps'}/"))
+        w = runs.simulate([load_setup(other)]).verdicts[0]
+        assert w.porpoising == porpoises and (h == 0.0 or w.bump_response)
+
+
+def test_kerb_thresholds_fall_towards_the_linear_onset():
+    """The smallest kerb that sets it off shrinks as the speed nears the linear onset (188 kph), and
+    it is the smallest: the next height down, run alone, decays."""
+    s = load_setup(CONFIGS / "quarter_stall_kerb.yaml")
+    sp = np.array([165.0, 180.0, 185.0])
+    k = runs.kerb_thresholds(s, sp)
+    assert np.isnan(k[0]) and k[1] > k[2] > 0                   # 165: not even 40 mm; then 20, 12
+    heights = np.array(runs.KERB_HEIGHTS_MM)
+    below = heights[heights < k[2]].max()
+    assert np.isnan(runs.kerb_thresholds(s, [185.0], heights_mm=(below,))[0])
+
+
+def test_stability_cli_kerb_column():
+    r = CliRunner().invoke(app, ["stability", str(CONFIGS / "quarter_stall_kerb.yaml"), "--kerb",
+                                 "--speeds", "180:190:5", "-f", "json"])
+    assert r.exit_code == 0, r.output
+    import json
+
+    rows = {row["speed_kph"]: row["kerb_trigger_mm"] for row in json.loads(r.stdout)["rows"]}
+    assert rows[180] == 20 and rows[185] == 12 and rows[190] == 0
+
+
 def test_far_more_damping_bounces_on_the_tyres(quarter):
     o = quarter["quarter_damping_far_up"]
     late = o.sim.t_s > o.verdicts[0].onset_s
