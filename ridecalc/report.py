@@ -376,7 +376,7 @@ def sweep_report(res) -> Report:
     if res.best >= 0:
         b = res.best
         m = margin[b]
-        held = f"{m:+.0f} kph" if np.isfinite(m) else f"more than {reach - res.top_kph:+.0f} kph (no onset found)"
+        held = f"{m:+.0f} kph" if np.isfinite(m) else f"{reach - res.top_kph:+.0f} kph at least (no onset up to {reach:g})"
         roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
         notes.append(f"recommended: point {b}: static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
                      f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm): {res.downforce_n[b, k]:.0f} N at {d:g} kph "
@@ -416,15 +416,16 @@ def _grid_view(res) -> str:
     nf, nr = res.shape
     frh = res.frh_mm.reshape(nf, nr)[:, 0]
     rrh = res.rrh_mm.reshape(nf, nr)[0]
-    lines = ["onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none below "
-             f"{res.top_kph:g}; * recommended, [ ] base"]
+    reach = min(res.stab_max_kph, res.td_max_kph)
+    lines = ["onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none up to "
+             f"{reach:g}; eligible needs {res.top_kph + res.margin_kph:g}; * recommended, [ ] base"]
     lines.append("FRH\\RRH " + "".join(f"{r:>8g}" for r in rrh))
     onset = res.onset_kph
     for a in range(nf):
         cells = []
         for c in range(nr):
             i = a * nr + c
-            txt = f"{onset[i]:.0f}" if np.isfinite(onset[i]) and onset[i] < res.top_kph else "-"
+            txt = f"{onset[i]:.0f}" if np.isfinite(onset[i]) and onset[i] < reach else "-"
             if i == res.best:
                 txt = "*" + txt
             if i == res.base_index:
