@@ -82,10 +82,12 @@ def eval_surface_value(xe, ye, c, x, y):
     """Value only of a patch surface at (x, y) [mm] (the time domain needs no slopes), by Horner."""
     nx = xe.shape[0] - 1
     ny = ye.shape[0] - 1
-    i = np.searchsorted(xe, x) - 1
-    j = np.searchsorted(ye, y) - 1
-    i = min(max(i, 0), nx - 1)
-    j = min(max(j, 0), ny - 1)
+    i = 0
+    j = 0
+    if nx > 1:  # one patch (the Eq. 2 polynomial) needs no search
+        i = min(max(np.searchsorted(xe, x) - 1, 0), nx - 1)
+    if ny > 1:
+        j = min(max(np.searchsorted(ye, y) - 1, 0), ny - 1)
     u = (x - xe[i]) / (xe[i + 1] - xe[i])
     v = (y - ye[j]) / (ye[j + 1] - ye[j])
     val = 0.0

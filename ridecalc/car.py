@@ -44,6 +44,10 @@ AXLE_FIELDS = (
     "MU", "RHS", "WS", "DRS", "FS", "RHREF", "FTS",
 )
 NA = len(AXLE_FIELDS)
+# Axle indices for the compiled kernels, typed int64: a literal 0 or 1 at a call site would make
+# numba compile a separate copy of every corner function for each axle.
+FRONT = np.int64(0)
+REAR = np.int64(1)
 GLOBAL_FIELDS = ("MS", "A", "B", "L", "IYY", "HCG", "HD", "RHO", "INV_A", "TAU", "TAU_L", "KPL", "CPL",
                  "MTOT", "LAG_ON", "US_CZS", "SEAT")
 NP = 2 * NA + len(GLOBAL_FIELDS)

@@ -15,7 +15,7 @@ from typing import Optional
 
 import typer
 
-from ridecalc import __version__, plots
+from ridecalc import __version__
 from ridecalc.errors import EXIT_INTERNAL, CheckFailed, ConvergenceError, InputError, RidecalcError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -116,6 +116,8 @@ def outputs(fmt: Optional[Format], out: Optional[Path] = None, plot: Optional[Pa
             raise InputError(f"-f {fmt.value} -o {out}: the format contradicts the file's extension "
                              f"(.{ext}); drop -f or name the file .{'txt' if fmt.value == 'table' else fmt.value}")
     if plot is not None:
+        from ridecalc import plots
+
         plots.check(plot)
 
 
@@ -137,9 +139,12 @@ def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
     sys.stdout.write(report.render(rep, kind, color=_color(), width=width))
 
 
-def draw(picture, path: Path, *args) -> None:
-    """Write one of the pictures of :mod:`ridecalc.plots` (matplotlib loads only then) to ``path``."""
-    picture(*args, path)
+def draw(picture: str, path: Path, *args) -> None:
+    """Write the picture ``picture`` of :mod:`ridecalc.plots` (imported, with numpy and matplotlib,
+    only then) to ``path``."""
+    from ridecalc import plots
+
+    getattr(plots, picture)(*args, path)
     info(f"wrote {path}")
 
 
@@ -259,7 +264,7 @@ def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
             _err("note: the table holds only the speeds that converged")
     emit(rep, fmt, output)
     if plot is not None and ok.all():
-        draw(plots.solve_plot, plot, s.name, res)
+        draw("solve_plot", plot, s.name, res)
     if not ok.all():
         raise ConvergenceError(runs.convergence_message(s, res))
 
@@ -290,7 +295,7 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
         kerb_mm[probe] = runs.kerb_thresholds(s, np.asarray(sp)[probe])
     emit(report.stability_report(s.name, st, kerb_mm=kerb_mm), fmt, output)
     if plot is not None:
-        draw(plots.stability_plot, plot, s.name, st)
+        draw("stability_plot", plot, s.name, st)
 
 
 @app.command()
@@ -321,7 +326,7 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     sys.stdout.write(report.render(rep, fmt.value if fmt else "table", color=_color()))
     pitch = np.zeros(outcome.sim.t_s.size) if runs.is_quarter(s) else runs.rake_deg(outcome.sim, 0, s.wheelbase_m)
     if plot is not None:
-        draw(plots.trace_plot, plot, s.name, outcome, pitch)
+        draw("trace_plot", plot, s.name, outcome, pitch)
     if output is not None:
         tr = report.trace_report(s.name, outcome, pitch)
         kind = "json" if output.suffix.lower() == ".json" else "csv"
@@ -375,7 +380,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick, margin, rh_tolerance)
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
-        draw(plots.sweep_plot, plot, res)
+        draw("sweep_plot", plot, res)
 
 
 def _triple(text: str, name: str) -> list[float]:

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from ridecalc.aero import eval_floor
-from ridecalc.car import AX, GL, NA
+from ridecalc.car import AX, FRONT, GL, NA, REAR
 from ridecalc.elements import G, damper_force, tyre_force
 from ridecalc.forces import axle_loads, wheel_force
 
@@ -71,8 +71,8 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
     vbr = x[4] - bb * x[5]
     w_f = p[b, _WS] + x[2] - zbf
     w_r = p[b, _NA + _WS] + x[3] - zbr
-    fs_f, ft_f, dr_f = _corner(p, b, 0, dtab, w_f, x[6] - vbf, zr_f, vzr_f, x[2], x[6], v)
-    fs_r, ft_r, dr_r = _corner(p, b, 1, dtab, w_r, x[7] - vbr, zr_r, vzr_r, x[3], x[7], v)
+    fs_f, ft_f, dr_f = _corner(p, b, FRONT, dtab, w_f, x[6] - vbf, zr_f, vzr_f, x[2], x[6], v)
+    fs_r, ft_r, dr_r = _corner(p, b, REAR, dtab, w_r, x[7] - vbr, zr_r, vzr_r, x[3], x[7], v)
     rh_f = p[b, _RHS] + zbf - zr_f
     rh_r = p[b, _NA + _RHS] + zbr - zr_r
     pl_f = 0.0
@@ -128,7 +128,7 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
 def rhs_quarter(p, b, dtab, fx, fc, x, v, zr, vzr, dx, rec):
     """Quarter car: sprung mass on one corner; upper downforce q*CzS_upper, floor q*CzS(RH) lagged."""
     w = p[b, _WS] + x[1] - x[0]
-    fs, ft, dr = _corner(p, b, 0, dtab, w, x[3] - x[2], zr, vzr, x[1], x[3], v)
+    fs, ft, dr = _corner(p, b, FRONT, dtab, w, x[3] - x[2], zr, vzr, x[1], x[3], v)
     fs *= 0.5  # _corner returns two wheels
     ft *= 0.5
     rh = p[b, _RHS] + x[0] - zr

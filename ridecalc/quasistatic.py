@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ridecalc.aero import eval_floor
-from ridecalc.car import AX, GL, NA, CarBatch
+from ridecalc.car import AX, FRONT, GL, NA, CarBatch
 from ridecalc.elements import MM, G, motion_ratio_map, tyre_growth, tyre_rate
 from ridecalc.forces import axle_aero, wheel_force
 
@@ -266,7 +266,7 @@ def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
 
 @njit(cache=True)
 def _quarter_residual(p, b, dtab, fx, fc, w, v):
-    fw, kw, _ = wheel_force(p, b, 0, dtab, w)
+    fw, kw, _ = wheel_force(p, b, FRONT, dtab, w)
     kt = tyre_rate(v, p[b, _KT0], p[b, _KT2], p[b, _KT3])
     ft = fw + p[b, _MU] * G
     dr = ft / kt + tyre_growth(v, p[b, _G7], p[b, _G8])

@@ -209,7 +209,10 @@ def _qualifies(onset_kph, balance_shift_pct, clear_kph: float, tolerance_pct: fl
 
 def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm):
     """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way and
-    on every road of the seed ensemble? Returns (passed, why not, runs spent, roads)."""
+    on every road of the seed ensemble? Returns (passed, why not, runs spent, roads).
+
+    Cheapest first: the neighbours' balance (quasi-static), then their linear stability, and only
+    when both hold the time domain of the candidate and its neighbours on every road."""
     f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
     offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
     if tol_mm <= 0:
@@ -217,25 +220,30 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     hood = [carmod.with_static_heights(base, f + df, r + dr) for df, dr in offs]
     if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
         return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1
+
+    def where(i):
+        return "itself" if i == 0 else f"at {offs[i - 1][0]:+g}/{offs[i - 1][1]:+g} mm"
+
     group = [cand] + hood
     onset = np.full(len(group), np.nan)
-    shift = np.zeros((len(group), len(ref)))
     if hood:
         qsres = _quasi_static(hood, ref, maps)
-        shift[1:] = 100 * qsres.balance_front - base_bal[None, :]
+        shift = np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1)
+        bad = np.flatnonzero(shift > tolerance_pct + 1e-12)
+        if bad.size:
+            return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1
         hs = _stability(hood, speeds, maps)
         onset[1:] = np.fmin(hs[0], hs[3])
-    spent, seeds = 0, 1
-    if time_domain:
-        seeds = len(runs.road_seeds(base))
-        out = runs.simulate(group, maps)
-        spent = len(out.runs) - 1  # the candidate's own seed was run with the grid
-        onset = np.fmin(onset, np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts]))
-    ok = _qualifies(onset, shift, clear_kph, tolerance_pct)
-    if ok.all():
-        return True, "", spent, seeds
-    bad = int(np.flatnonzero(~ok)[0])
-    where = "itself" if bad == 0 else f"at {offs[bad - 1][0]:+g}/{offs[bad - 1][1]:+g} mm"
-    if np.nan_to_num(onset[bad], nan=np.inf) < clear_kph - 1e-9:
-        return False, f"porpoises from {onset[bad]:.0f} kph {where}", spent, seeds
-    return False, f"balance moves {np.abs(shift[bad]).max():.2f} %-points {where}", spent, seeds
+        bad = np.flatnonzero(np.nan_to_num(onset, nan=np.inf) < clear_kph - 1e-9)
+        if bad.size:
+            return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1
+    if not time_domain:
+        return True, "", 0, 1
+    seeds = len(runs.road_seeds(base))
+    out = runs.simulate(group, maps)
+    spent = len(out.runs) - 1  # the candidate's own seed was run with the grid
+    td = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
+    bad = np.flatnonzero(np.nan_to_num(td, nan=np.inf) < clear_kph - 1e-9)
+    if bad.size:
+        return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds
+    return True, "", spent, seeds

@@ -70,7 +70,7 @@ def test_margin_and_height_tolerance_rule_out_a_pick_that_is_on_the_edge():
     st, _ = runs.stability_of([low], sweep.stability_speeds(290.0, 10.0))
     assert 290.0 <= st.onset_kph[0] < 300.0          # the neighbour's own onset, by itself
     tried = {i: why for i, ok, why in res.checked}
-    assert 3 in tried and f"porpoises from {st.onset_kph[0]:.0f} kph at -1/-1 mm" == tried[3]
+    assert 3 in tried and f"porpoises from {st.onset_kph[0]:.0f} kph at -1/-1 mm (linear)" == tried[3]
     assert res.best != 3
     assert np.isfinite(res.onset_margin_kph[0]) and res.onset_margin_kph[0] == pytest.approx(
         res.stab_onset_kph[0] - 290.0)
