@@ -203,14 +203,14 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
         k3 = np.empty(nx)
         k4 = np.empty(nx)
         xt = np.empty(nx)
-        rec = np.empty(out.shape[2])
+        rec = np.empty(out.shape[1])
         j = 0
         for n in range(nsteps + 1):
             i0 = 2 * n
             _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, vv[i0], aa[i0], zf[i0], zr[i0],
                  vzf[i0], vzr[i0], k1, rec)
             if n % every == 0:
-                out[m_, j, :] = rec
+                out[m_, :, j] = rec
                 j += 1
             if n == nsteps:
                 break

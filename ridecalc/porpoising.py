@@ -33,6 +33,7 @@ import numpy as np
 
 G = 9.80665
 BAND_HZ = (1.0, 30.0)
+PARALLEL_MIN_RUNS = 64  # batches of at least twice this are split over two threads
 
 # ISO 2631-1 Wk parameters (Annex A): f1, f2, f3, f4, Q4, f5, Q5, f6, Q6
 WK = dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91)
@@ -211,6 +212,20 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
     """
     nb = frh_mm.shape[0]
     thrs = list(thr) if isinstance(thr, (list, tuple)) else [thr] * nb
+    if nb >= 2 * PARALLEL_MIN_RUNS:
+        # two halves on two threads: the filters and array reductions release the GIL
+        from concurrent.futures import ThreadPoolExecutor
+
+        def part(sl):
+            row = lambda x: None if x is None else x[sl]  # noqa: E731
+            spd = speed_kph[sl] if np.ndim(speed_kph) == 2 else speed_kph
+            return detect_batch(t_s, spd, frh_mm[sl], rrh_mm[sl], pitch_deg[sl], accel_g[sl], trend[sl],
+                                plank_n[sl], tyre_f_n[sl], tyre_r_n[sl], thrs[sl], quarter, row(seat_accel_g))
+
+        half = nb // 2
+        with ThreadPoolExecutor(2) as pool:
+            a, b = pool.map(part, (slice(0, half), slice(half, nb)))
+        return a + b
     fs = 1.0 / float(np.median(np.diff(t_s)))
     f = _band(frh_mm - trend[:, 0], fs)
     r = _band(rrh_mm - trend[:, 1], fs)

@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ridecalc.aero import eval_floor
 from ridecalc.car import AX, FRONT, GL, NA, CarBatch
@@ -154,14 +154,29 @@ def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
 
 
 @njit(cache=True)
+def _solve_setup(p, b, dtab, czs_s, cds_s, bal_s, v, out):
+    """Setup ``b`` at every speed, in increasing order, each from the previous solution."""
+    w_f = p[b, _WS]
+    w_r = p[b, _NA + _WS]
+    for k in range(v.shape[0]):
+        w_f, w_r = solve_point(p, b, dtab, czs_s, cds_s, bal_s, v[k], w_f, w_r, out[b, k])
+
+
+@njit(cache=True)
 def solve_batch(p, dtab, czs_s, cds_s, bal_s, v, out):
-    """Every setup b of the batch, every speed k in increasing order with continuation."""
-    nb = p.shape[0]
-    for b in range(nb):
-        w_f = p[b, _WS]
-        w_r = p[b, _NA + _WS]
-        for k in range(v.shape[0]):
-            w_f, w_r = solve_point(p, b, dtab, czs_s, cds_s, bal_s, v[k], w_f, w_r, out[b, k])
+    """Every setup of the batch (one thread: a command's batch is small and starts at once)."""
+    for b in range(p.shape[0]):
+        _solve_setup(p, b, dtab, czs_s, cds_s, bal_s, v, out)
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_parallel(p, dtab, czs_s, cds_s, bal_s, v, out):
+    """The same on every core, for big batches (compiled the first time one comes)."""
+    for b in prange(p.shape[0]):
+        _solve_setup(p, b, dtab, czs_s, cds_s, bal_s, v, out)
+
+
+PARALLEL_POINTS = 20_000  # setups x speeds from which solve() uses every core
 
 
 @dataclass
@@ -241,7 +256,8 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
     order = np.argsort(v_kph, kind="stable")
     v = v_kph[order] / 3.6
     out = np.zeros((batch.size, v.size, NC))
-    solve_batch(batch.p, batch.dtab, *surfaces(batch), v, out)
+    kernel = solve_batch_parallel if batch.size * v.size >= PARALLEL_POINTS and batch.size > 1 else solve_batch
+    kernel(batch.p, batch.dtab, *surfaces(batch), v, out)
     raw = np.empty_like(out)
     raw[:, order] = out
     m = batch.maps.czs

@@ -304,7 +304,7 @@ def _divergence(sim, half, step_s: float) -> str:
     """Why a run blew up, from the same run at half the step: a physical growth diverges at half
     the step too, at about the same time; a numerical instability of the integrator does not."""
     def first_bad(r):
-        bad = ~np.isfinite(r.data).all(axis=(0, 2))  # per sample, over setups and channels
+        bad = ~np.isfinite(r.data).all(axis=(0, 1))  # per sample, over runs and channels
         return int(np.argmax(bad)) if bad.any() else None
 
     i = first_bad(sim)

@@ -21,7 +21,8 @@ from ridecalc.inputs import Drive
 
 @dataclass
 class SimResult:
-    """Recorded channels of a batch: ``data`` (B, samples, channels) in SI; ``t``, ``v`` per sample."""
+    """Recorded channels of a batch: ``data`` (runs, channels, samples) in SI, each channel's
+    samples contiguous; ``t``, ``v`` per sample."""
 
     t_s: np.ndarray
     v_m_s: np.ndarray
@@ -30,7 +31,7 @@ class SimResult:
     model: int
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self.data[..., OUT.index(name)]
+        return self.data[:, OUT.index(name), :]
 
     @property
     def speed_kph(self) -> np.ndarray:
@@ -127,7 +128,7 @@ def run(batch: CarBatch, drv, output_step_s: float, model: int = 0, floor=None,
         x0 = settle(batch, drives, x0, model, floor, (setup_of, road_of))
     nx = NX_HALF if model == 0 else NX_QUARTER
     assert x0.shape == (nm, nx)
-    out = np.zeros((nm, nrec, NO))
+    out = np.zeros((nm, NO, nrec))
     fx, fc = floor if floor is not None else NO_FLOOR
     inputs = [np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
               for k in ("v", "a", "z_front", "z_rear", "vz_front", "vz_rear")]
