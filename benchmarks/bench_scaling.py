@@ -55,7 +55,8 @@ def stages(base, setups, ramp_s: float) -> dict:
 
 def main() -> None:
     base = load_setup(ROOT / "configs/setup2_porpoising.yaml")
-    stages(base, grid(base, 3), 2.0)  # warm-up
+    stages(base, grid(base, 3), 2.0)  # warm-up, and the parallel quasi-static solve of big batches
+    runs.solve(grid(base, 12), np.arange(0.0, 320.0, 2.0))
     print("setups  ramp_s  quasi-static  stability  integration    post   (s; M setup-steps/s)")
     for n_side, ramp in ((3, 20.0), (9, 20.0), (18, 20.0), (33, 20.0), (9, 10.0), (9, 40.0)):
         setups = grid(base, n_side)

@@ -34,12 +34,12 @@ def main() -> None:
     print(f"default sweep, {n} setups, time domain + stability, first run in this process: {first:6.2f} s")
     print(f"default sweep, {n} setups, time domain + stability, warm                     : {wall:6.2f} s")
 
-    speeds = np.arange(0.0, base.top_speed_kph + 1e-9, sweep.STABILITY_STEP_KPH)
+    speeds = sweep.stability_speeds(base.top_speed_kph, 10.0)
     t0 = time.perf_counter()
     for i in range(N_ALONE):
         s = carmod.with_static_heights(base, float(res.frh_mm[i]), float(res.rrh_mm[i]))
-        runs.simulate([s])
-        runs.stability_of([s], speeds)
+        runs.simulate([s], seeds=1)  # the grid runs on one road (the candidates on more)
+        runs.stability_of([s], speeds, bottoming_ends=True)
     per = (time.perf_counter() - t0) / N_ALONE
     print(f"one point at a time (simulate + stability), mean of {N_ALONE}: {per:6.3f} s -> {n} points: {per * n:6.1f} s")
     print(f"batch speed-up: {per * n / wall:.1f}x")
