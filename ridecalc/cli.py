@@ -338,6 +338,37 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
 
 @app.command()
 @guarded
+def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car)."),
+        track: Optional[Path] = typer.Option(None, "--track", help="Track CSV: x_m,y_m race line or "
+                                                                   "distance_m,curvature_1_per_m (default: lap.track)."),
+        no_time_domain: bool = typer.Option(False, "--no-time-domain",
+                                            help="Quasi-static aero only: no porpoising cost (fast)."),
+        seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
+        fmt: Optional[Format] = FormatOpt,
+        output: Optional[Path] = typer.Option(None, "--output", "-o", help="Write the trace vs distance (CSV/JSON)."),
+        plot: Optional[Path] = PlotOpt):
+    """Lap time on a track: point-mass lap on the setup's aero, porpoising's cost from the time domain."""
+    from ridecalc import car as carmod
+    from ridecalc import lap_time, outfile, report
+
+    outputs(None, None, plot)
+    if output is not None:
+        outfile.check_target(output, (".csv", ".json"), "the lap trace")
+    s = _with_road(carmod.require_half(_load(setup), "lap"), seed, roughness, seeds)
+    tr = lap_time.track_of(s, track)
+    o = lap_time.lap_of(s, tr, time_domain=not no_time_domain)
+    emit(report.lap_report(o), fmt, None)
+    if plot is not None:
+        draw("lap_plot", plot, o)
+    if output is not None:
+        tr_rep = report.lap_trace_report(o)
+        kind = "json" if output.suffix.lower() == ".json" else "csv"
+        report.write_atomic(output, report.render(tr_rep, kind))
+        info(f"wrote {output} ({len(tr_rep.rows)} points)")
+
+
+@app.command()
+@guarded
 def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (its sweep: section gives the defaults)."),
           front: Optional[str] = typer.Option(None, "--front", help="Front offsets START:STOP:STEP, mm."),
           rear: Optional[str] = typer.Option(None, "--rear", help="Rear offsets START:STOP:STEP, mm."),

@@ -295,6 +295,24 @@ class _Common(_Model):
     description: str = ""
 
 
+class TrackRef(_Model):
+    file: str
+    sectors: whole(ge=1, le=50) = 3
+
+
+class LapCfg(_Model):
+    """The point-mass lap's car keys (GP2-like defaults: 612 hp, calibrated on setup #1 at Sakhir)
+    and the track (a race line or a curvature CSV)."""
+
+    power_kw: num(gt=0, le=5000) = 456.0
+    drivetrain_efficiency: num(gt=0, le=1) = 0.90
+    tyre_grip: num(gt=0, le=5) = 1.52
+    grip_load_sensitivity: num(ge=0, lt=1) = 0.10
+    braking_limit_g: num(gt=0, le=10) = 4.0
+    rolling_resistance: num(ge=0, le=0.5) = 0.015
+    track: TrackRef | None = None
+
+
 class HalfCarSetup(_Common):
     model: Literal["half_car"] = "half_car"
     mass: HalfCarMass
@@ -304,6 +322,7 @@ class HalfCarSetup(_Common):
     tyres: TyrePair
     plank: PlankCfg = PlankCfg()
     static_ride_height_mm: FrontRear
+    lap: LapCfg = LapCfg()
 
 
 class QuarterMass(_Model):

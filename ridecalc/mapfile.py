@@ -47,11 +47,11 @@ class MapData:
     quantity: str | None = None
 
 
-def _rows(path: Path) -> list[tuple[int, list[str]]]:
+def _rows(path: Path, what: str = "aero map") -> list[tuple[int, list[str]]]:
     try:
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
-        raise InputError(f"{path}: aero map file not found") from None
+        raise InputError(f"{path}: {what} file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot be read ({exc})") from None
     out = []
@@ -212,3 +212,44 @@ def read_road_profile(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Road profile from a CSV with columns ``distance_m, height_mm``; returned in metres."""
     s, z = _two_columns(path, ("distance_m", "height_mm"), "road profile")
     return s, z * 1e-3
+
+
+TRACK_MIN_POINTS = 10
+
+
+def read_track(path: str | Path) -> tuple[str, np.ndarray, np.ndarray]:
+    """A track CSV: a closed race line ``x_m, y_m`` (the TUM racetrack database's format: its
+    header is a ``#`` comment line, and further columns such as track widths are ignored), or
+    ``distance_m, curvature_1_per_m`` (curvature positive to the left). Returns the kind
+    (``"xy"`` or ``"curvature"``) and the two columns."""
+    path = Path(path)
+    rows = _rows(path, "track")
+    first = path.read_text(encoding="utf-8-sig").splitlines()[0].strip()
+    if first.startswith("#"):  # the header is a comment; every row is data
+        header, data = [h.strip().lower() for h in first.lstrip("#").split(",")], rows
+    else:
+        header, data = [h.lower() for h in rows[0][1]], rows[1:]
+    for kind, names in (("xy", ("x_m", "y_m")), ("curvature", ("distance_m", "curvature_1_per_m"))):
+        if all(n in header for n in names):
+            break
+    else:
+        raise InputError(f"{path}:1: a track needs the columns x_m, y_m (a closed race line) or distance_m, "
+                         f"curvature_1_per_m (found {', '.join(header)})")
+    i, j = header.index(names[0]), header.index(names[1])
+    a, b = [], []
+    for line, row in data:
+        if len(row) < len(header):
+            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(header)}")
+        a.append(_number(path, line, i + 1, row[i], names[0]))
+        b.append(_number(path, line, j + 1, row[j], names[1]))
+        if kind == "curvature" and len(a) > 1 and a[-1] <= a[-2]:
+            raise InputError(f"{path}:{line}: column {i + 1}: distance_m must increase ({a[-2]:g} then {a[-1]:g})")
+    if len(a) < TRACK_MIN_POINTS:
+        raise InputError(f"{path}: a track needs at least {TRACK_MIN_POINTS} points (found {len(a)})")
+    x, y = np.array(a), np.array(b)
+    if kind == "xy":
+        step = np.hypot(np.diff(x), np.diff(y))
+        if (step <= 0).any():
+            k = int(np.flatnonzero(step <= 0)[0])
+            raise InputError(f"{path}: points {k + 1} and {k + 2} of the race line coincide")
+    return kind, x, y

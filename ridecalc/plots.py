@@ -143,3 +143,35 @@ def stability_plot(name: str, st, path: Path, b: int = 0) -> None:
     fig.suptitle(f"{name}: {onset}")
     _save(fig, path)
     plt.close(fig)
+
+
+def lap_plot(o, path: Path) -> None:
+    """Speed, ride heights and downforce against distance (the paper's Figures 32-36), porpoising
+    stretches shaded."""
+    plt = _pyplot()
+    ch = o.channels()
+    s = ch["distance_m"]
+    fig, ax = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+    ax[0].plot(s, ch["speed_kph"], lw=1)
+    ax[0].set_ylabel("speed [kph]")
+    ax[1].plot(s, ch["frh_mm"], lw=0.8, label="front")
+    ax[1].plot(s, ch["rrh_mm"], lw=0.8, label="rear")
+    ax[1].set_ylabel("ride height [mm]")
+    ax[1].legend(loc="upper right", fontsize=8)
+    key = "downforce_time_domain_n" if "downforce_time_domain_n" in ch else "downforce_n"
+    ax[2].plot(s, ch[key], lw=0.8, label="time domain" if key != "downforce_n" else "quasi-static")
+    ax[2].plot(s, o.quasi_static.downforce_n, lw=0.8, ls="--", label="quasi-static lap")
+    ax[2].set_ylabel("downforce [N]")
+    ax[2].legend(loc="upper right", fontsize=8)
+    ax[3].plot(s, ch["accel_vertical_g"], lw=0.6)
+    ax[3].set_ylabel("vertical accel. [g]")
+    ax[3].set_xlabel("distance [m]")
+    for p in o.stretches:
+        for a in ax:
+            a.axvspan(p.start_m, p.end_m, color="tab:red", alpha=0.12, lw=0)
+    from ridecalc.lap import format_lap_time
+
+    fig.suptitle(f"{o.setup.name}: {format_lap_time(o.lap.lap_time_s)} "
+                 f"({o.time_lost_s:+.2f} s from the time domain); shaded: porpoising")
+    fig.tight_layout()
+    _save(fig, path)

@@ -244,15 +244,16 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
     return out
 
 
-def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common: dict) -> Verdict:
+def _cycle_table(t_s, f, r, p, a, thr: Thresholds, quarter: bool):
+    """Cycles between upward crossings of the ride height that moves most: their bounds and
+    peak-to-peaks, which are over the thresholds, and the log of the envelope; None if < 1 cycle."""
     ref = r if np.std(r) >= np.std(f) else f
     ups = _upward_crossings(ref, 0.05 * thr.rh_pp_mm / 2)
     if ups.size < 2:
-        return Verdict(False, np.nan, np.nan, np.nan, float(np.ptp(f)), float(np.ptp(r)), float(np.ptp(p)),
-                       cycles=0, **common)
+        return None
     starts, ends = ups[:-1], ups[1:]
-    # per cycle, by segment reductions over the whole signal at once
-    def pp(x):
+
+    def pp(x):  # per cycle, by segment reductions over the whole signal at once
         return np.maximum.reduceat(x, starts)[: starts.size] - np.minimum.reduceat(x, starts)[: starts.size]
 
     seg_f, seg_r, seg_p = pp(f[: ends[-1]]), pp(r[: ends[-1]]), pp(p[: ends[-1]])
@@ -262,8 +263,45 @@ def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common:
     # a "cycle" longer than the band's longest period is a quiet stretch, not an oscillation
     short = (t_s[ends] - t_s[starts]) <= 1.0 / BAND_HZ[0]
     flags = (rh_pp >= thr.rh_pp_mm) & second & short
+    return starts, ends, seg_f, seg_r, seg_p, flags, np.log(np.maximum(rh_pp, 1e-9))
+
+
+def _first_sustained(log_env: np.ndarray, w: int, thr: Thresholds):
+    """First window of ``w`` cycles whose envelope is sustained (see the module), and its growth."""
+    g = _slopes(log_env, w)
+    # ... and the window ends near its own peak: the forced rise into a bump's response (small
+    # cycle, big cycle, smaller ones) has a rising slope but falls away from its peak
+    peak = np.lib.stride_tricks.sliding_window_view(log_env, w).max(axis=1)
+    ends_high = log_env[w - 1:] >= peak - (w - 1) * thr.decay_per_cycle
+    ok = np.flatnonzero((g >= -thr.decay_per_cycle) & ends_high)
+    return (int(ok[0]), float(g[ok[0]])) if ok.size else (-1, np.nan)
+
+
+def episodes(t_s, f, r, p, a, thr: Thresholds, quarter: bool = False) -> list[tuple[int, int]]:
+    """Sample ranges where the band-passed signals porpoise: from each sustained window to the end
+    of its run of cycles over the thresholds (a lap can porpoise on every straight)."""
+    table = _cycle_table(t_s, f, r, p, a, thr, quarter)
+    if table is None:
+        return []
+    starts, ends, _, _, _, flags, log_env = table
     w = max(int(thr.cycles), 2)
-    log_env = np.log(np.maximum(rh_pp, 1e-9))
+    out = []
+    for run in _runs_with_gaps(flags):
+        span = np.arange(run[0], run[-1] + 1)
+        if run.size >= w:
+            k, _ = _first_sustained(log_env[span], w, thr)
+            if k >= 0:
+                out.append((int(starts[span[k]]), int(ends[span[-1]])))
+    return out
+
+
+def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common: dict) -> Verdict:
+    table = _cycle_table(t_s, f, r, p, a, thr, quarter)
+    if table is None:
+        return Verdict(False, np.nan, np.nan, np.nan, float(np.ptp(f)), float(np.ptp(r)), float(np.ptp(p)),
+                       cycles=0, **common)
+    starts, ends, seg_f, seg_r, seg_p, flags, log_env = table
+    w = max(int(thr.cycles), 2)
     onset_k, growth = -1, np.nan
     bump = None
     for run in _runs_with_gaps(flags):
@@ -273,14 +311,9 @@ def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common:
                 gr = float(np.polyfit(np.arange(span.size), log_env[span], 1)[0]) if span.size > 1 else np.nan
                 bump = (span, gr)
             continue
-        g = _slopes(log_env[span], w)
-        # ... and the window ends near its own peak: the forced rise into a bump's response (small
-        # cycle, big cycle, smaller ones) has a rising slope but falls away from its peak
-        peak = np.lib.stride_tricks.sliding_window_view(log_env[span], w).max(axis=1)
-        ends_high = log_env[span][w - 1:] >= peak - (w - 1) * thr.decay_per_cycle
-        ok = np.flatnonzero((g >= -thr.decay_per_cycle) & ends_high)
-        if ok.size:
-            onset_k, growth = int(span[ok[0]]), float(g[ok[0]])
+        k, g = _first_sustained(log_env[span], w, thr)
+        if k >= 0:
+            onset_k, growth = int(span[k]), g
             break
         if bump is None:
             bump = (span, float(np.polyfit(np.arange(span.size), log_env[span], 1)[0]))

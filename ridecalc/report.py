@@ -443,3 +443,37 @@ def compare_report(cmp) -> Report:
     notes = ["onsets: inf = no porpoising up to the top speed"]
     return Report(f"compare: a = {cmp.name_a}, b = {cmp.name_b}", ["figure", "a", "b", "delta"], rows, notes,
                   {"a": cmp.name_a, "b": cmp.name_b})
+
+
+def lap_report(o) -> Report:
+    """The lap in one table: time, sectors, speeds, what porpoising cost, and where it porpoises."""
+    from ridecalc.lap import format_lap_time
+
+    r, q = o.lap, o.quasi_static
+    rows = [["lap_time", format_lap_time(r.lap_time_s)], ["lap_time_s", r.lap_time_s],
+            ["lap_time_quasi_static_s", q.lap_time_s], ["time_lost_in_time_domain_s", o.time_lost_s]]
+    rows += [[f"sector_{k + 1}_s", t] for k, t in enumerate(r.sector_times_s)]
+    rows += [["top_speed_kph", r.top_speed_kph], ["min_speed_kph", r.min_speed_kph],
+             ["mean_downforce_n", float(np.mean(r.downforce_n))], ["track_length_m", r.track.length_m],
+             ["porpoising_stretches", len(o.stretches)], ["iterations", o.iterations]]
+    notes = []
+    if o.trace is None:
+        notes.append("quasi-static aero only (--no-time-domain): no porpoising cost")
+    else:
+        notes.append(f"with the time domain's aero along the lap ({o.iterations} iteration"
+                     f"{'s' if o.iterations != 1 else ''}): {o.time_lost_s:+.3f} s against the quasi-static lap")
+        for p in o.stretches:
+            notes.append(f"porpoising {p.start_m:.0f}-{p.end_m:.0f} m: ride height {p.peak_rh_pp_mm:.1f} mm "
+                         f"peak-to-peak, vertical acceleration up to {p.peak_accel_g:.1f} g")
+        if not o.stretches:
+            notes.append("no porpoising on the lap")
+    summary = {"setup": o.setup.name} | {k: v for k, v in rows}
+    digits = {"value": 3}
+    return Report(f"{o.setup.name}: lap of {r.track.length_m:.0f} m", ["quantity", "value"], rows, notes,
+                  summary, digits=digits)
+
+
+def lap_trace_report(o) -> Report:
+    ch = o.channels()
+    cols = list(ch)
+    return Report(f"{o.setup.name}: lap trace", cols, [list(r) for r in zip(*ch.values())])

@@ -1,0 +1,238 @@
+"""Quasi-steady-state lap of a point mass on a closed track.
+
+The track is its curvature against distance. From a race line (x, y) the line is a periodic cubic
+spline through the points, resampled every ``step_m`` along its length; the curvature
+``(x' y'' - y' x'') / (x'^2 + y'^2)^1.5`` is then smoothed by a Gaussian of ``smooth_m`` (a
+distance, so the lap does not depend on how densely the line was sampled).
+
+The car is a point mass ``m`` with a load-sensitive friction coefficient
+``mu(N) = mu0 (1 - k (N / (m g) - 1))`` on the whole normal load ``N = m g + downforce``, its
+downforce and drag at each speed from the quasi-static solver (so the ride heights act through
+the aero maps), optionally scaled point by point (what the time domain says the car really gets).
+
+At each point: the cornering limit ``m v^2 |kappa| = mu(N) N`` (solved by bisection); forward
+from the slowest apex, the drive force ``min(P eta / v, grip left by the friction ellipse)``
+against drag and rolling resistance; backward from it, braking ``min(grip left, braking limit)``
+plus drag and rolling resistance; the speed is the least of the three. Starting both passes at
+the slowest apex at its cornering speed closes the lap consistently (start speed = end speed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+G = 9.80665
+LAP_STEP_M = 2.0
+CURVATURE_SMOOTH_M = 8.0
+SPEED_CAP_M_S = 125.0   # 450 kph: the bisection's upper end on a straight
+MU_FLOOR = 0.1          # the friction coefficient never falls below this share of mu0
+
+
+@dataclass(frozen=True)
+class Track:
+    s_m: np.ndarray             # distance of each point from the start line (uniform step)
+    curvature_1_m: np.ndarray   # signed, positive to the left
+    length_m: float
+    sector_ends_m: tuple[float, ...]
+
+    @property
+    def step_m(self) -> float:
+        return self.length_m / self.s_m.size
+
+
+def _smooth_periodic(y: np.ndarray, sigma_pts: float) -> np.ndarray:
+    """Circular Gaussian smoothing (a closed lap has no ends)."""
+    if sigma_pts <= 0:
+        return y
+    n = y.size
+    f = np.fft.rfftfreq(n)
+    return np.fft.irfft(np.fft.rfft(y) * np.exp(-2.0 * (np.pi * f * sigma_pts) ** 2), n)
+
+
+def track_from_xy(x, y, step_m: float = LAP_STEP_M, smooth_m: float = CURVATURE_SMOOTH_M,
+                  sectors: int = 3) -> Track:
+    """Track of a closed race line (the last point joins the first)."""
+    from scipy.interpolate import CubicSpline
+
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if np.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6:
+        x, y = x[:-1], y[:-1]
+    xy = np.column_stack([np.append(x, x[0]), np.append(y, y[0])])
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1])))])
+    spline = CubicSpline(u, xy, bc_type="periodic")
+    # arc length of the spline itself, on a fine grid, then points every step along it
+    fine = np.linspace(0.0, u[-1], 20 * x.size + 1)
+    speed = np.hypot(*spline(fine, 1).T)
+    arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
+    length = float(arc[-1])
+    n = max(int(round(length / step_m)), 16)
+    s = np.arange(n) * (length / n)
+    uu = np.interp(s, arc, fine)
+    d1, d2 = spline(uu, 1), spline(uu, 2)
+    kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
+    kappa = _smooth_periodic(kappa, smooth_m / (length / n))
+    return Track(s, kappa, length, tuple(length * (k + 1) / sectors for k in range(sectors)))
+
+
+def track_from_curvature(s, kappa, step_m: float = LAP_STEP_M, sectors: int = 3) -> Track:
+    """Track of curvature against distance; the lap's length is the last distance (closed)."""
+    s, kappa = np.asarray(s, float), np.asarray(kappa, float)
+    length = float(s[-1] - s[0])
+    n = max(int(round(length / step_m)), 16)
+    grid = np.arange(n) * (length / n)
+    k = np.interp(grid, s - s[0], kappa)
+    return Track(grid, k, length, tuple(length * (i + 1) / sectors for i in range(sectors)))
+
+
+@dataclass(frozen=True)
+class LapCar:
+    """What the lap needs of a car; downforce and drag [N] on a speed grid [m/s]."""
+
+    mass_kg: float
+    power_w: float
+    efficiency: float
+    mu: float
+    load_sensitivity: float
+    braking_limit_g: float
+    rolling_resistance: float
+    speeds_m_s: np.ndarray
+    downforce_n: np.ndarray
+    drag_n: np.ndarray
+
+
+@dataclass(frozen=True)
+class LapResult:
+    track: Track
+    speed_m_s: np.ndarray       # at each point
+    time_s: np.ndarray          # when each point is passed (0 at the start line)
+    lap_time_s: float
+    sector_times_s: tuple[float, ...]
+    downforce_n: np.ndarray     # what the lap used at each point
+    drag_n: np.ndarray
+    corner_limit_m_s: np.ndarray
+
+    @property
+    def top_speed_kph(self) -> float:
+        return float(self.speed_m_s.max() * 3.6)
+
+    @property
+    def min_speed_kph(self) -> float:
+        return float(self.speed_m_s.min() * 3.6)
+
+
+@njit(cache=True)
+def _aero(v, vg, fz, dg):
+    """Downforce and drag at speed ``v`` (linear on the grid, v^2 beyond its end)."""
+    n = vg.shape[0]
+    if v >= vg[n - 1]:
+        r = (v / vg[n - 1]) ** 2
+        return fz[n - 1] * r, dg[n - 1] * r
+    i = int(np.searchsorted(vg, v)) - 1
+    if i < 0:
+        i = 0
+    w = (v - vg[i]) / (vg[i + 1] - vg[i])
+    return fz[i] + w * (fz[i + 1] - fz[i]), dg[i] + w * (dg[i + 1] - dg[i])
+
+
+@njit(cache=True)
+def _grip(m, mu0, ks, fz):
+    """Normal load and the force the tyres can give at it."""
+    nload = m * G + fz
+    mu = mu0 * (1.0 - ks * (nload / (m * G) - 1.0))
+    if mu < MU_FLOOR * mu0:
+        mu = MU_FLOOR * mu0
+    return nload, mu * nload
+
+
+@njit(cache=True)
+def _corner_limits(kappa, m, mu0, ks, vg, fz, dg, fzf, out):
+    for i in range(kappa.shape[0]):
+        k = abs(kappa[i])
+        lo = 0.0
+        hi = SPEED_CAP_M_S
+        f_hi, _ = _aero(hi, vg, fz, dg)
+        _, cap = _grip(m, mu0, ks, f_hi * fzf[i])
+        if m * hi * hi * k <= cap:
+            out[i] = hi
+            continue
+        for _ in range(60):
+            v = 0.5 * (lo + hi)
+            f, _ = _aero(v, vg, fz, dg)
+            _, cap = _grip(m, mu0, ks, f * fzf[i])
+            if m * v * v * k <= cap:
+                lo = v
+            else:
+                hi = v
+        out[i] = lo
+
+
+@njit(cache=True)
+def _passes(ds, kappa, vlim, m, power, eta, mu0, ks, bmax, crr, vg, fz, dg, fzf, dgf, v_out):
+    n = kappa.shape[0]
+    start = int(np.argmin(vlim))
+    fwd = vlim.copy()
+    v = vlim[start]
+    for step in range(n):
+        i = (start + step) % n
+        j = (i + 1) % n
+        fi, di = _aero(v, vg, fz, dg)
+        fi *= fzf[i]
+        di *= dgf[i]
+        nload, cap = _grip(m, mu0, ks, fi)
+        fy = m * v * v * abs(kappa[i])
+        left = cap * np.sqrt(max(0.0, 1.0 - (fy / cap) ** 2))
+        drive = min(power * eta / max(v, 1.0), left)
+        a = (drive - di - crr * nload) / m
+        v2 = v * v + 2.0 * a * ds
+        v = np.sqrt(v2) if v2 > 0.0 else 0.0
+        if v > vlim[j]:
+            v = vlim[j]
+        fwd[j] = min(fwd[j], v) if step < n - 1 else fwd[j]
+    bwd = vlim.copy()
+    v = vlim[start]
+    for step in range(n):
+        j = (start - step) % n
+        i = (j - 1) % n
+        fj, dj = _aero(v, vg, fz, dg)
+        fj *= fzf[j]
+        dj *= dgf[j]
+        nload, cap = _grip(m, mu0, ks, fj)
+        fy = m * v * v * abs(kappa[j])
+        left = cap * np.sqrt(max(0.0, 1.0 - (fy / cap) ** 2))
+        brake = min(left, m * bmax * G) + dj + crr * nload
+        v = np.sqrt(v * v + 2.0 * brake / m * ds)
+        if v > vlim[i]:
+            v = vlim[i]
+        bwd[i] = min(bwd[i], v) if step < n - 1 else bwd[i]
+    for i in range(n):
+        v_out[i] = min(fwd[i], bwd[i])
+
+
+def lap(track: Track, car: LapCar, downforce_factor=None, drag_factor=None) -> LapResult:
+    """One lap; ``downforce_factor`` and ``drag_factor`` (per point) scale the quasi-static aero."""
+    n = track.s_m.size
+    fzf = np.ones(n) if downforce_factor is None else np.asarray(downforce_factor, float)
+    dgf = np.ones(n) if drag_factor is None else np.asarray(drag_factor, float)
+    vg, fz, dg = (np.ascontiguousarray(a, dtype=float) for a in (car.speeds_m_s, car.downforce_n, car.drag_n))
+    vlim = np.empty(n)
+    _corner_limits(track.curvature_1_m, car.mass_kg, car.mu, car.load_sensitivity, vg, fz, dg, fzf, vlim)
+    v = np.empty(n)
+    _passes(track.step_m, track.curvature_1_m, vlim, car.mass_kg, car.power_w, car.efficiency, car.mu,
+            car.load_sensitivity, car.braking_limit_g, car.rolling_resistance, vg, fz, dg, fzf, dgf, v)
+    vv = np.append(v, v[0])
+    dt = 2.0 * track.step_m / (vv[1:] + vv[:-1])
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    lap_time = float(t[-1])
+    ends = [float(np.interp(e, np.append(track.s_m, track.length_m), t)) for e in track.sector_ends_m]
+    sectors = tuple(np.diff(np.concatenate([[0.0], ends])))
+    f = np.interp(v, vg, fz) * fzf
+    d = np.interp(v, vg, dg) * dgf
+    return LapResult(track, v, t[:-1], lap_time, sectors, f, d, vlim)
+
+
+def format_lap_time(t_s: float) -> str:
+    m, s = divmod(t_s, 60.0)
+    return f"{int(m)}:{s:05.2f}"
