@@ -9,7 +9,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 
 from ridecalc import car as carmod
 from ridecalc import ride_height_sweep as sweep

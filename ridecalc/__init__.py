@@ -6,7 +6,7 @@ from ridecalc import kernel_cache as _kernel_cache  # noqa: E402 - before any ke
 
 KERNEL_CACHE_DIR = _kernel_cache.install(__version__)
 
-_API = ("load_setup", "solve", "stability", "simulate", "sweep", "compare", "Result")
+_API = ("load_setup", "solve", "stability", "simulate", "sweep", "lap", "compare", "Result")
 __all__ = ["__version__", *_API]
 
 

@@ -152,6 +152,21 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     return _result(report.sweep_report(res), "sweep", ("sweep_plot", res))
 
 
+def lap(setup, track=None, time_domain: bool = True) -> Result:
+    """Lap time on a track (default the setup's ``lap.track``): the trace vs distance
+    (``distance_m``, ``speed_kph``, ``downforce_n``, ...) as the columns, lap and sector times and
+    porpoising's cost in ``summary`` (``ridecalc lap``)."""
+    from ridecalc import car as carmod
+    from ridecalc import lap_time, report
+
+    s = carmod.require_half(_setup(setup), "lap")
+    o = lap_time.lap_of(s, lap_time.track_of(s, track), time_domain=time_domain)
+    summary_rep = report.lap_report(o)
+    trace = report.lap_trace_report(o)
+    return Result(summary_rep.title, tuple(trace.columns), tuple(tuple(r) for r in trace.rows),
+                  dict(summary_rep.rows), tuple(summary_rep.notes), "lap", ("lap_plot", o))
+
+
 def compare(a, b, speeds_kph=None, time_domain: bool = True) -> Result:
     """Figures of two setups side by side with their deltas b - a (``ridecalc compare``)."""
     from ridecalc import comparison as comparemod

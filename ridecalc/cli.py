@@ -31,6 +31,11 @@ class Format(str, Enum):
     json = "json"
 
 
+class Objective(str, Enum):
+    downforce = "downforce"
+    laptime = "laptime"
+
+
 def _err(msg: str) -> None:
     sys.stderr.write(msg.rstrip("\n") + "\n")
 
@@ -381,6 +386,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           margin: float = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph."),
           rh_tolerance: float = typer.Option(1.0, "--rh-tolerance-mm",
                                              help="The pick must hold with both static heights this far either way, mm."),
+          objective: Objective = typer.Option("downforce", "--objective",
+                                              help="Best point: most downforce at --at, or shortest lap (lap.track)."),
           seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
@@ -397,6 +404,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
     bounded(rh_tolerance, "--rh-tolerance-mm", 0.0, 50.0)
     s = _with_road(carmod.require_half(_load(setup), "sweep"), seed, roughness, seeds)
+    if objective is Objective.laptime and s.lap.track is None:
+        raise InputError(f"{setup}: --objective laptime needs a track (lap.track.file in the car or setup)")
     cfg = s.sweep
     fa = sweepmod.axis(_triple(front, "--front") if front else cfg.front_mm, "--front" if front else "sweep.front_mm")
     ra = sweepmod.axis(_triple(rear, "--rear") if rear else cfg.rear_mm, "--rear" if rear else "sweep.rear_mm")
@@ -408,7 +417,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         raise InputError("sweep: speeds must be > 0 kph and the balance tolerance >= 0")
     grid = sweepmod.Grid(fa, ra, absolute or cfg.absolute)
     with _progress(f"sweep of {fa.size * ra.size} setups") as tick:
-        res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick, margin, rh_tolerance)
+        res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick, margin, rh_tolerance,
+                           objective.value)
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
         draw("sweep_plot", plot, res)
@@ -476,7 +486,8 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
         sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
     else:
         sp = parse_speeds(speeds, sa)
-    comparemod.check_conditions(conditions, runs.is_quarter(sa), sp, time_domain)
+    comparemod.check_conditions(conditions, runs.is_quarter(sa), sp, time_domain,
+                                comparemod.has_lap(sa) and comparemod.has_lap(sb))
     cmp = comparemod.compare(sa, sb, sp, time_domain)
     emit(report.compare_report(cmp), fmt, output)
     held = comparemod.failing(cmp, conditions)

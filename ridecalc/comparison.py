@@ -2,7 +2,8 @@
 
 Each figure has a name with its unit (``downforce_250kph_n``, ``stability_onset_kph``); a condition
 is ``WHICH.NAME OP NUMBER`` with WHICH one of ``a``, ``b``, ``delta`` (b - a) and OP one of
-``< <= > >= == !=``, e.g. ``delta.downforce_250kph_n < -100`` or ``b.td_onset_kph < 260``.
+``< <= > >= == !=``, e.g. ``delta.downforce_250kph_n < -100``, ``b.td_onset_kph < 260`` or
+``delta.lap_time_s > 0.2`` (half cars whose car or setup names a ``lap.track``).
 A missing value (no onset) compares as +infinity for onsets: "no porpoising" is the highest.
 """
 
@@ -45,7 +46,12 @@ def _onset(x: float) -> float:
     return math.inf if x is None or not np.isfinite(x) else float(x)
 
 
-def figure_names(quarter: bool, speeds_kph: list[float], time_domain: bool) -> list[str]:
+def has_lap(setup) -> bool:
+    """A half car with a track to lap (``lap.track``) gets a lap-time figure."""
+    return not runs.is_quarter(setup) and setup.lap.track is not None
+
+
+def figure_names(quarter: bool, speeds_kph: list[float], time_domain: bool, lap: bool = False) -> list[str]:
     """The names ``figures_of`` gives, known before any work (so a misspelt condition fails first)."""
     names = []
     for v in speeds_kph:
@@ -56,12 +62,15 @@ def figure_names(quarter: bool, speeds_kph: list[float], time_domain: bool) -> l
     names += ["stability_onset_kph", "stability_hz"]
     if time_domain:
         names += ["td_onset_kph", "td_hz", "td_peak_g", "td_wk_rms_m_s2"]
+    if lap:
+        names += ["lap_time_s"]
     return names
 
 
-def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[float], time_domain: bool) -> None:
+def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[float], time_domain: bool,
+                     lap: bool = False) -> None:
     """Every ``--fail-if`` names a figure this comparison will have."""
-    names = figure_names(quarter, speeds_kph, time_domain)
+    names = figure_names(quarter, speeds_kph, time_domain, lap)
     for text in conditions:
         _, name, _, _ = parse_condition(text)
         if name not in names:
@@ -69,8 +78,9 @@ def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[floa
             raise InputError(f"--fail-if {text!r}: no figure named '{name}'{hint}; there are: {', '.join(names)}")
 
 
-def figures_of(setup, speeds_kph: list[float], time_domain: bool) -> dict[str, float]:
-    """The figures of one setup: quasi-static at each speed, stability onset, time-domain onset."""
+def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = False) -> dict[str, float]:
+    """The figures of one setup: quasi-static at each speed, stability onset, time-domain onset,
+    and with ``lap`` its lap time (porpoising's cost included with the time domain)."""
     out: dict[str, float] = {}
     st, res = runs.stability_of([setup], np.arange(0.0, setup.top_speed_kph + 1e-9, 5.0))
     _, qs, _ = runs.solve([setup], speeds_kph)
@@ -96,13 +106,18 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool) -> dict[str, f
         out["td_hz"] = v.freq_hz
         out["td_peak_g"] = v.peak_g
         out["td_wk_rms_m_s2"] = v.wk_rms_m_s2
+    if lap:
+        from ridecalc import lap_time
+
+        out["lap_time_s"] = lap_time.lap_of(setup, lap_time.track_of(setup), time_domain=time_domain).lap.lap_time_s
     return out
 
 
 def compare(a, b, speeds_kph: list[float], time_domain: bool) -> Comparison:
     if runs.is_quarter(a) != runs.is_quarter(b):
         raise InputError("compare: both setups must be half cars, or both quarter cars")
-    fa, fb = figures_of(a, speeds_kph, time_domain), figures_of(b, speeds_kph, time_domain)
+    lap = has_lap(a) and has_lap(b)
+    fa, fb = figures_of(a, speeds_kph, time_domain, lap), figures_of(b, speeds_kph, time_domain, lap)
     return Comparison(a.name, b.name, [(n, fa[n], fb[n]) for n in fa])
 
 

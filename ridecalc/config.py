@@ -306,7 +306,7 @@ class LapCfg(_Model):
 
     power_kw: num(gt=0, le=5000) = 456.0
     drivetrain_efficiency: num(gt=0, le=1) = 0.90
-    tyre_grip: num(gt=0, le=5) = 1.52
+    tyre_grip: num(gt=0, le=5) = 1.56
     grip_load_sensitivity: num(ge=0, lt=1) = 0.10
     braking_limit_g: num(gt=0, le=10) = 4.0
     rolling_resistance: num(ge=0, le=0.5) = 0.015

@@ -1,7 +1,7 @@
 """Lap time of a setup, porpoising included (no printing, no files written).
 
 1. The quasi-static solver gives the setup's downforce and drag at every speed; the point-mass lap
-   of :mod:`ridecalc.lap` runs on them.
+   of :mod:`ridecalc.point_mass_lap` runs on them.
 2. The time-domain model then drives that lap's own speed trace (braking and acceleration, so the
    inertial pitch, on the setup's road and seed ensemble). Its downforce and drag, averaged over
    ``AVERAGE_S`` (two porpoising cycles) and over the roads, divided by the quasi-static values at
@@ -25,12 +25,13 @@ import numpy as np
 
 from ridecalc import car as carmod
 from ridecalc import inputs, porpoising, runs, simulation
-from ridecalc import lap as lapmod
+from ridecalc import point_mass_lap as lapmod
 from ridecalc.config import HalfCarSetup
 from ridecalc.errors import InputError
 from ridecalc.mapfile import read_track
 
 AVERAGE_S = 0.3
+PEDAL_S = 0.2
 CONVERGED_S = 0.01
 MAX_ITERATIONS = 8
 GRID_KPH = np.arange(0.0, 400.0 + 1e-9, 10.0)
@@ -58,17 +59,25 @@ def lap_car(setup: HalfCarSetup, maps=None) -> lapmod.LapCar:
 
 def _lap_car_and_heights(setup: HalfCarSetup, maps=None):
     _, res, _ = runs.solve([setup], GRID_KPH, maps)
-    ok = res.converged[0]
+    car = car_from(setup, res, 0)
+    if car is None:
+        raise InputError(f"{setup.name}: no quasi-static equilibrium up to {GRID_KPH[4]:g} kph: "
+                         "the lap needs the car's aero up to its top speed")
+    n = car.speeds_m_s.size
+    return car, (res["frh"][0, :n] / MM, res["rrh"][0, :n] / MM)
+
+
+def car_from(setup: HalfCarSetup, res, i: int) -> lapmod.LapCar | None:
+    """The point mass of setup ``i`` of a quasi-static solve on GRID_KPH, up to its last converged
+    speed; None when that is below 40 kph."""
+    ok = res.converged[i]
     last = int(np.argmin(ok)) if not ok.all() else ok.size
     if last < 5:
-        raise InputError(f"{setup.name}: no quasi-static equilibrium above {GRID_KPH[max(last - 1, 0)]:g} kph: "
-                         "the lap needs the car's aero up to its top speed")
+        return None
     c = setup.lap
-    fz = (res["aero_f"] + res["aero_r"])[0, :last]
-    car = lapmod.LapCar(setup.mass.total_kg, c.power_kw * 1e3, c.drivetrain_efficiency, c.tyre_grip,
-                        c.grip_load_sensitivity, c.braking_limit_g, c.rolling_resistance,
-                        GRID_KPH[:last] / 3.6, fz, res["drag"][0, :last])
-    return car, (res["frh"][0, :last] / MM, res["rrh"][0, :last] / MM)
+    return lapmod.LapCar(setup.mass.total_kg, c.power_kw * 1e3, c.drivetrain_efficiency, c.tyre_grip,
+                         c.grip_load_sensitivity, c.braking_limit_g, c.rolling_resistance, GRID_KPH[:last] / 3.6,
+                         (res["aero_f"] + res["aero_r"])[i, :last], res["drag"][i, :last])
 
 
 @dataclass
@@ -113,13 +122,25 @@ class LapOutcome:
         return self.lap.lap_time_s - self.quasi_static.lap_time_s
 
 
+def _driven(t: np.ndarray, v: np.ndarray) -> inputs.SpeedTrace:
+    """The lap's speed as a driver applies it: the point mass switches from full throttle to full
+    braking within one step, a driver over about PEDAL_S; a moving average over PEDAL_S (on a
+    10 ms grid, around the closed lap) ramps the acceleration instead of stepping it, which would
+    strike the pitch mode like a kerb."""
+    tt = np.arange(0.0, t[-1], 0.01)
+    vv = np.interp(tt, t, v)
+    n = max(1, int(round(PEDAL_S / 0.01)))
+    vs = np.convolve(np.concatenate([vv[-n:], vv, vv[:n]]), np.ones(n) / n, mode="same")[n:-n]
+    return inputs.SpeedTrace(np.append(tt, t[-1]), np.append(vs, vs[0]))
+
+
 def _time_domain(setup, res: lapmod.LapResult, car: lapmod.LapCar, maps, seeds):
     """The time-domain model along the lap's speed trace: downforce and drag factors per track
     point (mean over the roads), and the first road's channels by track point."""
     track = res.track
     t = np.append(res.time_s, res.lap_time_s)
     v = np.append(res.speed_m_s, res.speed_m_s[0])
-    trace = inputs.SpeedTrace(t, v)
+    trace = _driven(t, v)
     seed_list = runs.road_seeds(setup, seeds)
     roads = [runs.road_spec(setup, k) for k in seed_list]
     b = carmod.batch([setup], maps)

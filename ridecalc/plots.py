@@ -169,7 +169,7 @@ def lap_plot(o, path: Path) -> None:
     for p in o.stretches:
         for a in ax:
             a.axvspan(p.start_m, p.end_m, color="tab:red", alpha=0.12, lw=0)
-    from ridecalc.lap import format_lap_time
+    from ridecalc.point_mass_lap import format_lap_time
 
     fig.suptitle(f"{o.setup.name}: {format_lap_time(o.lap.lap_time_s)} "
                  f"({o.time_lost_s:+.2f} s from the time domain); shaded: porpoising")

@@ -252,7 +252,7 @@ def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
     if np.isfinite(st.divergence_kph[b]):
         notes.append(f"static divergence (snap-down) from {st.divergence_kph[b]:g} kph")
     if kerb_mm is not None:
-        from ridecalc.runs import KERB_AT_S, KERB_HEIGHTS_MM, KERB_LENGTH_M
+        from ridecalc.runs import KERB_HEIGHTS_MM, KERB_LENGTH_M
 
         stable = np.array([r[-2] for r in rows], bool)
         trig = np.asarray(kerb_mm, float)
@@ -338,6 +338,9 @@ def sweep_report(res) -> Report:
              "stability_onset_kph", "stability_hz", "divergence_kph", "td_porpoising", "td_onset_kph", "td_hz",
              "td_peak_g", "td_wk_rms_m_s2", "plank_contact", "onset_kph", "onset_margin_kph", "onset", "eligible",
              "recommended", "base"]
+    laps = res.lap_time_s is not None
+    if laps:
+        cols.insert(cols.index("onset_kph"), "lap_time_s")
     k = res.ref_kph.index(d)
     shift = np.abs(res.balance_shift_pct).max(axis=1)
     onset_kph, source, margin = res.onset_kph, res.onset_source, res.onset_margin_kph
@@ -362,8 +365,8 @@ def sweep_report(res) -> Report:
             row += [None, None, None, None, None]
         else:
             row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2]
-        row += [bool(res.plank[i]), onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best,
-                i == res.base_index]
+        row += [bool(res.plank[i])] + ([res.lap_time_s[i]] if laps else []) + [
+            onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best, i == res.base_index]
         rows.append(row)
     marks = {}
     for i in range(len(rows)):
@@ -378,9 +381,10 @@ def sweep_report(res) -> Report:
         m = margin[b]
         held = f"{m:+.0f} kph" if np.isfinite(m) else f"{reach - res.top_kph:+.0f} kph at least (no onset up to {reach:g})"
         roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
+        gain = (f"lap {res.lap_time_s[b]:.2f} s vs {res.lap_time_s[res.base_index]:.2f} s for the base" if laps else
+                f"{res.downforce_n[b, k]:.0f} N at {d:g} kph vs {res.downforce_n[res.base_index, k]:.0f} N for the base")
         notes.append(f"recommended: point {b}: static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
-                     f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm): {res.downforce_n[b, k]:.0f} N at {d:g} kph "
-                     f"vs {res.downforce_n[res.base_index, k]:.0f} N for the base; onset margin {held} over "
+                     f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm): {gain}; onset margin {held} over "
                      f"{res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
                      f"{res.rh_tolerance_mm:g} mm either way{roads}")
     else:
@@ -389,7 +393,8 @@ def sweep_report(res) -> Report:
     for i, passed, why in res.checked:
         if not passed:
             notes.append(f"  point {i} ({res.frh_mm[i]:g}/{res.rrh_mm[i]:g} mm) ruled out: {why}")
-    notes.append(f"rule: most downforce at {d:g} kph among points whose onset ({by}) is at least "
+    best_of = "shortest quasi-static lap" if laps else f"most downforce at {d:g} kph"
+    notes.append(f"rule: {best_of} among points whose onset ({by}) is at least "
                  f"{res.margin_kph:g} kph above the top speed {res.top_kph:g} kph, with balance within "
                  f"{res.tolerance_pct:g} %-points of the base at {', '.join(f'{v:g}' for v in res.ref_kph)} kph, "
                  f"still so with both static heights {res.rh_tolerance_mm:g} mm either way"
@@ -399,14 +404,15 @@ def sweep_report(res) -> Report:
     summary = {"setup": res.base.name, "points": len(rows), "recommended_point": res.best if res.best >= 0 else None,
                "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
                "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
-               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds}
+               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective}
     if res.best >= 0:
         summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
     table = ["d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"] + \
             [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
-            [f"efficiency_{d:g}kph", "balance_shift_max_pct", "onset", "onset_margin_kph", "td_peak_g"]
+            [f"efficiency_{d:g}kph", "balance_shift_max_pct"] + (["lap_time_s"] if laps else []) + \
+            ["onset", "onset_margin_kph", "td_peak_g"]
     digits = {"d_front_mm": 0, "d_rear_mm": 0, "frh_static_mm": 1, "rrh_static_mm": 1, "balance_shift_max_pct": 2,
-              "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
+              "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0, "lap_time_s": 2} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
     return Report(f"{res.base.name}: static ride-height sweep ({len(rows)} points)", cols, rows, notes, summary,
                   marks, digits, table)
 
@@ -447,7 +453,7 @@ def compare_report(cmp) -> Report:
 
 def lap_report(o) -> Report:
     """The lap in one table: time, sectors, speeds, what porpoising cost, and where it porpoises."""
-    from ridecalc.lap import format_lap_time
+    from ridecalc.point_mass_lap import format_lap_time
 
     r, q = o.lap, o.quasi_static
     rows = [["lap_time", format_lap_time(r.lap_time_s)], ["lap_time_s", r.lap_time_s],

@@ -78,6 +78,8 @@ class SweepResult:
     checked: list = field(default_factory=list)   # candidates tried, best first: (point, passed, why)
     extra_runs: int = 0           # time-domain runs spent on the candidates
     seeds: int = 1
+    objective: str = "downforce"  # or "laptime"
+    lap_time_s: np.ndarray | None = None  # quasi-static lap time per point (objective laptime)
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
@@ -131,7 +133,7 @@ MAX_CANDIDATES = 8
 def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, tolerance_pct: float,
         decision_kph: float | None = None, time_domain: bool = True,
         progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
-        rh_tolerance_mm: float = 1.0) -> SweepResult:
+        rh_tolerance_mm: float = 1.0, objective: str = "downforce") -> SweepResult:
     """Run the whole grid as one batch. ``progress(stage, fraction)`` is told how far it got."""
     tick = progress or (lambda stage, frac: None)
     f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
@@ -167,7 +169,14 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     k = ref.index(decision)
     ok = _qualifies(res.onset_kph, res.balance_shift_pct, top_kph + margin_kph, tolerance_pct)
     res.eligible = ok
-    order = [int(i) for i in np.argsort(-fz[:, k], kind="stable") if ok[i]]
+    if objective == "laptime":
+        tick("lap times", 0.65)
+        res.lap_time_s = _lap_times(setups, maps)
+        score = res.lap_time_s
+    else:
+        score = -fz[:, k]
+    res.objective = objective
+    order = [int(i) for i in np.argsort(score, kind="stable") if ok[i]]
     tick("candidates", 0.7)
     for n, cand in enumerate(order[:MAX_CANDIDATES]):
         passed, why, spent, seeds = _holds(base, setups[cand], ref, speeds, maps, time_domain, top_kph + margin_kph,
@@ -181,6 +190,22 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
             break
     tick("done", 1.0)
     return res
+
+
+def _lap_times(setups, maps) -> np.ndarray:
+    """Quasi-static lap time of every point on the base's track (one solve for the whole grid).
+    The candidates clear the onset by the margin, so porpoising would cost them nothing."""
+    from ridecalc import point_mass_lap as lapmod
+    from ridecalc import lap_time
+
+    track = lap_time.track_of(setups[0])
+    _, res, _ = runs.solve(setups, lap_time.GRID_KPH, maps)
+    out = np.full(len(setups), np.nan)
+    for i, s in enumerate(setups):
+        car = lap_time.car_from(s, res, i)
+        if car is not None:
+            out[i] = lapmod.lap(track, car).lap_time_s
+    return out
 
 
 def stability_speeds(top_kph: float, margin_kph: float) -> np.ndarray:

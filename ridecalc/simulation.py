@@ -16,7 +16,6 @@ from ridecalc.aero import NO_FLOOR
 from ridecalc.car import CarBatch
 from ridecalc.dynamics import NO, NX_HALF, NX_QUARTER, OUT, integrate
 from ridecalc.errors import ConvergenceError
-from ridecalc.inputs import Drive
 
 
 @dataclass

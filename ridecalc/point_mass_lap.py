@@ -1,9 +1,10 @@
 """Quasi-steady-state lap of a point mass on a closed track.
 
-The track is its curvature against distance. From a race line (x, y) the line is a periodic cubic
-spline through the points, resampled every ``step_m`` along its length; the curvature
-``(x' y'' - y' x'') / (x'^2 + y'^2)^1.5`` is then smoothed by a Gaussian of ``smooth_m`` (a
-distance, so the lap does not depend on how densely the line was sampled).
+The track is its curvature against distance. A race line (x, y) is fitted by a periodic cubic
+least-squares spline with a knot every ``KNOT_M`` of its length (a smoothing fixed in metres, so
+that the lap does not depend on how densely the line was sampled, and GPS-like noise between the
+knots is averaged out), then sampled every ``step_m`` along its arc length; the curvature is
+``(x' y'' - y' x'') / (x'^2 + y'^2)^1.5`` of the fit.
 
 The car is a point mass ``m`` with a load-sensitive friction coefficient
 ``mu(N) = mu0 (1 - k (N / (m g) - 1))`` on the whole normal load ``N = m g + downforce``, its
@@ -26,7 +27,7 @@ from numba import njit
 
 G = 9.80665
 LAP_STEP_M = 2.0
-CURVATURE_SMOOTH_M = 8.0
+KNOT_M = 10.0           # knot spacing of the race line's least-squares spline
 SPEED_CAP_M_S = 125.0   # 450 kph: the bisection's upper end on a straight
 MU_FLOOR = 0.1          # the friction coefficient never falls below this share of mu0
 
@@ -43,37 +44,30 @@ class Track:
         return self.length_m / self.s_m.size
 
 
-def _smooth_periodic(y: np.ndarray, sigma_pts: float) -> np.ndarray:
-    """Circular Gaussian smoothing (a closed lap has no ends)."""
-    if sigma_pts <= 0:
-        return y
-    n = y.size
-    f = np.fft.rfftfreq(n)
-    return np.fft.irfft(np.fft.rfft(y) * np.exp(-2.0 * (np.pi * f * sigma_pts) ** 2), n)
-
-
-def track_from_xy(x, y, step_m: float = LAP_STEP_M, smooth_m: float = CURVATURE_SMOOTH_M,
-                  sectors: int = 3) -> Track:
+def track_from_xy(x, y, step_m: float = LAP_STEP_M, knot_m: float = KNOT_M, sectors: int = 3) -> Track:
     """Track of a closed race line (the last point joins the first)."""
-    from scipy.interpolate import CubicSpline
+    from scipy.interpolate import splev, splrep
 
     x, y = np.asarray(x, float), np.asarray(y, float)
     if np.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6:
         x, y = x[:-1], y[:-1]
     xy = np.column_stack([np.append(x, x[0]), np.append(y, y[0])])
     u = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1])))])
-    spline = CubicSpline(u, xy, bc_type="periodic")
-    # arc length of the spline itself, on a fine grid, then points every step along it
-    fine = np.linspace(0.0, u[-1], 20 * x.size + 1)
-    speed = np.hypot(*spline(fine, 1).T)
+    # at least two points per knot interval (a sparse line gets fewer knots)
+    nk = max(int(round(u[-1] / max(knot_m, 2.0 * u[-1] / x.size))), 8)
+    knots = np.linspace(0.0, u[-1], nk + 1)[1:-1]
+    tx = splrep(u, xy[:, 0], t=knots, per=True, k=3)
+    ty = splrep(u, xy[:, 1], t=knots, per=True, k=3)
+    # arc length of the fitted line, on a fine grid, then points every step along it
+    fine = np.linspace(0.0, u[-1], 20 * nk + 1)
+    speed = np.hypot(splev(fine, tx, 1), splev(fine, ty, 1))
     arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
     length = float(arc[-1])
     n = max(int(round(length / step_m)), 16)
     s = np.arange(n) * (length / n)
     uu = np.interp(s, arc, fine)
-    d1, d2 = spline(uu, 1), spline(uu, 2)
-    kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
-    kappa = _smooth_periodic(kappa, smooth_m / (length / n))
+    dx, dy, ddx, ddy = splev(uu, tx, 1), splev(uu, ty, 1), splev(uu, tx, 2), splev(uu, ty, 2)
+    kappa = (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
     return Track(s, kappa, length, tuple(length * (k + 1) / sectors for k in range(sectors)))
 
 

@@ -1,0 +1,42 @@
+"""Lap time speed: one quasi-static lap of Sakhir (the point mass on the setup's aero), and the
+four bundled setups of the paper's Table 1 with porpoising's cost (time domain along each lap,
+iterated). Run: python benchmarks/bench_lap.py
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ridecalc import lap_time
+from ridecalc import point_mass_lap as lapmod
+from ridecalc.config import load_setup
+
+ROOT = Path(__file__).resolve().parents[1]
+SETUPS = ["setup1_baseline", "setup2_porpoising", "setup3_raised_5_10", "setup4_raised_10_20"]
+
+
+def main() -> None:
+    s = load_setup(ROOT / "configs" / f"{SETUPS[0]}.yaml")
+    track = lap_time.track_of(s)
+    car = lap_time.lap_car(s)
+    lapmod.lap(track, car)  # compile (cached on disk after the first run)
+    n = 50
+    t0 = time.perf_counter()
+    for _ in range(n):
+        lapmod.lap(track, car)
+    print(f"one quasi-static lap of {track.length_m:.0f} m ({track.s_m.size} points): "
+          f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms")
+    t0 = time.perf_counter()
+    setups = [load_setup(ROOT / "configs" / f"{n}.yaml") for n in SETUPS]
+    t1 = time.perf_counter()
+    out = [lap_time.lap_of(x, track) for x in setups]
+    t2 = time.perf_counter()
+    print(f"the four Table 1 setups with porpoising's cost: {t2 - t1:.2f} s (loading {t1 - t0:.2f} s)")
+    for name, o in zip(SETUPS, out):
+        print(f"  {name:22s} {lapmod.format_lap_time(o.lap.lap_time_s)}  ({o.iterations} iterations, "
+              f"{o.time_lost_s:+.3f} s in the time domain)")
+
+
+if __name__ == "__main__":
+    main()
