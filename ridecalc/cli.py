@@ -87,12 +87,21 @@ def _version(value: bool):
 
 @app.callback()
 def main_options(
+    ctx: typer.Context,
     version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version."),
-    debug: bool = typer.Option(False, "--debug", help="Show Python tracebacks on errors."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no messages on stderr."),
+    debug: bool = typer.Option(False, "--debug", help="Show Python tracebacks on errors (also after the command)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no messages on stderr (also after "
+                                                             "the command)."),
 ):
     STATE["debug"] = debug
     STATE["quiet"] = quiet
+    sub = ctx.invoked_subcommand
+    if sub not in (None, "cache", "examples") and "--help" not in sys.argv:
+        from ridecalc import KERNEL_CACHE_DIR, kernel_cache
+
+        if kernel_cache.is_cold(KERNEL_CACHE_DIR):
+            info("first run of this version: compiling the numerical kernels once (10-20 s); "
+                 f"they are kept in {KERNEL_CACHE_DIR}")
 
 
 FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")
@@ -570,6 +579,21 @@ def cache_path():
     typer.echo(str(KERNEL_CACHE_DIR))
 
 
+GLOBAL_FLAGS = ("--quiet", "-q", "--debug")
+
+
+def hoist_global_flags(args: list[str]) -> list[str]:
+    """``ridecalc check SETUP --quiet`` as well as ``ridecalc --quiet check SETUP``: the global
+    flags are moved before the subcommand wherever they were typed (none of them takes a value,
+    and no subcommand has an option of the same name). After ``--`` nothing is moved."""
+    head = args[: args.index("--")] if "--" in args else args
+    flags = [a for a in head if a in GLOBAL_FLAGS]
+    if not flags:
+        return args
+    rest = [a for a in head if a not in GLOBAL_FLAGS] + args[len(head):]
+    return flags + rest
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     """The console command: usage errors as one line and exit 2, like every other bad input."""
     try:  # newer typer carries its own copy of click
@@ -578,7 +602,8 @@ def main(argv: Optional[list[str]] = None) -> int:
         from click import exceptions as click
 
     try:
-        rv = app(args=argv, prog_name="ridecalc", standalone_mode=False)
+        rv = app(args=hoist_global_flags(sys.argv[1:] if argv is None else list(argv)), prog_name="ridecalc",
+                 standalone_mode=False)
     except click.UsageError as exc:
         where = exc.ctx.command_path if exc.ctx is not None else "ridecalc"
         _err(f"error: {exc.format_message()} (see '{where} --help')")

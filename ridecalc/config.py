@@ -464,24 +464,41 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str, root: type)
             sorted(grouped.items(), key=lambda kv: line_of(kv[0]))]
 
 
+MAX_CHAIN = 20
+
+
+def _load_chain(path: Path, seen: tuple[str, ...]):
+    """A file merged over the file it names in ``car:`` (a car, or another setup: setup #3 is #2
+    with other static heights), and so on down the chain; a file that comes back is a cycle."""
+    data, locs = load_yaml(path)
+    data = _resolve_files(data, path.parent)
+    here = os.path.normpath(os.path.abspath(path))
+    if "car" not in data:
+        return data, locs
+    ref = data["car"]
+    if not isinstance(ref, str):
+        raise InputError(f"{_where(locs, ('car',), str(path))}: car: expected a file name (found {ref!r})")
+    base = path.parent / ref
+    if not base.exists():
+        raise InputError(f"{_where(locs, ('car',), str(path))}: car: file not found: {base}")
+    key = os.path.normpath(os.path.abspath(base))
+    chain = seen + (here,)
+    if key in chain:
+        loop = " -> ".join(os.path.relpath(p) for p in chain + (key,))
+        raise InputError(f"{_where(locs, ('car',), str(path))}: car: the files name each other in a cycle: {loop}")
+    if len(chain) >= MAX_CHAIN:
+        raise InputError(f"{_where(locs, ('car',), str(path))}: car: more than {MAX_CHAIN} files in the chain")
+    base_data, base_locs = _load_chain(base, chain)
+    base_data = {k: v for k, v in base_data.items() if k != "car"}
+    data, locs = deep_merge(base_data, data, base_locs, locs)
+    return data, locs
+
+
 def load_setup(path: str | Path) -> Setup:
     """Read a setup (and the car it names), merge, validate; raise InputError listing every problem."""
     path = Path(path)
-    data, locs = load_yaml(path)
-    data = _resolve_files(data, path.parent)
     file = str(path)
-    if "car" in data:
-        car_ref = data["car"]
-        if not isinstance(car_ref, str):
-            raise InputError(f"{_where(locs, ('car',), file)}: car: expected a file name (found {car_ref!r})")
-        car_path = (path.parent / car_ref)
-        if not car_path.exists():
-            raise InputError(f"{_where(locs, ('car',), file)}: car: file not found: {car_path}")
-        car_data, car_locs = load_yaml(car_path)
-        if "car" in car_data:
-            raise InputError(f"{car_path}: a car file cannot name another car (key 'car')")
-        car_data = _resolve_files(car_data, car_path.parent)
-        data, locs = deep_merge(car_data, data, car_locs, locs)
+    data, locs = _load_chain(path, ())
     quarter = data.get("model") == "quarter_car"
     cls = QuarterCarSetup if quarter else HalfCarSetup
     try:

@@ -90,3 +90,8 @@ def install(version: str) -> Path:
     if numba is not None:  # numba imported before ridecalc (a notebook): set its live config too
         numba.config.CACHE_DIR = str(folder)
     return folder
+
+
+def is_cold(folder: Path) -> bool:
+    """No compiled kernel in ``folder`` yet: the next numerical command compiles them."""
+    return not folder.is_dir() or next(folder.rglob("*.nbi"), None) is None

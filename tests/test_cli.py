@@ -147,3 +147,27 @@ def test_quarter_car_trace_reports_its_one_corner_twice(tmp_path):
     b, res, _ = runs.solve([load_setup(CONFIGS / "quarter_dynamic.yaml")], [100.0])
     travel_mm = (res.raw[0, 0, 1] - b.col("WS", 0)[0]) * 1e3
     assert float(rows[0]["susp_travel_front_mm"]) == pytest.approx(travel_mm, abs=1e-6)
+
+
+def test_global_flags_after_the_subcommand(capsys):
+    from ridecalc import cli
+
+    assert cli.hoist_global_flags(["check", "s.yaml", "--quiet"]) == ["--quiet", "check", "s.yaml"]
+    assert cli.hoist_global_flags(["map", "--", "-q"]) == ["map", "--", "-q"]
+    assert cli.main(["check", S2, "-q"]) == 0
+    assert capsys.readouterr().err == ""          # quiet: not even the map's warning
+
+
+def test_a_cold_cache_says_it_compiles(tmp_path, monkeypatch, capsys):
+    """Once, on stderr, only when the kernel folder has no compiled kernel yet."""
+    import ridecalc
+    from ridecalc import cli, kernel_cache
+
+    assert kernel_cache.is_cold(tmp_path)
+    monkeypatch.setattr(ridecalc, "KERNEL_CACHE_DIR", tmp_path)
+    assert cli.main(["check", S2]) == 0
+    assert "compiling the numerical kernels once" in capsys.readouterr().err
+    (tmp_path / "x.nbi").write_text("")
+    assert not kernel_cache.is_cold(tmp_path)
+    assert cli.main(["check", S2]) == 0
+    assert "compiling" not in capsys.readouterr().err

@@ -133,3 +133,22 @@ def test_floor_map_errors_name_the_row(tmp_path):
     (tmp_path / "g.csv").write_text("rh_mm,czs_m2\n0,0.2\n10,0.5\n20,0.7\n")
     with pytest.raises(InputError, match="at least 4 points"):
         read_floor_map(tmp_path / "g.csv")
+
+
+def test_a_setup_may_build_on_another_setup(tmp_path):
+    """setup #3 written as #2 with other static heights gives #3 (a chain of three files)."""
+    from ridecalc.config import load_setup as load
+
+    p = tmp_path / "s3.yaml"
+    p.write_text(f"car: {CONFIGS / 'setup2_porpoising.yaml'}\nname: chained\n"
+                 "static_ride_height_mm: {front: 19.0, rear: 45.0}\n")
+    a, b = load(p), load(CONFIGS / "setup3_raised_5_10.yaml")
+    assert a.name == "chained"
+    assert a.model_dump(exclude={"name", "car", "description"}) == b.model_dump(exclude={"name", "car", "description"})
+
+
+def test_a_cycle_of_setups_is_refused(tmp_path):
+    (tmp_path / "a.yaml").write_text("car: b.yaml\nname: a\n")
+    (tmp_path / "b.yaml").write_text("car: a.yaml\nname: b\n")
+    r = CliRunner().invoke(app, ["check", str(tmp_path / "a.yaml")])
+    assert r.exit_code == 2 and "cycle" in r.stderr and "a.yaml -> " in r.stderr and "Traceback" not in r.stderr
