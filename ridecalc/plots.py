@@ -126,8 +126,7 @@ def stability_plot(name: str, st, path: Path, b: int = 0) -> None:
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
     nm = st.freq_hz.shape[2]
     for m in range(nm):
-        kinds = st.mode[b, :, m]
-        label = st.names[int(np.bincount(kinds[kinds >= 0]).argmax())] if (kinds >= 0).any() else f"mode {m + 1}"
+        label = st.names[m]
         ax[0].plot(st.speed_kph, st.zeta[b, :, m], "o-", ms=2.5, label=label)
         ax[1].plot(st.speed_kph, st.freq_hz[b, :, m], "o-", ms=2.5, label=label)
     ax[0].axhline(0.0, color="k", lw=0.8)

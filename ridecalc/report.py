@@ -229,15 +229,15 @@ def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
     """Modes per speed; with ``kerb_mm`` (per speed) the smallest kerb that sets off porpoising."""
     nm = st.freq_hz.shape[2]
     cols = ["speed_kph"]
+    tags = [n.replace(" ", "_") for n in st.names]
     for m in range(nm):
-        cols += [f"mode{m + 1}", f"mode{m + 1}_hz", f"mode{m + 1}_zeta"]
+        cols += [f"{tags[m]}_hz", f"{tags[m]}_zeta"]
     cols += ["min_zeta", "stable"] + (["kerb_trigger_mm"] if kerb_mm is not None else [])
     rows = []
     for k, v in enumerate(st.speed_kph):
         row = [v]
         for m in range(nm):
-            kind = st.mode[b, k, m]
-            row += [st.names[kind] if kind >= 0 else "-", st.freq_hz[b, k, m], st.zeta[b, k, m]]
+            row += [st.freq_hz[b, k, m], st.zeta[b, k, m]]
         z = np.nanmin(st.zeta[b, k]) if np.isfinite(st.zeta[b, k]).any() else np.nan
         row += [z, bool(z > 0 and st.max_real_eig[b, k] <= 0)]
         if kerb_mm is not None:

@@ -22,13 +22,18 @@ from ridecalc.dynamics import NO, _rhs
 # A complex pair this close to critical damping is two nearly equal real roots split by
 # round-off (the two aero lags share one time constant): not an oscillation.
 OVERDAMPED = 0.99
+# Where two modes have their kinetic energy mostly in one coordinate, the second goes to another
+# coordinate only if at least this share of its energy is there (else it is not shown: an aero-lag
+# mode riding on the body, say).
+MIN_SHARE = 0.2
 MODE_NAMES_HALF = ("heave", "pitch", "front hop", "rear hop")
 MODE_NAMES_QUARTER = ("body", "wheel hop")
 
 
 @dataclass
 class StabilityResult:
-    """Modes per setup and speed: arrays (B, K, M), sorted by frequency; nan where absent."""
+    """Modes per setup and speed: arrays (B, K, M), column m the mode named ``names[m]`` (by where
+    its kinetic energy is); nan where that mode is not oscillatory."""
 
     speed_kph: np.ndarray
     freq_hz: np.ndarray
@@ -94,21 +99,46 @@ def analyse(model: int, p, dtab, surf, floor, x_eq: np.ndarray, speed_kph: np.nd
     real = ((lam.imag == 0) | (zeta >= OVERDAMPED)) & ok[..., None]
     maxreal = np.where(real, lam.real, -np.inf).max(axis=2)
     maxreal[~ok] = -np.inf
-    # name each mode by where its kinetic energy is (velocity part of the eigenvector)
+    # name each mode by where its kinetic energy is (velocity part of the eigenvector), one mode
+    # per coordinate, so that a column is one mode across speeds even where two cross in frequency
     m = _masses(model, p)[:, None, :, None]                          # (B, 1, M, 1)
     energy = m * np.abs(vec[:, :, nm:2 * nm, :]) ** 2                # (B, K, M, n)
-    kind_all = np.argmax(energy, axis=2)                             # (B, K, n)
-    freq_all = np.where(osc, lam.imag / (2 * np.pi), np.inf)
-    order = np.argsort(freq_all, axis=2)[..., :nm]
-    take = lambda a: np.take_along_axis(a, order, axis=2)           # noqa: E731
-    freq = take(freq_all)
-    present = np.isfinite(freq)
-    freq = np.where(present, freq, np.nan)
-    zeta_m = np.where(present, take(zeta), np.nan)
-    kind = np.where(present, take(kind_all), -1)
-    onset, onset_hz, onset_mode, diverge = _onsets(np.asarray(speed_kph, float), freq, zeta_m, kind, maxreal, names)
+    share = energy / np.maximum(energy.sum(axis=2, keepdims=True), 1e-300)
+    col = _assign(share, osc, lam.imag)                              # (B, K, n): coordinate or -1
+    freq = np.full((nb, nk, nm), np.nan)
+    zeta_m = np.full((nb, nk, nm), np.nan)
+    bi, ki, ei = np.nonzero(col >= 0)
+    ci = col[bi, ki, ei]
+    freq[bi, ki, ci] = lam.imag[bi, ki, ei] / (2 * np.pi)
+    zeta_m[bi, ki, ci] = zeta[bi, ki, ei]
+    kind = np.where(np.isfinite(freq), np.arange(nm)[None, None, :], -1)
+    # the onset looks at every oscillatory eigenvalue, shown in a column or not
+    onset, onset_hz, onset_mode, diverge = _onsets(np.asarray(speed_kph, float),
+                                                   np.where(osc, lam.imag / (2 * np.pi), np.nan),
+                                                   np.where(osc, zeta, np.nan), col, maxreal, names)
     return StabilityResult(np.asarray(speed_kph, float), freq, zeta_m, kind, names, maxreal, onset, onset_hz,
                            onset_mode, diverge)
+
+
+def _assign(share, osc, imag):
+    """The coordinate each oscillatory eigenvalue belongs to: where its kinetic energy mostly is,
+    and where two claim one coordinate, the assignment with the most energy in place (scipy's
+    linear_sum_assignment) as long as a mode has MIN_SHARE of its energy where it is put; -1 for
+    the others (real roots, the conjugates)."""
+    from scipy.optimize import linear_sum_assignment
+
+    nm = share.shape[2]
+    col = np.where(osc, np.argmax(share, axis=2), -1)               # (B, K, n)
+    # clashes: more oscillatory eigenvalues on one coordinate than one
+    counts = np.stack([(col == c).sum(axis=2) for c in range(nm)], axis=2)
+    for b, k in zip(*np.nonzero((counts > 1).any(axis=2))):
+        ev = np.flatnonzero(osc[b, k])
+        ev = ev[np.argsort(imag[b, k, ev])][:nm]                     # at most one per coordinate
+        rows, cols = linear_sum_assignment(-share[b, k][:, ev])
+        keep = share[b, k][rows, ev[cols]] >= MIN_SHARE  # a mode with little energy there is not that mode
+        col[b, k] = -1
+        col[b, k, ev[cols[keep]]] = rows[keep]
+    return col
 
 
 def _onsets(speed, freq, zeta, kind, maxreal, names):
@@ -130,7 +160,7 @@ def _onsets(speed, freq, zeta, kind, maxreal, names):
                 onset[b] = speed[k - 1] + z0 / (z0 - z1) * (speed[k] - speed[k - 1])
             mm = int(np.nanargmin(zeta[b, k]))
             onset_hz[b] = freq[b, k, mm]
-            onset_mode[b] = names[kind[b, k, mm]] if kind[b, k, mm] >= 0 else "?"
+            onset_mode[b] = names[kind[b, k, mm]] if kind[b, k, mm] >= 0 else "coupled (aero lag)"
         up = np.flatnonzero(maxreal[b] > 0)
         if up.size:
             diverge[b] = speed[up[0]]
