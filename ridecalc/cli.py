@@ -153,12 +153,12 @@ def emit(rep, fmt: Optional[Format], out: Optional[Path]) -> None:
     sys.stdout.write(report.render(rep, kind, color=_color(), width=width))
 
 
-def draw(picture: str, path: Path, *args) -> None:
+def draw(picture: str, path: Path, *args, **kwargs) -> None:
     """Write the picture ``picture`` of :mod:`ridecalc.plots` (imported, with numpy and matplotlib,
     only then) to ``path``."""
     from ridecalc import plots
 
-    getattr(plots, picture)(*args, path)
+    getattr(plots, picture)(*args, path, **kwargs)
     info(f"wrote {path}")
 
 
@@ -299,7 +299,7 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
     outputs(fmt, output, plot)
     s = _load(setup)
     sp = parse_speeds(speeds, s)
-    st, _ = runs.stability_of([s], sp)
+    st, qsres = runs.stability_of([s], sp)
     kerb_mm = None
     if kerb:
         zmin = np.nanmin(np.where(np.isnan(st.zeta[0]), np.inf, st.zeta[0]), axis=1)
@@ -309,7 +309,7 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
         kerb_mm[probe] = runs.kerb_thresholds(s, np.asarray(sp)[probe])
     emit(report.stability_report(s.name, st, kerb_mm=kerb_mm), fmt, output)
     if plot is not None:
-        draw("stability_plot", plot, s.name, st)
+        draw("stability_plot", plot, s.name, st, bump_kph=bump_speeds(s, qsres))
 
 
 @app.command()
@@ -431,6 +431,22 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
         draw("sweep_plot", plot, res)
+
+
+def bump_speeds(setup, res) -> dict:
+    """The first speed at which each bump stop is touched (half car), for the pictures."""
+    import numpy as np
+
+    from ridecalc import runs
+
+    if runs.is_quarter(setup):
+        return {}
+    out = {}
+    for j, axle in enumerate(("front", "rear")):
+        hit = res.bump_engaged[0, :, j]
+        if hit.any():
+            out[axle] = float(res.speed_kph[int(np.argmax(hit))])
+    return out
 
 
 def _triple(text: str, name: str) -> list[float]:

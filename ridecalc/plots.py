@@ -98,48 +98,89 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0) -> None:
 
 
 def sweep_plot(res, path: Path) -> None:
-    """Onset speed and downforce at the decision speed over the static FRH x RRH grid."""
+    """Onset speed and downforce at the decision speed over the static FRH x RRH grid; "none" in
+    grey, points ruled out on the margin or the balance marked, a colour-blind-safe map."""
     plt = _pyplot()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     nf, nr = res.shape
     frh = res.frh_mm.reshape(nf, nr)[:, 0]
     rrh = res.rrh_mm.reshape(nf, nr)[0]
-    onset = np.minimum(np.nan_to_num(res.onset_kph, nan=res.top_kph), res.top_kph)
+    reach = min(res.stab_max_kph, res.td_max_kph)
+    onset = np.ma.masked_invalid(np.where(res.onset_kph < reach, res.onset_kph, np.nan))
     k = res.ref_kph.index(res.decision_kph)
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
-    for a, z, title, cmap in ((ax[0], onset, f"porpoising onset [kph] ({res.top_kph:g} = none)", "RdYlGn"),
+    clear = res.top_kph + res.margin_kph
+    on_margin = ~res.eligible & ~res.porpoises() & (np.nan_to_num(res.onset_kph, nan=np.inf) < clear)
+    on_balance = ~res.eligible & (np.nan_to_num(res.onset_kph, nan=np.inf) >= clear)
+    held_not = np.zeros(res.frh_mm.size, bool)
+    held_not[[i for i, ok, _ in res.checked if not ok]] = True
+    fig, ax = plt.subplots(1, 2, figsize=(12, 5.2))
+    for a, z, title, cmap in ((ax[0], onset, "porpoising onset [kph]", "cividis"),
                               (ax[1], res.downforce_n[:, k], f"downforce at {res.decision_kph:g} kph [N]", "viridis")):
-        m = a.pcolormesh(rrh, frh, z.reshape(nf, nr), shading="nearest", cmap=cmap)
+        a.set_facecolor("0.85")  # masked cells: no onset in range
+        m = a.pcolormesh(rrh, frh, np.ma.asarray(z).reshape(nf, nr), shading="nearest", cmap=cmap)
         fig.colorbar(m, ax=a)
-        a.plot(res.rrh_mm[res.base_index], res.frh_mm[res.base_index], "ks", mfc="none", ms=12, label="base")
+        a.plot(res.rrh_mm[on_margin], res.frh_mm[on_margin], "x", color="tab:red", ms=7, mew=1.5)
+        a.plot(res.rrh_mm[on_balance], res.frh_mm[on_balance], "o", mfc="none", mec="tab:orange", ms=7, mew=1.5)
+        a.plot(res.rrh_mm[held_not], res.frh_mm[held_not], "+", color="tab:purple", ms=10, mew=1.8)
+        a.plot(res.rrh_mm[res.base_index], res.frh_mm[res.base_index], "ks", mfc="none", ms=13, mew=1.5)
         if res.best >= 0:
-            a.plot(res.rrh_mm[res.best], res.frh_mm[res.best], "w*", ms=14, mec="k", label="recommended")
+            a.plot(res.rrh_mm[res.best], res.frh_mm[res.best], "w*", ms=16, mec="k")
         a.set(xlabel="static RRH [mm]", ylabel="static FRH [mm]", title=title)
-        a.legend(fontsize=8, loc="lower right")
+    handles = [Patch(color="0.85", label=f"no onset up to {reach:g} kph"),
+               Line2D([], [], ls="", marker="x", color="tab:red", mew=1.5,
+                      label=f"onset between {res.top_kph:g} and {clear:g} kph (margin)"),
+               Line2D([], [], ls="", marker="o", mfc="none", mec="tab:orange", mew=1.5, label="balance out of tolerance"),
+               Line2D([], [], ls="", marker="+", color="tab:purple", ms=10, mew=1.8,
+                      label=f"fails {res.rh_tolerance_mm:g} mm either way or on another road"),
+               Line2D([], [], ls="", marker="s", mfc="none", mec="k", ms=10, label="base"),
+               Line2D([], [], ls="", marker="*", mfc="w", mec="k", ms=13, label="recommended")]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(res.base.name)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     _save(fig, path)
     plt.close(fig)
 
 
-def stability_plot(name: str, st, path: Path, b: int = 0) -> None:
-    """Damping ratio and frequency of each mode against speed, the onset marked."""
+def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None) -> None:
+    """Damping ratio and frequency of each mode against speed, the onset and the speeds where each
+    bump stop is first touched marked; the damping axis zoomed on the least damped modes."""
     plt = _pyplot()
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.4))
     nm = st.freq_hz.shape[2]
     for m in range(nm):
-        label = st.names[m]
-        ax[0].plot(st.speed_kph, st.zeta[b, :, m], "o-", ms=2.5, label=label)
-        ax[1].plot(st.speed_kph, st.freq_hz[b, :, m], "o-", ms=2.5, label=label)
+        ax[0].plot(st.speed_kph, st.zeta[b, :, m], "o-", ms=2.5, label=st.names[m])
+        ax[1].plot(st.speed_kph, st.freq_hz[b, :, m], "o-", ms=2.5, label=st.names[m])
     ax[0].axhline(0.0, color="k", lw=0.8)
+    # zoom on the two least damped modes (the hop modes, far more damped, go off the top)
+    z = st.zeta[b]
+    low = np.sort(np.where(np.isfinite(z), z, np.inf), axis=1)[:, : min(2, nm)]
+    low = low[np.isfinite(low)]
+    if low.size:
+        top = float(np.max(low)) * 1.15 + 0.01
+        bottom = min(float(np.nanmin(z)), 0.0) - 0.02
+        if np.nanmax(z) > top:
+            ax[0].set_ylim(bottom, top)
+            ax[0].text(0.02, 0.97, f"off scale above: up to {np.nanmax(z):.2f}", transform=ax[0].transAxes,
+                       va="top", fontsize=8, color="0.35")
     if np.isfinite(st.onset_kph[b]):
         for a in ax:
             a.axvline(st.onset_kph[b], color="red", ls="--", lw=0.8)
+    for label, v in (bump_kph or {}).items():
+        for a in ax:
+            a.axvline(v, color="0.4", ls=":", lw=0.9)
+    if bump_kph:
+        ax[0].text(0.02, 0.03, "dotted: bump stop touched, " + ", ".join(f"{k} {v:g} kph" for k, v in bump_kph.items()),
+                   transform=ax[0].transAxes, fontsize=8, color="0.3")
     ax[0].set(xlabel="speed [kph]", ylabel="damping ratio [-]", title="damping ratio (< 0: unstable)")
     ax[1].set(xlabel="speed [kph]", ylabel="frequency [Hz]", title="frequency")
     for a in ax:
         a.grid(alpha=0.3)
-        a.legend(fontsize=8)
+        a.legend(fontsize=8, loc="best")
     onset = f"onset {st.onset_kph[b]:.0f} kph, {st.onset_hz[b]:.1f} Hz" if np.isfinite(st.onset_kph[b]) else "no onset"
     fig.suptitle(f"{name}: {onset}")
+    fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
 
