@@ -4,7 +4,9 @@ Each figure has a name with its unit (``downforce_250kph_n``, ``stability_onset_
 is ``WHICH.NAME OP NUMBER`` with WHICH one of ``a``, ``b``, ``delta`` (b - a) and OP one of
 ``< <= > >= == !=``, e.g. ``delta.downforce_250kph_n < -100``, ``b.td_onset_kph < 260`` or
 ``delta.lap_time_s > 0.2`` (half cars whose car or setup names a ``lap.track``).
-A missing value (no onset) compares as +infinity for onsets: "no porpoising" is the highest.
+A missing onset is +infinity ("no porpoising" is the highest); the delta of two missing onsets is
+0, of a missing and a found one +-infinity, so ``delta.stability_onset_kph < 0`` holds exactly
+when b porpoises earlier than a (or at all, where a does not).
 """
 
 from __future__ import annotations
@@ -38,8 +40,13 @@ class Comparison:
                     return a
                 if which == "b":
                     return b
-                return b - a
+                return delta(a, b)
         raise InputError(f"--fail-if: no figure named '{name}' (there are: {', '.join(n for n, _, _ in self.figures)})")
+
+
+def delta(a: float, b: float) -> float:
+    """b - a, where two missing onsets (+inf each: no porpoising) differ by 0, not NaN."""
+    return 0.0 if a == b else b - a
 
 
 def _onset(x: float) -> float:

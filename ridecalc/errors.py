@@ -1,7 +1,8 @@
 """Error policy.
 
 Interface and data code raise a subclass of :class:`RidecalcError`; the CLI turns each into one
-message on stderr and the exit code of SPEC section 1. Physics code never prints. Every specific
+message on stderr and its exit code (0 ok, 1 a check failed, 2 bad usage or input, 3 no
+convergence, 70 internal). Physics code never prints. Every specific
 error also inherits the built-in kind it is, so callers can catch either.
 """
 

@@ -41,7 +41,11 @@ def _clean(v):
         return int(v)
     if isinstance(v, (np.floating, float)):
         v = float(v)
-        return None if not math.isfinite(v) else v
+        if not math.isfinite(v):
+            return None
+        # 12 significant digits: far below any physical resolution, and 150 + 93.3 is written
+        # 243.3, not 243.29999999999998
+        return float(f"{v:.12g}")
     return v
 
 
@@ -290,6 +294,9 @@ def bump_text(v) -> str:
 def simulate_report(name: str, outcome, b: int = 0) -> Report:
     v = outcome.verdicts[b]
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
+    if outcome.sim.model == 1:  # one ride height, no pitch
+        rows = [["rh_pp_mm", v.frh_pp_mm] if f == "frh_pp_mm" else [f, x] for f, x in rows
+                if f not in ("rrh_pp_mm", "pitch_pp_deg")]
     td, qs_mean = outcome.mean_downforce_n(b)
     rows += [["mean_downforce_n", td], ["mean_downforce_quasi_static_n", qs_mean]]
     top = float(outcome.sim.speed_kph.max())
@@ -307,8 +314,7 @@ def simulate_report(name: str, outcome, b: int = 0) -> Report:
                         if v.porpoising else "none porpoises"))
     if v.bump_response and not v.porpoising:
         notes.append(bump_text(v))
-    summary = {"setup": name} | {f: getattr(v, f) for f in VERDICT_FIELDS} | {
-        "mean_downforce_n": td, "mean_downforce_quasi_static_n": qs_mean}
+    summary = {"setup": name} | {f: x for f, x in rows}
     return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary)
 
 
@@ -318,9 +324,17 @@ TRACE_COLUMNS = ["time_s", "speed_kph", "frh_mm", "rrh_mm", "pitch_deg", "downfo
                  "plank_force_n"]
 
 
+QUARTER_TRACE_COLUMNS = ["time_s", "speed_kph", "rh_mm", "downforce_n", "accel_vertical_g", "susp_travel_mm",
+                         "tyre_defl_mm", "tyre_load_n", "plank_force_n"]
+
+
 def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
     s = outcome.sim
     batch_ws = outcome.static_travel_m(b)
+    if s.model == 1:  # the quarter car: one corner, one ride height, no pitch
+        cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["aero_f"][b], s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM,
+                s["dr_f"][b] / MM, s["tyre_f"][b], s["plank"][b]]
+        return Report(f"{name}: time histories", QUARTER_TRACE_COLUMNS, [list(r) for r in zip(*cols)])
     cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["aero_f"][b], s["aero_r"][b],
             s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM, (s["w_r"][b] - batch_ws[1]) / MM, s["dr_f"][b] / MM,
             s["dr_r"][b] / MM, s["tyre_f"][b], s["tyre_r"][b], s["plank"][b]]
@@ -442,11 +456,12 @@ def _grid_view(res) -> str:
 
 
 def compare_report(cmp) -> Report:
+    from ridecalc.comparison import delta as comparison_delta
+
     rows = []
     for name, a, b in cmp.figures:
-        delta = b - a if np.isfinite(a) and np.isfinite(b) else (0.0 if a == b else np.nan)
-        rows.append([name, a, b, delta])
-    notes = ["onsets: inf = no porpoising up to the top speed"]
+        rows.append([name, a, b, comparison_delta(a, b)])
+    notes = ["onsets: inf = no porpoising up to the top speed; two of them differ by 0"]
     return Report(f"compare: a = {cmp.name_a}, b = {cmp.name_b}", ["figure", "a", "b", "delta"], rows, notes,
                   {"a": cmp.name_a, "b": cmp.name_b})
 

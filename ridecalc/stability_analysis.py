@@ -1,4 +1,4 @@
-"""Linear stability of the dynamic models about the quasi-static equilibrium (SPEC section 5).
+"""Linear stability of the dynamic models about the quasi-static equilibrium.
 
 At each speed the right-hand side of the time-domain model (aero lag states included) is
 linearised by central differences about the equilibrium at constant speed on a flat road. A

@@ -133,20 +133,24 @@ def test_seed_and_roughness_options_change_the_road():
     assert summ[2]["seeds"] == 1            # one road: a smooth road has no seeds to vary
 
 
-def test_quarter_car_trace_reports_its_one_corner_twice(tmp_path):
+def test_quarter_car_trace_has_its_own_columns(tmp_path):
     out = tmp_path / "q.csv"
-    r = runner.invoke(app, ["simulate", str(CONFIGS / "quarter_dynamic.yaml"), "--duration", "2", "-o", str(out)])
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "quarter_dynamic.yaml"), "--duration", "2", "-o", str(out),
+                            "-f", "json"])
     assert r.exit_code == 0
+    summary = json.loads(r.stdout)["summary"]
+    assert "rh_pp_mm" in summary and "pitch_pp_deg" not in summary and "rrh_pp_mm" not in summary
     with out.open() as fh:
         rows = list(csv.DictReader(fh))
-    assert all(row["susp_travel_front_mm"] == row["susp_travel_rear_mm"] for row in rows)
+    assert list(rows[0]) == ["time_s", "speed_kph", "rh_mm", "downforce_n", "accel_vertical_g", "susp_travel_mm",
+                             "tyre_defl_mm", "tyre_load_n", "plank_force_n"]
     # it starts on its quasi-static equilibrium at 100 kph
     from ridecalc import runs
     from ridecalc.config import load_setup
 
     b, res, _ = runs.solve([load_setup(CONFIGS / "quarter_dynamic.yaml")], [100.0])
     travel_mm = (res.raw[0, 0, 1] - b.col("WS", 0)[0]) * 1e3
-    assert float(rows[0]["susp_travel_front_mm"]) == pytest.approx(travel_mm, abs=1e-6)
+    assert float(rows[0]["susp_travel_mm"]) == pytest.approx(travel_mm, abs=1e-6)
 
 
 def test_global_flags_after_the_subcommand(capsys):

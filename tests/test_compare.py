@@ -48,3 +48,14 @@ def test_unknown_figure_names_the_known_ones():
     with pytest.raises(InputError, match="there are: x_n"):
         compare.failing(cmp, ["a.y_n > 0"])
     assert compare.failing(cmp, ["delta.x_n >= 1"]) == ["delta.x_n >= 1 (it is 1)"]
+
+
+def test_two_missing_onsets_differ_by_zero():
+    """#1 and #4 have no onset to 290 kph: their delta is 0, so '< 0' does not hold, '>= 0' does."""
+    a, b = str(CONFIGS / "setup1_baseline.yaml"), str(CONFIGS / "setup4_raised_10_20.yaml")
+    base = ["compare", a, b, "--no-time-domain", "--speeds", "250"]
+    assert CliRunner().invoke(app, base + ["--fail-if", "delta.stability_onset_kph < 0"]).exit_code == 0
+    r = CliRunner().invoke(app, base + ["--fail-if", "delta.stability_onset_kph >= 0", "-f", "json"])
+    assert r.exit_code == 1
+    rows = {row["figure"]: row for row in json.loads(r.stdout)["rows"]}
+    assert rows["stability_onset_kph"]["delta"] == 0

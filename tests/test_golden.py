@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import io
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +58,7 @@ def _differences(new: str, old: str) -> list[str]:
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_golden(name, regen_golden):
+def test_golden(name, regen_golden, capsys):
     r = CliRunner().invoke(app, CASES[name])
     assert r.exit_code == 0, r.stderr
     path = GOLDEN / name
@@ -70,7 +69,8 @@ def test_golden(name, regen_golden):
         path.write_text(r.stdout)
         moved = _differences(r.stdout, old) if old is not None else ["new golden file"]
         if moved:  # past pytest's capture: this is what the reviewer of the diff wants to see
-            sys.__stderr__.write(f"{name}: regenerated, {len(moved)} cell(s) moved: {'; '.join(moved[:5])}\n")
+            with capsys.disabled():
+                print(f"\n{name}: regenerated, {len(moved)} cell(s) moved: {'; '.join(moved[:5])}")
         return
     assert old is not None, f"no golden file {path}: run with --regen-golden once and commit it"
     moved = _differences(r.stdout, old)
