@@ -522,9 +522,11 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
 
 @app.command(name="map")
 @guarded
-def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map CSV, or a setup YAML (its three maps)."),
+def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map or floor-map CSV, or a setup YAML "
+                                                                   "(its three maps, or a quarter car's floor)."),
             at: Optional[list[str]] = typer.Option(None, "--at", help="FRH,RRH in mm to evaluate (repeatable)."),
-            fit: Optional[str] = typer.Option(None, "--fit", help="polynomial | cubic | linear (map files)."),
+            fit: Optional[str] = typer.Option(None, "--fit", help="polynomial | cubic | linear (default: the "
+                                                                   "setup's aero.fit, or polynomial for a file)."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """What an aero map holds: domain, missing cells, fit residuals, values at chosen points."""
     from ridecalc import mapinfo
@@ -532,14 +534,14 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
     outputs(fmt, output)
     points = []
     for item in at or []:
-        vals = _numbers(item, "--at", ",", "FRH,RRH in mm, e.g. --at 10,30")
-        if len(vals) != 2:
-            raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30")
-        points.append((vals[0], vals[1]))
+        vals = _numbers(item, "--at", ",", "FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
+        if len(vals) not in (1, 2):
+            raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
+        points.append((vals[0], vals[-1]))
     if fit is not None and fit not in ("polynomial", "cubic", "linear"):
         raise InputError(f"--fit {fit!r}: expected polynomial, cubic or linear")
     if source.suffix.lower() in (".yaml", ".yml"):
-        rep = mapinfo.setup_maps_report(_load(source), points)
+        rep = mapinfo.setup_maps_report(_load(source), points, fit)
     else:
         rep = mapinfo.file_report(source, fit or "polynomial", points)
     emit(rep, fmt, output)

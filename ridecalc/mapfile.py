@@ -170,6 +170,13 @@ def _read_tidy(path: Path, rows, low: list[str], quantity: str | None) -> MapDat
     return MapData(str(path), np.array(f), np.array(r), np.array(v), missing=missing, quantity=quantity)
 
 
+def is_floor_map(path: str | Path) -> bool:
+    """A quarter car's floor map: its header has ``rh_mm`` and ``czs_m2``."""
+    _, header = _rows(Path(path))[0]
+    low = [h.lower() for h in header]
+    return "rh_mm" in low and "czs_m2" in low
+
+
 def read_floor_map(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Quarter-car floor map: columns ``rh_mm, czs_m2``; rh strictly increasing, 4 points or more."""
     rh, cz = _two_columns(path, ("rh_mm", "czs_m2"), "floor map")

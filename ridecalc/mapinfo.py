@@ -37,6 +37,10 @@ def file_report(path, method: str, points) -> Report:
     """One map file: a grid, or a tidy file with one or more quantity columns (each reported)."""
     from ridecalc.mapfile import TIDY_QUANTITIES, tidy_columns
 
+    from ridecalc.mapfile import is_floor_map
+
+    if is_floor_map(path):
+        return floor_report(path, points)
     quantities = tidy_columns(path) or [None]
     rows, notes, missing = [], [], 0
     for q in quantities:
@@ -51,7 +55,39 @@ def file_report(path, method: str, points) -> Report:
                   {"file": str(path), "missing": missing})
 
 
-def setup_maps_report(setup: Setup, points) -> Report:
+def floor_report(path, points) -> Report:
+    """A quarter car's floor map (``rh_mm, czs_m2``): its range, peak, the slopes either side of
+    it (the stall side's is what feeds porpoising) and values at the ride heights of ``points``."""
+    from ridecalc.mapfile import read_floor_map
+
+    rh, cz = read_floor_map(path)
+    curve = aero.FloorCurve.from_points(rh, cz)
+    fine = np.linspace(rh[0], rh[-1], 2001)
+    slope = np.gradient(curve(fine), fine)
+    below, above = fine < curve.peak_rh_mm, fine > curve.peak_rh_mm
+    label = "floor"
+    rows = [[label, "points", rh.size, ""], [label, "rh_min_mm", float(rh[0]), ""],
+            [label, "rh_max_mm", float(rh[-1]), ""], [label, "fit", "cubic spline", "natural ends"],
+            [label, "peak_rh_mm", curve.peak_rh_mm, ""], [label, "peak_czs_m2", curve.peak_czs_m2, "m^2"],
+            [label, "stall_side_max_slope_m2_per_mm", float(slope[below].max()) if below.any() else np.nan,
+             "below the peak: less downforce as the car drops"],
+            [label, "attached_side_min_slope_m2_per_mm", float(slope[above].min()) if above.any() else np.nan,
+             "above the peak"]]
+    for r, _ in points:
+        note = "m^2" + ("" if rh[0] <= r <= rh[-1] else " (outside the map: held at the end value)")
+        rows.append([label, f"value at RH {r:g}", float(curve(r)), note])
+    return Report(f"{path}: floor map", ["map", "item", "value", "note"], rows, [], {"file": str(path)})
+
+
+def setup_maps_report(setup: Setup, points, fit: str | None = None) -> Report:
+    """The three maps of a half car (with ``fit`` instead of its ``aero.fit`` when given), or the
+    floor map of a quarter car."""
+    from ridecalc.config import QuarterCarSetup
+
+    if isinstance(setup, QuarterCarSetup):
+        return floor_report(setup.aero.floor.file, points)
+    if fit is not None:
+        setup = setup.model_copy(update={"aero": setup.aero.model_copy(update={"fit": fit})})
     maps = carmod.load_maps(carmod.require_half(setup, "map of a setup"))
     rows = []
     notes = []

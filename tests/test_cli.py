@@ -175,3 +175,24 @@ def test_a_cold_cache_says_it_compiles(tmp_path, monkeypatch, capsys):
     assert not kernel_cache.is_cold(tmp_path)
     assert cli.main(["check", S2]) == 0
     assert "compiling" not in capsys.readouterr().err
+
+
+def test_map_of_a_floor_file_and_of_a_quarter_car():
+    r = runner.invoke(app, ["map", str(CONFIGS.parent / "aero_maps" / "quarter_floor.csv"), "--at", "15", "-f", "json"])
+    assert r.exit_code == 0, r.output
+    rows = {row["item"]: row["value"] for row in json.loads(r.stdout)["rows"]}
+    assert rows["peak_rh_mm"] == pytest.approx(15.0, abs=0.3) and rows["peak_czs_m2"] == pytest.approx(0.85, abs=0.002)
+    assert rows["value at RH 15"] == pytest.approx(0.85, abs=1e-9)       # a spline passes through its points
+    assert rows["stall_side_max_slope_m2_per_mm"] > 0 > rows["attached_side_min_slope_m2_per_mm"]
+    r = runner.invoke(app, ["map", str(CONFIGS / "quarter_static_floor.yaml"), "-f", "json"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["rows"][0]["map"] == "floor"
+
+
+def test_map_of_a_setup_takes_the_fit_option():
+    args = ["map", S2, "--at", "5,30", "-f", "json"]
+    fits = {}
+    for fit in ("polynomial", "cubic"):
+        rows = json.loads(runner.invoke(app, args + ["--fit", fit]).stdout)["rows"]
+        fits[fit] = {(row["map"], row["item"]): row["value"] for row in rows}
+    assert fits["polynomial"][("czs", "fit")] == "polynomial" and fits["cubic"][("czs", "fit")] == "cubic"
+    assert fits["cubic"][("czs", "fit_max_residual")] < 1e-9 < fits["polynomial"][("czs", "fit_max_residual")]
