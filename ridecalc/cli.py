@@ -537,7 +537,7 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
         vals = _numbers(item, "--at", ",", "FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
         if len(vals) not in (1, 2):
             raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
-        points.append((vals[0], vals[-1]))
+        points.append(tuple(vals))
     if fit is not None and fit not in ("polynomial", "cubic", "linear"):
         raise InputError(f"--fit {fit!r}: expected polynomial, cubic or linear")
     if source.suffix.lower() in (".yaml", ".yml"):

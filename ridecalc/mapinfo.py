@@ -13,6 +13,17 @@ from ridecalc.report import Report
 MM = 1e-3
 
 
+def _points(points, n: int, what: str) -> list[tuple]:
+    """``--at`` values with ``n`` numbers each (2 for an aero map: FRH,RRH; 1 for a floor: RH)."""
+    from ridecalc.errors import InputError
+
+    for p in points:
+        if len(p) != n:
+            example = "--at 10,30 (FRH,RRH in mm)" if n == 2 else "--at 12 (RH in mm)"
+            raise InputError(f"--at {','.join(f'{v:g}' for v in p)}: {what} takes {example}")
+    return list(points)
+
+
 def _fit_rows(label: str, data, surf, points, unit: str) -> list[list]:
     x0, x1, y0, y1 = surf.domain
     res = data.values - surf(data.frh_mm, data.rrh_mm)
@@ -41,6 +52,7 @@ def file_report(path, method: str, points) -> Report:
 
     if is_floor_map(path):
         return floor_report(path, points)
+    points = _points(points, 2, "an aero map")
     quantities = tidy_columns(path) or [None]
     rows, notes, missing = [], [], 0
     for q in quantities:
@@ -60,6 +72,7 @@ def floor_report(path, points) -> Report:
     it (the stall side's is what feeds porpoising) and values at the ride heights of ``points``."""
     from ridecalc.mapfile import read_floor_map
 
+    points = _points(points, 1, "a floor map")
     rh, cz = read_floor_map(path)
     curve = aero.FloorCurve.from_points(rh, cz)
     fine = np.linspace(rh[0], rh[-1], 2001)
@@ -73,7 +86,7 @@ def floor_report(path, points) -> Report:
              "below the peak: less downforce as the car drops"],
             [label, "attached_side_min_slope_m2_per_mm", float(slope[above].min()) if above.any() else np.nan,
              "above the peak"]]
-    for r, _ in points:
+    for (r,) in points:
         note = "m^2" + ("" if rh[0] <= r <= rh[-1] else " (outside the map: held at the end value)")
         rows.append([label, f"value at RH {r:g}", float(curve(r)), note])
     return Report(f"{path}: floor map", ["map", "item", "value", "note"], rows, [], {"file": str(path)})
@@ -86,6 +99,7 @@ def setup_maps_report(setup: Setup, points, fit: str | None = None) -> Report:
 
     if isinstance(setup, QuarterCarSetup):
         return floor_report(setup.aero.floor.file, points)
+    points = _points(points, 2, "an aero map")
     if fit is not None:
         setup = setup.model_copy(update={"aero": setup.aero.model_copy(update={"fit": fit})})
     maps = carmod.load_maps(carmod.require_half(setup, "map of a setup"))
