@@ -164,43 +164,36 @@ def _corner_limits(kappa, m, mu0, ks, vg, fz, dg, fzf, out):
 
 
 @njit(cache=True)
+def _longitudinal(v, k, m, mu0, ks, crr, vg, fz, dg, fzf_k, dgf_k):
+    """At speed ``v`` and curvature ``k``: the drag and rolling resistance, and the longitudinal
+    grip the friction ellipse leaves after the cornering force."""
+    f, d = _aero(v, vg, fz, dg)
+    nload, cap = _grip(m, mu0, ks, f * fzf_k)
+    fy = m * v * v * abs(k)
+    return d * dgf_k + crr * nload, cap * np.sqrt(max(0.0, 1.0 - (fy / cap) ** 2))
+
+
+@njit(cache=True)
 def _passes(ds, kappa, vlim, m, power, eta, mu0, ks, bmax, crr, vg, fz, dg, fzf, dgf, v_out):
     n = kappa.shape[0]
     start = int(np.argmin(vlim))
     fwd = vlim.copy()
     v = vlim[start]
-    for step in range(n):
+    for step in range(n - 1):  # forward from the slowest apex: power and grip against resistance
         i = (start + step) % n
         j = (i + 1) % n
-        fi, di = _aero(v, vg, fz, dg)
-        fi *= fzf[i]
-        di *= dgf[i]
-        nload, cap = _grip(m, mu0, ks, fi)
-        fy = m * v * v * abs(kappa[i])
-        left = cap * np.sqrt(max(0.0, 1.0 - (fy / cap) ** 2))
-        drive = min(power * eta / max(v, 1.0), left)
-        a = (drive - di - crr * nload) / m
-        v2 = v * v + 2.0 * a * ds
-        v = np.sqrt(v2) if v2 > 0.0 else 0.0
-        if v > vlim[j]:
-            v = vlim[j]
-        fwd[j] = min(fwd[j], v) if step < n - 1 else fwd[j]
+        resist, left = _longitudinal(v, kappa[i], m, mu0, ks, crr, vg, fz, dg, fzf[i], dgf[i])
+        v2 = v * v + 2.0 * (min(power * eta / max(v, 1.0), left) - resist) / m * ds
+        v = min(np.sqrt(v2) if v2 > 0.0 else 0.0, vlim[j])
+        fwd[j] = v
     bwd = vlim.copy()
     v = vlim[start]
-    for step in range(n):
+    for step in range(n - 1):  # backward from it: braking plus resistance
         j = (start - step) % n
         i = (j - 1) % n
-        fj, dj = _aero(v, vg, fz, dg)
-        fj *= fzf[j]
-        dj *= dgf[j]
-        nload, cap = _grip(m, mu0, ks, fj)
-        fy = m * v * v * abs(kappa[j])
-        left = cap * np.sqrt(max(0.0, 1.0 - (fy / cap) ** 2))
-        brake = min(left, m * bmax * G) + dj + crr * nload
-        v = np.sqrt(v * v + 2.0 * brake / m * ds)
-        if v > vlim[i]:
-            v = vlim[i]
-        bwd[i] = min(bwd[i], v) if step < n - 1 else bwd[i]
+        resist, left = _longitudinal(v, kappa[j], m, mu0, ks, crr, vg, fz, dg, fzf[j], dgf[j])
+        v = min(np.sqrt(v * v + 2.0 * (min(left, m * bmax * G) + resist) / m * ds), vlim[i])
+        bwd[i] = v
     for i in range(n):
         v_out[i] = min(fwd[i], bwd[i])
 
