@@ -31,6 +31,11 @@ class Format(str, Enum):
     json = "json"
 
 
+class DesignKind(str, Enum):
+    lhs = "lhs"
+    random = "random"
+
+
 class Objective(str, Enum):
     downforce = "downforce"
     laptime = "laptime"
@@ -395,6 +400,13 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           margin: float = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph."),
           rh_tolerance: float = typer.Option(1.0, "--rh-tolerance-mm",
                                              help="The pick must hold with both static heights this far either way, mm."),
+          vary: Optional[list[str]] = typer.Option(None, "--vary", metavar="KEY=A:B:S|KEY=a,b,c",
+                                                   help="Vary any numeric key instead of the static heights "
+                                                        "(repeatable; dotted as in the YAML)."),
+          samples: Optional[int] = typer.Option(None, "--samples", metavar="N",
+                                                help="With --vary: N sampled points instead of the full grid."),
+          design_kind: DesignKind = typer.Option("lhs", "--design", help="With --samples: lhs | random."),
+          design_seed: int = typer.Option(0, "--design-seed", help="With --samples: the design's seed."),
           objective: Objective = typer.Option("downforce", "--objective",
                                               help="Best point: most downforce at --at, or shortest lap (lap.track)."),
           seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
@@ -424,10 +436,25 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     tol = cfg.balance_tolerance_pct if tolerance is None else tolerance
     if top_kph <= 0 or tol < 0 or any(v <= 0 for v in refs) or (at is not None and at <= 0):
         raise InputError("sweep: speeds must be > 0 kph and the balance tolerance >= 0")
-    grid = sweepmod.Grid(fa, ra, absolute or cfg.absolute)
-    with _progress(f"sweep of {fa.size * ra.size} setups") as tick:
-        res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick, margin, rh_tolerance,
-                           objective.value)
+    if vary:
+        from ridecalc import study
+
+        if front or rear or absolute:
+            raise InputError("sweep: --vary replaces the static-height grid; give the heights as --vary keys "
+                             "(static_ride_height_mm.front=...) instead of --front/--rear")
+        factors = [study.parse_vary(v) for v in vary]
+        study.check_keys(s, factors, not no_time_domain)
+        points = study.design(factors, samples, design_kind.value, design_seed)
+        with _progress(f"study of {len(points)} setups") as tick:
+            res = study.run(s, factors, points, list(refs), top_kph, tol, at, not no_time_domain, tick, margin,
+                            rh_tolerance, objective.value)
+    else:
+        if samples is not None:
+            raise InputError("sweep: --samples needs --vary")
+        grid = sweepmod.Grid(fa, ra, absolute or cfg.absolute)
+        with _progress(f"sweep of {fa.size * ra.size} setups") as tick:
+            res = sweepmod.run(s, grid, list(refs), top_kph, tol, at, not no_time_domain, tick, margin, rh_tolerance,
+                               objective.value)
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
         draw("sweep_plot", plot, res)

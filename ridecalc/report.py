@@ -344,7 +344,8 @@ def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
 
 def sweep_report(res) -> Report:
     """One row per grid point; the base and the recommended points marked; a grid view in the notes."""
-    cols = ["point", "d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"]
+    keys = list(res.varied_keys)
+    cols = ["point"] + keys + ["d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"]
     for v in res.ref_kph:
         cols += [f"downforce_{v:g}kph_n"]
     d = res.decision_kph
@@ -371,7 +372,8 @@ def sweep_report(res) -> Report:
         else:
             onset = f"{onset_kph[i]:.0f} kph (divergence)"
         fz, fd = res.downforce_n[i, k], res.drag_n[i, k]
-        row = [i, res.d_front_mm[i], res.d_rear_mm[i], res.frh_mm[i], res.rrh_mm[i]]
+        row = [i] + ([float(x) for x in res.varied[i]] if keys else []) + [
+            res.d_front_mm[i], res.d_rear_mm[i], res.frh_mm[i], res.rrh_mm[i]]
         row += list(res.downforce_n[i])
         row += [fd, fz / fd if fd > 0 else np.nan, res.balance_pct[i, k], shift[i], res.stab_onset_kph[i],
                 res.stab_hz[i], res.stab_divergence_kph[i]]
@@ -387,7 +389,7 @@ def sweep_report(res) -> Report:
         label = " ".join(x for x, on in (("base", i == res.base_index), ("BEST", i == res.best)) if on)
         if label:
             marks[i] = label
-    notes = [_grid_view(res), ""]
+    notes = [_grid_view(res), ""] if res.shape else []
     by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
     clear = res.top_kph + res.margin_kph
     if res.best >= 0:
@@ -397,8 +399,10 @@ def sweep_report(res) -> Report:
         roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
         gain = (f"lap {res.lap_time_s[b]:.2f} s vs {res.lap_time_s[res.base_index]:.2f} s for the base" if laps else
                 f"{res.downforce_n[b, k]:.0f} N at {d:g} kph vs {res.downforce_n[res.base_index, k]:.0f} N for the base")
-        notes.append(f"recommended: point {b}: static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
-                     f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm): {gain}; onset margin {held} over "
+        what = (", ".join(f"{k} = {v:g}" for k, v in zip(keys, res.varied[b])) if keys else
+                f"static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
+                f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm)")
+        notes.append(f"recommended: point {b}: {what}: {gain}; onset margin {held} over "
                      f"{res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
                      f"{res.rh_tolerance_mm:g} mm either way{roads}")
     else:
@@ -415,19 +419,30 @@ def sweep_report(res) -> Report:
                  + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "")
                  + f"; {int(res.eligible.sum())} of {len(rows)} qualify on the grid, {len(res.checked)} checked"
                  + (f" ({res.extra_runs} extra time-domain runs)" if res.extra_runs else ""))
+    if res.sensitivity:
+        for figure in ("onset_kph", "downforce_n"):
+            part = sorted((c for c in res.sensitivity if c[0] == figure), key=lambda c: -abs(c[2]))
+            if part:
+                notes.append(f"sensitivity of {figure} (standardised linear coefficients): "
+                             + ", ".join(f"{key} {c:+.2f}" for _, key, c in part))
     summary = {"setup": res.base.name, "points": len(rows), "recommended_point": res.best if res.best >= 0 else None,
                "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
                "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
                "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective}
     if res.best >= 0:
         summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
-    table = ["d_front_mm", "d_rear_mm", "frh_static_mm", "rrh_static_mm"] + \
+        summary |= {f"recommended_{k}": float(v) for k, v in zip(keys, res.varied[res.best])} if keys else {}
+    if res.sensitivity:
+        summary["sensitivity"] = {f"{f}:{k}": c for f, k, c in res.sensitivity}
+    table = keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
             [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
             [f"efficiency_{d:g}kph", "balance_shift_max_pct"] + (["lap_time_s"] if laps else []) + \
             ["onset", "onset_margin_kph", "td_peak_g"]
     digits = {"d_front_mm": 0, "d_rear_mm": 0, "frh_static_mm": 1, "rrh_static_mm": 1, "balance_shift_max_pct": 2,
               "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0, "lap_time_s": 2} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
-    return Report(f"{res.base.name}: static ride-height sweep ({len(rows)} points)", cols, rows, notes, summary,
+    title = (f"{res.base.name}: study of {len(rows)} points over {', '.join(keys)}" if keys else
+             f"{res.base.name}: static ride-height sweep ({len(rows)} points)")
+    return Report(title, cols, rows, notes, summary,
                   marks, digits, table)
 
 

@@ -80,6 +80,9 @@ class SweepResult:
     seeds: int = 1
     objective: str = "downforce"  # or "laptime"
     lap_time_s: np.ndarray | None = None  # quasi-static lap time per point (objective laptime)
+    varied_keys: list = field(default_factory=list)   # a study's keys (ridecalc.study), else none
+    varied: np.ndarray | None = None                  # (P, keys) their values at each point
+    sensitivity: list = field(default_factory=list)   # (figure, key, standardised coefficient)
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
@@ -135,7 +138,6 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
         progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
         rh_tolerance_mm: float = 1.0, objective: str = "downforce") -> SweepResult:
     """Run the whole grid as one batch. ``progress(stage, fraction)`` is told how far it got."""
-    tick = progress or (lambda stage, frac: None)
     f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
     ff, rr = np.meshgrid(grid.front_mm, grid.rear_mm, indexing="ij")
     frh = ff.ravel() if grid.absolute else f0 + ff.ravel()
@@ -145,6 +147,19 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     setups = [carmod.with_static_heights(base, float(a), float(b)) for a, b in zip(frh, rrh)]
     # the grid point marked "base" is the one nearest to the base setup (on it with offset grids)
     base_index = int(np.argmin(np.hypot(frh - f0, rrh - r0)))
+    return evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, progress,
+                    margin_kph, rh_tolerance_mm, objective, shape=ff.shape)
+
+
+def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[float], top_kph: float,
+             tolerance_pct: float, decision_kph: float | None = None, time_domain: bool = True,
+             progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
+             rh_tolerance_mm: float = 1.0, objective: str = "downforce", shape=None) -> SweepResult:
+    """Every point of a study (setups differing from ``base`` in anything) by the sweep's rule."""
+    tick = progress or (lambda stage, frac: None)
+    f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
+    frh = np.array([s.static_ride_height_mm.front for s in setups], float)
+    rrh = np.array([s.static_ride_height_mm.rear for s in setups], float)
     maps = carmod.load_maps(base)
     decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
     ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
@@ -164,7 +179,7 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
         td, td_max = out.verdicts, float(out.sim.speed_kph.max())
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, qsres["drag"], 100 * qsres.balance_front,
                       qsres.plank_contact.any(axis=1), st[0], st[1], st[2], st[3], td, top_kph,
-                      base_index, decision, tolerance_pct, base_bal, shape=ff.shape, margin_kph=margin_kph,
+                      base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
                       rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max)
     k = ref.index(decision)
     ok = _qualifies(res.onset_kph, res.balance_shift_pct, top_kph + margin_kph, tolerance_pct)
@@ -242,7 +257,7 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
     if tol_mm <= 0:
         offs = []
-    hood = [carmod.with_static_heights(base, f + df, r + dr) for df, dr in offs]
+    hood = [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs]
     if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
         return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1
 

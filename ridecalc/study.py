@@ -1,0 +1,202 @@
+"""Design studies: any numeric keys of a setup varied together, every point judged by the sweep's
+rule (:func:`ridecalc.ride_height_sweep.evaluate`), and which key moves the onset and the
+downforce most.
+
+A factor is ``KEY=START:STOP:STEP`` (inclusive) or ``KEY=a,b,c``, KEY dotted as in the YAML
+(``suspension.rear.spring_n_per_mm``; list items by index). The design is the full grid of the
+factors, or ``samples`` points of a Latin hypercube or of uniform random draws over the same
+ranges (a listed factor draws among its values). Every point is validated like a file before any
+work. The aero maps (``aero.czs``, ``aero.cds``, ``aero.balance``, ``aero.wings``, ``aero.fit``)
+cannot vary: a batch shares one set of maps.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import ValidationError
+
+from ridecalc import ride_height_sweep as sweepmod
+from ridecalc.config import HalfCarSetup
+from ridecalc.errors import InputError
+
+MAP_KEYS = ("aero.czs", "aero.cds", "aero.balance", "aero.wings", "aero.fit")
+MAX_POINTS = 100_000
+
+
+@dataclass(frozen=True)
+class Factor:
+    key: str
+    values: tuple[float, ...]     # the grid's values (START:STOP:STEP expanded, or the list)
+    listed: bool                  # given as a list: a sampled design draws among the values
+
+    @property
+    def low(self) -> float:
+        return min(self.values)
+
+    @property
+    def high(self) -> float:
+        return max(self.values)
+
+
+def parse_vary(text: str) -> Factor:
+    key, eq, spec = text.partition("=")
+    key = key.strip()
+    if not eq or not key or not spec.strip():
+        raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP or KEY=a,b,c")
+    try:
+        if ":" in spec:
+            start, stop, step = (float(x) for x in spec.split(":"))
+            if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start):
+                raise ValueError
+            n = int(np.floor((stop - start) / step + 1e-9)) + 1
+            if n > MAX_POINTS:
+                raise InputError(f"--vary {text!r}: {n} values is more than a study's {MAX_POINTS} points")
+            return Factor(key, tuple(float(v) for v in start + step * np.arange(n)), False)
+        vals = tuple(float(x) for x in spec.split(","))
+        if not np.isfinite(vals).all():
+            raise ValueError
+        return Factor(key, vals, True)
+    except ValueError:
+        raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP (STEP > 0, STOP >= START) or KEY=a,b,c "
+                         "with finite numbers") from None
+
+
+def _get(data, key: str):
+    node = data
+    for part in key.split("."):
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        else:
+            return KeyError
+    return node
+
+
+def _set(data, key: str, value) -> None:
+    parts = key.split(".")
+    node = data
+    for part in parts[:-1]:
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    last = parts[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def check_keys(base: HalfCarSetup, factors: list[Factor], time_domain: bool) -> None:
+    """Every key exists in the setup (or its car) and is a number; none is a map or, with the time
+    domain, the wheelbase (a time-domain batch shares one road)."""
+    data = base.model_dump()
+    if len({f.key for f in factors}) != len(factors):
+        raise InputError("--vary: each key once")
+    for f in factors:
+        if any(f.key == m or f.key.startswith(m + ".") for m in MAP_KEYS):
+            raise InputError(f"--vary {f.key}: the aero maps cannot vary in a study (a batch shares one set of maps)")
+        if f.key == "wheelbase_m" and time_domain:
+            raise InputError("--vary wheelbase_m: a time-domain batch shares one road and so one wheelbase; "
+                             "add --no-time-domain")
+        v = _get(data, f.key)
+        if v is KeyError:
+            parent = f.key.rpartition(".")[0]
+            node = _get(data, parent) if parent else data
+            near = sorted(node)[:12] if isinstance(node, dict) else []
+            hint = f" (keys there: {', '.join(near)})" if near else ""
+            raise InputError(f"--vary {f.key}: no such key in the setup or its car{hint}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise InputError(f"--vary {f.key}: not a number in the setup (it is {v!r})")
+
+
+def point_setup(base: HalfCarSetup, keys: list[str], values, name: str) -> HalfCarSetup:
+    """The base with ``keys`` set to ``values``, validated as a file would be."""
+    from ridecalc.car import static_problems
+
+    data = base.model_dump()
+    for k, v in zip(keys, values):
+        old = _get(data, k)
+        _set(data, k, int(v) if isinstance(old, int) and float(v).is_integer() else float(v))
+    data["name"] = name
+    where = ", ".join(f"{k}={v:g}" for k, v in zip(keys, values))
+    try:
+        s = HalfCarSetup.model_validate(data)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        raise InputError(f"--vary at {where}: {'.'.join(str(x) for x in e['loc'])}: {e['msg']}") from None
+    problems = static_problems(s)
+    if problems:
+        key, msg = problems[0]
+        raise InputError(f"--vary at {where}: {'.'.join(key)}: {msg}")
+    return s
+
+
+def design(factors: list[Factor], samples: int | None = None, kind: str = "grid", seed: int = 0) -> np.ndarray:
+    """The points (P, F): the full grid, or ``samples`` of a Latin hypercube / random design."""
+    if samples is None:
+        n = int(np.prod([len(f.values) for f in factors]))
+        if n > MAX_POINTS:
+            raise InputError(f"--vary: the full grid has {n} points, more than {MAX_POINTS}: take larger steps "
+                             "or --samples N")
+        return np.array(list(itertools.product(*[f.values for f in factors])), float)
+    if not 1 <= samples <= MAX_POINTS:
+        raise InputError(f"--samples {samples}: expected 1 to {MAX_POINTS}")
+    if kind == "lhs":
+        from scipy.stats import qmc
+
+        u = qmc.LatinHypercube(d=len(factors), seed=seed).random(samples)
+    else:
+        u = np.random.default_rng(seed).random((samples, len(factors)))
+    cols = []
+    for j, f in enumerate(factors):
+        if f.listed:
+            idx = np.minimum((u[:, j] * len(f.values)).astype(int), len(f.values) - 1)
+            cols.append(np.asarray(f.values)[idx])
+        else:
+            cols.append(f.low + u[:, j] * (f.high - f.low))
+    return np.column_stack(cols)
+
+
+def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, ref_kph, top_kph: float, tolerance_pct: float,
+        decision_kph=None, time_domain: bool = True, progress=None, margin_kph: float = 10.0,
+        rh_tolerance_mm: float = 1.0, objective: str = "downforce"):
+    """Every point of the design through the sweep's evaluation; the result carries the keys and
+    values (``varied_keys``, ``varied``) and the sensitivity (``sensitivity``)."""
+    keys = [f.key for f in factors]
+    setups = [point_setup(base, keys, row, f"{base.name} [{i}]") for i, row in enumerate(points)]
+    data = base.model_dump()
+    here = np.array([_get(data, k) for k in keys], float)
+    span = np.array([max(f.high - f.low, 1e-12) for f in factors])
+    base_index = int(np.argmin(np.hypot.reduce((points - here) / span, axis=1))) if len(keys) > 1 else \
+        int(np.argmin(np.abs(points[:, 0] - here[0])))
+    res = sweepmod.evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain,
+                            progress, margin_kph, rh_tolerance_mm, objective)
+    res.varied_keys = keys
+    res.varied = points
+    res.sensitivity = sensitivity(res)
+    return res
+
+
+def sensitivity(res) -> list[tuple[str, str, float]]:
+    """Standardised coefficients of a linear fit of the onset (capped at the analysed range) and
+    of the downforce at the decision speed on the varied values: (figure, key, coefficient)."""
+    x = np.asarray(res.varied, float)
+    if x.shape[0] < x.shape[1] + 2:
+        return []
+    reach = min(res.stab_max_kph, res.td_max_kph)
+    k = res.ref_kph.index(res.decision_kph)
+    out = []
+    for figure, y in (("onset_kph", np.minimum(np.nan_to_num(res.onset_kph, nan=reach), reach)),
+                      ("downforce_n", res.downforce_n[:, k])):
+        sx, sy = x.std(axis=0), y.std()
+        use = sx > 0
+        if sy == 0 or not use.any():
+            continue
+        z = (x[:, use] - x[:, use].mean(axis=0)) / sx[use]
+        a = np.column_stack([z, np.ones(len(y))])
+        coef, *_ = np.linalg.lstsq(a, (y - y.mean()) / sy, rcond=None)
+        for key, c in zip(np.asarray(res.varied_keys)[use], coef[:-1]):
+            out.append((figure, str(key), float(c)))
+    return out

@@ -1,0 +1,62 @@
+"""Design studies (sweep --vary): keys validated before any work, points equal to single runs, the
+designs, and the sensitivity summary."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import CONFIGS
+from typer.testing import CliRunner
+
+from ridecalc import runs, study
+from ridecalc.cli import app
+from ridecalc.config import load_setup
+
+S2 = str(CONFIGS / "setup2_porpoising.yaml")
+runner = CliRunner()
+
+
+@pytest.mark.parametrize("vary, msg", [("suspension.rear.spring=1:2:1", "no such key"),
+                                       ("name=1,2", "not a number"),
+                                       ("aero.czs.reference_m2=3,4", "maps cannot vary"),
+                                       ("suspension.rear.spring_n_per_mm=1:0:1", "STOP >= START"),
+                                       ("suspension.rear.spring_n_per_mm", "expected KEY="),
+                                       ("suspension.rear.spring_n_per_mm=-5,500", "--vary at suspension.rear")])
+def test_bad_vary_exits_2_before_any_work(vary, msg):
+    r = runner.invoke(app, ["sweep", S2, "--vary", vary, "--no-time-domain"])
+    assert r.exit_code == 2 and msg in r.stderr and "Traceback" not in r.stderr
+
+
+def test_study_points_equal_single_runs_and_the_sensitivity_has_the_physics_sign():
+    r = runner.invoke(app, ["sweep", S2, "--vary", "suspension.rear.spring_n_per_mm=400:600:100",
+                            "--vary", "static_ride_height_mm.rear=35,39", "--no-time-domain", "-f", "json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    rows = doc["rows"]
+    assert len(rows) == 6 and {row["suspension.rear.spring_n_per_mm"] for row in rows} == {400, 500, 600}
+    base = load_setup(S2)
+    one = rows[3]   # 500 N/mm, 39 mm
+    s = study.point_setup(base, ["suspension.rear.spring_n_per_mm", "static_ride_height_mm.rear"], [500, 39], "x")
+    _, res, _ = runs.solve([s], [250.0])
+    assert one["downforce_250kph_n"] == pytest.approx(float(res["aero_f"][0, 0] + res["aero_r"][0, 0]), rel=1e-9)
+    st, _ = runs.stability_of([s], np.arange(0.0, 320.0 + 1e-9, 5.0))
+    assert one["stability_onset_kph"] == pytest.approx(float(st.onset_kph[0]), abs=1e-6)
+    assert rows[2]["base"] and not rows[3]["base"]          # 500 N/mm at the base's 35 mm
+    sens = doc["summary"]["sensitivity"]
+    # a stiffer rear spring and a higher rear both delay the onset
+    assert sens["onset_kph:suspension.rear.spring_n_per_mm"] > 0 and sens["onset_kph:static_ride_height_mm.rear"] > 0
+
+
+def test_sampled_designs_stay_in_their_ranges():
+    f = [study.parse_vary("a.b=1:3:0.5"), study.parse_vary("c=5,7,9")]
+    pts = study.design(f, samples=200, kind="lhs", seed=3)
+    assert pts.shape == (200, 2) and pts[:, 0].min() >= 1 and pts[:, 0].max() <= 3
+    assert set(np.unique(pts[:, 1])) <= {5.0, 7.0, 9.0}
+    # a Latin hypercube puts one point in each of the 200 strata of each range
+    assert len(np.unique(np.floor((pts[:, 0] - 1) / 2 * 200))) == 200
+    again = study.design(f, samples=200, kind="lhs", seed=3)
+    np.testing.assert_array_equal(pts, again)
+    grid = study.design(f)
+    assert grid.shape == (5 * 3, 2)
