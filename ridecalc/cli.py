@@ -18,7 +18,7 @@ import typer
 from ridecalc import __version__
 from ridecalc.errors import EXIT_INTERNAL, CheckFailed, ConvergenceError, InputError, RidecalcError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
                   help="Ride heights, aero balance and porpoising of ground-effect race cars.",
                   context_settings={"help_option_names": ["-h", "--help"]})
 
@@ -111,7 +111,7 @@ def main_options(
 
 FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")
 OutOpt = typer.Option(None, "--output", "-o", help="Write the results to this file (whole or not at all).")
-SpeedsOpt = typer.Option(None, "--speeds", help="START:STOP:STEP or a list, kph.")
+SpeedsOpt = typer.Option(None, "--speeds", metavar="A:B:S|LIST", help="START:STOP:STEP or a list, kph.")
 PlotOpt = typer.Option(None, "--plot", help="Also draw a picture to this .png/.pdf/.svg (needs the plot extra).")
 
 
@@ -251,7 +251,7 @@ def _with_road(setup, seed: Optional[int], scale: Optional[float], seeds: Option
     return setup.model_copy(update={"road": road})
 
 
-@app.command()
+@app.command(short_help="Ride heights, loads, balance, efficiency vs speed.")
 @guarded
 def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
           speeds: Optional[str] = SpeedsOpt,
@@ -288,7 +288,7 @@ def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
         raise ConvergenceError(runs.convergence_message(s, res))
 
 
-@app.command()
+@app.command(short_help="Modes vs speed, the porpoising onset, kerbs.")
 @guarded
 def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
               speeds: Optional[str] = SpeedsOpt,
@@ -317,7 +317,7 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
         draw("stability_plot", plot, s.name, st, bump_kph=bump_speeds(s, qsres))
 
 
-@app.command()
+@app.command(short_help="Time-domain run: porpoising or bump response.")
 @guarded
 def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
              output: Optional[Path] = typer.Option(None, "--output", "-o", help="Write the time histories (CSV)."),
@@ -355,7 +355,7 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
         raise CheckFailed("porpoising detected")
 
 
-@app.command()
+@app.command(short_help="Lap time, porpoising's cost included.")
 @guarded
 def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car)."),
         track: Optional[Path] = typer.Option(None, "--track", help="Track CSV: x_m,y_m race line or "
@@ -386,15 +386,15 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
         info(f"wrote {output} ({len(tr_rep.rows)} points)")
 
 
-@app.command()
+@app.command(short_help="Static heights (or any keys): the safe best pick.")
 @guarded
 def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (its sweep: section gives the defaults)."),
-          front: Optional[str] = typer.Option(None, "--front", help="Front offsets START:STOP:STEP, mm."),
-          rear: Optional[str] = typer.Option(None, "--rear", help="Rear offsets START:STOP:STEP, mm."),
+          front: Optional[str] = typer.Option(None, "--front", metavar="A:B:S", help="Front offsets START:STOP:STEP, mm."),
+          rear: Optional[str] = typer.Option(None, "--rear", metavar="A:B:S", help="Rear offsets START:STOP:STEP, mm."),
           absolute: bool = typer.Option(False, "--absolute", help="--front/--rear are static heights, not offsets."),
-          ref: Optional[str] = typer.Option(None, "--ref-speeds", help="Reference speeds, kph, comma-separated."),
+          ref: Optional[str] = typer.Option(None, "--ref-speeds", metavar="LIST", help="Reference speeds, kph, comma-separated."),
           top: Optional[float] = typer.Option(None, "--top-speed", help="Top speed, kph (default: the setup's)."),
-          at: Optional[float] = typer.Option(None, "--at", help="Decision speed, kph (default: last reference)."),
+          at: Optional[float] = typer.Option(None, "--at", metavar="KPH", help="Decision speed, kph (default: last reference)."),
           tolerance: Optional[float] = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points."),
           no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Stability only (fast)."),
           margin: float = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph."),
@@ -515,14 +515,14 @@ class _progress:
         return False
 
 
-@app.command()
+@app.command(short_help="Two setups side by side; --fail-if for CI.")
 @guarded
 def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the reference)."),
             b: Path = typer.Argument(..., metavar="B", help="Setup B."),
             speeds: Optional[str] = typer.Option(None, "--speeds", help="Speeds for the quasi-static figures, kph "
                                                  "(default: A's reference speeds and top speed)."),
             time_domain: bool = typer.Option(True, "--time-domain/--no-time-domain", help="Include the time domain."),
-            fail_if: Optional[list[str]] = typer.Option(None, "--fail-if", help="e.g. 'delta.downforce_250kph_n < -100'; "
+            fail_if: Optional[list[str]] = typer.Option(None, "--fail-if", metavar="COND", help="e.g. 'delta.downforce_250kph_n < -100'; "
                                                        "exit 1 when one holds (repeatable)."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """Side-by-side figures of two setups and their deltas (b - a); --fail-if for CI."""
@@ -547,11 +547,11 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
         raise CheckFailed("; ".join(f"--fail-if holds: {h}" for h in held))
 
 
-@app.command(name="map")
+@app.command(name="map", short_help="What an aero or floor map holds.")
 @guarded
 def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map or floor-map CSV, or a setup YAML "
                                                                    "(its three maps, or a quarter car's floor)."),
-            at: Optional[list[str]] = typer.Option(None, "--at", help="FRH,RRH in mm to evaluate (repeatable)."),
+            at: Optional[list[str]] = typer.Option(None, "--at", metavar="FRH,RRH", help="FRH,RRH in mm to evaluate (repeatable)."),
             fit: Optional[str] = typer.Option(None, "--fit", help="polynomial | cubic | linear (default: the "
                                                                    "setup's aero.fit, or polynomial for a file)."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
@@ -574,7 +574,7 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
     emit(rep, fmt, output)
 
 
-@app.command()
+@app.command(short_help="Validate a setup; the configuration it resolves to.")
 @guarded
 def check(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
@@ -590,7 +590,7 @@ def check(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
     info(f"{setup}: ok")
 
 
-@app.command()
+@app.command(short_help="Copy the bundled files to start from.")
 @guarded
 def examples(dest: Path = typer.Argument(..., metavar="DEST", help="Folder to copy the examples into."),
              force: bool = typer.Option(False, "--force", help="Overwrite files that are already there.")):
