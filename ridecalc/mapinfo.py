@@ -129,9 +129,35 @@ def _flatten(d, prefix=""):
             yield key, v
 
 
+MANOEUVRE_KEYS = {"ramp": ("from_kph", "to_kph", "duration_s"), "constant": ("speed_kph", "duration_s"),
+                  "csv": ("file",)}
+
+
+def applies(setup: Setup, key: str) -> bool:
+    """Does the run use this key? Not the fields of another kind of manoeuvre (a car file's ramp
+    under a setup's csv trace), a quarter car's sweep section, a tyre's Eq. 15 inputs when a
+    vertical stiffness is given, or an empty description."""
+    parts = key.split(".")
+    if parts[0] == "manoeuvre" and len(parts) == 2 and parts[1] != "type":
+        return parts[1] in MANOEUVRE_KEYS[setup.manoeuvre.type]
+    if parts[0] == "sweep" and not isinstance(setup, carmod.HalfCarSetup):
+        return False
+    if parts[0] == "description":
+        return bool(setup.description)
+    tyre = None
+    if parts[0] == "tyre" and len(parts) == 2:  # the quarter car's
+        tyre = setup.tyre
+    elif parts[0] == "tyres" and len(parts) == 3:
+        tyre = getattr(setup.tyres, parts[1])
+    if tyre is not None and tyre.vertical_stiffness_n_per_mm is not None:
+        return parts[-1] not in ("pressure_bar", "camber_deg")
+    return True
+
+
 def check_report(setup: Setup) -> tuple[Report, list[str]]:
-    """The resolved configuration, key by key, plus what follows from it at rest."""
-    rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))]
+    """The resolved configuration the run will use, key by key, plus what follows from it at rest."""
+    rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))
+            if applies(setup, k)]
     warnings: list[str] = []
     if isinstance(setup, carmod.HalfCarSetup):
         b = carmod.batch([setup])

@@ -196,3 +196,14 @@ def test_map_of_a_setup_takes_the_fit_option():
         fits[fit] = {(row["map"], row["item"]): row["value"] for row in rows}
     assert fits["polynomial"][("czs", "fit")] == "polynomial" and fits["cubic"][("czs", "fit")] == "cubic"
     assert fits["cubic"][("czs", "fit_max_residual")] < 1e-9 < fits["polynomial"][("czs", "fit_max_residual")]
+
+
+def test_check_shows_what_the_run_uses():
+    """A quarter car on a csv speed trace: no ramp fields left from its car file, no sweep section,
+    no tyre pressure beside a vertical stiffness."""
+    r = runner.invoke(app, ["check", str(CONFIGS / "quarter_damping_up_bump.yaml"), "-f", "json"])
+    assert r.exit_code == 0
+    keys = {row["key"] for row in json.loads(r.stdout)["rows"]}
+    assert "manoeuvre.file" in keys and "manoeuvre.from_kph" not in keys and "manoeuvre.duration_s" not in keys
+    assert not any(k.startswith("sweep.") for k in keys)
+    assert "tyre.vertical_stiffness_n_per_mm" in keys and "tyre.pressure_bar" not in keys
