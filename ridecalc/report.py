@@ -49,6 +49,19 @@ def _clean(v):
     return v
 
 
+# decimals in a table by the unit at the end of a quantity's name: one precision per quantity
+UNIT_DIGITS = (("_pct_per_cycle", 1), ("_m_s175", 2), ("_m_s2", 3), ("_m2_per_mm", 3), ("_per_m", 5), ("_mm", 2),
+               ("_deg", 3), ("_kph", 1), ("_hz", 2), ("_g", 2), ("_n", 0), ("_s", 3), ("_pct", 2), ("_m2", 3),
+               ("_kg", 1), ("_m", 1), ("zeta", 3), ("efficiency", 3))
+
+
+def unit_digits(name: str):
+    for suffix, d in UNIT_DIGITS:
+        if name.endswith(suffix) or (suffix in ("zeta", "efficiency") and suffix in name):
+            return d
+    return None
+
+
 def _cell(v, col: str, digits: dict) -> str:
     if isinstance(v, (float, np.floating)) and math.isinf(v):
         return "inf" if v > 0 else "-inf"
@@ -58,9 +71,11 @@ def _cell(v, col: str, digits: dict) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
-        if col not in digits and v != 0 and abs(v) < 0.01:
-            return f"{v:.3e}"  # small coefficients keep their digits
-        d = digits.get(col, 3 if abs(v) < 10 else 2 if abs(v) < 1000 else 0)
+        d = digits.get(col, unit_digits(col))
+        if d is None:
+            if v != 0 and abs(v) < 0.01:
+                return f"{v:.3e}"  # small coefficients keep their digits
+            d = 3 if abs(v) < 10 else 2 if abs(v) < 1000 else 0
         return f"{v:.{d}f}"
     return str(v)
 
@@ -94,14 +109,21 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
 
     shown = rep.table_columns or rep.columns
     idx = [rep.columns.index(c) for c in shown]
-    cells = [[_cell(row[i], rep.columns[i], rep.digits) for i in idx] for row in rep.rows]
+    # a key/value table: each row's quantity names the unit of its values
+    by_row = rep.columns[0] in ("quantity", "figure", "key") or rep.columns[:2] == ["map", "item"]
+    name_col = 1 if rep.columns[:2] == ["map", "item"] else 0
+
+    def name_of(row, i):
+        return str(row[name_col]) if by_row and i > name_col else rep.columns[i]
+
+    cells = [[_cell(row[i], name_of(row, i), rep.digits) for i in idx] for row in rep.rows]
     mark_col = bool(rep.marks)
     t = Table(box=box.SIMPLE_HEAD, pad_edge=False)
     if mark_col:
         t.add_column("", no_wrap=True)
     for i, c in enumerate(shown):
-        t.add_column(c, justify="right" if cells and _numeric(cells, i) else "left", no_wrap=True,
-                     min_width=len(c))
+        right = cells and (_numeric(cells, i) or (by_row and i > name_col and c != "note"))
+        t.add_column(c, justify="right" if right else "left", no_wrap=True, min_width=len(c))
     for k, row in enumerate(cells):
         style = "bold" if k in rep.marks else None
         t.add_row(*(([rep.marks.get(k, "")] if mark_col else []) + row), style=style)
@@ -434,7 +456,7 @@ def sweep_report(res) -> Report:
         summary |= {f"recommended_{k}": float(v) for k, v in zip(keys, res.varied[res.best])} if keys else {}
     if res.sensitivity:
         summary["sensitivity"] = {f"{f}:{k}": c for f, k, c in res.sensitivity}
-    table = keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
+    table = ["point"] + keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
             [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
             [f"efficiency_{d:g}kph", "balance_shift_max_pct"] + (["lap_time_s"] if laps else []) + \
             ["onset", "onset_margin_kph", "td_peak_g"]
