@@ -71,28 +71,52 @@ def solve_plot(name: str, res, path: Path, b: int = 0) -> None:
 
 
 def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0) -> None:
-    """Paper Figure 16-style: FRH, RRH, pitch and vertical acceleration vs time (speed on top)."""
+    """The paper's Figure 16 in time: ride heights (the quarter car's one), pitch (half car) and
+    vertical acceleration, the speed on a twin axis, the bumps, the onset and the thresholds."""
     plt = _pyplot()
     s = outcome.sim
-    fig, ax = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
-    for a, y, label in zip(ax, (s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["accel"][b]),
-                           ("FRH [mm]", "RRH [mm]", "pitch [deg]", "vertical accel [g]")):
-        a.plot(s.t_s, y, lw=0.7)
+    setup = outcome.setups[b]
+    quarter = s.model == 1
+    thr = setup.porpoising
+    panels = ([("ride height [mm]", [(s["frh"][b] / MM, "RH")])] if quarter else
+              [("ride height [mm]", [(s["frh"][b] / MM, "front"), (s["rrh"][b] / MM, "rear")]),
+               ("pitch [deg]", [(pitch_deg, None)])])
+    panels.append(("vertical accel. [g]", [(s["accel"][b], None)]))
+    fig, ax = plt.subplots(len(panels), 1, figsize=(11, 2.6 * len(panels) + 1.2), sharex=True)
+    ax = np.atleast_1d(ax)
+    for a, (label, series) in zip(ax, panels):
+        for y, lab in series:
+            a.plot(s.t_s, y, lw=0.7, label=lab)
         a.set_ylabel(label)
         a.grid(alpha=0.3)
+        if len(series) > 1:
+            a.legend(loc="upper left", fontsize=8)
+    for lim in (thr.accel_g, -thr.accel_g):
+        ax[-1].axhline(lim, color="0.5", lw=0.7, ls=":")
+    ax[-1].text(0.995, 0.02, f"dotted: the {thr.accel_g:g} g threshold; porpoising also needs "
+                f"{thr.rh_pp_mm:g} mm peak-to-peak", transform=ax[-1].transAxes, ha="right", fontsize=8, color="0.35")
+    speed = ax[0].twinx()
+    speed.plot(s.t_s, s.speed_kph, color="0.55", lw=1.0, ls="--")
+    speed.set_ylabel("speed [kph] (dashed)", color="0.4")
     v = outcome.verdicts[b]
+    for bump in setup.road.bumps:
+        t_b = bump.at_s if bump.at_s is not None else float(np.interp(bump.at_m, np.concatenate(
+            [[0.0], np.cumsum(0.5 * (s.v_m_s[1:] + s.v_m_s[:-1]) * np.diff(s.t_s))]), s.t_s))
+        for a in ax:
+            a.axvline(t_b, color="tab:purple", lw=0.9, ls="-.")
+        ax[0].text(t_b, ax[0].get_ylim()[1], f" {bump.height_mm:g} mm bump", va="top", fontsize=8, color="tab:purple")
     if v.porpoising:
         for a in ax:
             a.axvline(v.onset_s, color="red", lw=0.8, ls="--")
-    top = ax[0].twiny()
-    top.set_xlim(ax[0].get_xlim())
-    ticks = ax[0].get_xticks()
-    top.set_xticks(ticks)
-    top.set_xticklabels([f"{np.interp(t, s.t_s, s.speed_kph):.0f}" for t in ticks])
-    top.set_xlabel("speed [kph]")
     ax[-1].set_xlabel("time [s]")
-    fig.suptitle(name + (f": porpoising from {v.onset_kph:.0f} kph, {v.freq_hz:.1f} Hz" if v.porpoising else
-                         ": no porpoising"))
+    if v.porpoising:
+        what = f"porpoising from {v.onset_kph:.0f} kph ({v.onset_s:.2f} s), {v.freq_hz:.1f} Hz"
+    elif v.bump_response:
+        what = f"bump response, {v.bump_peak_pp_mm:.1f} mm peak-to-peak, decayed in {v.decay_s:.2f} s"
+    else:
+        what = "no porpoising"
+    fig.suptitle(f"{name}: {what}")
+    fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
 
