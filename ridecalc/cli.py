@@ -283,7 +283,7 @@ def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
             _err("note: the table holds only the speeds that converged")
     emit(rep, fmt, output)
     if plot is not None and ok.all():
-        draw("solve_plot", plot, s.name, res)
+        draw("solve_plot", plot, s.name, res, maps=batch.maps)
     if not ok.all():
         raise ConvergenceError(runs.convergence_message(s, res))
 

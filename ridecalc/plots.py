@@ -43,29 +43,51 @@ def _save(fig, path: Path) -> None:
         fig.savefig(tmp, dpi=130, bbox_inches="tight")
 
 
-def solve_plot(name: str, res, path: Path, b: int = 0) -> None:
-    """Paper Figure 11(b)-style: FRH vs RRH with speed, and balance / efficiency vs speed."""
+def solve_plot(name: str, res, path: Path, b: int = 0, maps=None) -> None:
+    """The paper's Figure 11: the ride-height path with speed over the CzS and balance contours of
+    the map (its domain outlined, each bump stop's first contact marked), then downforce and drag,
+    and the ride heights, against speed."""
     plt = _pyplot()
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.8))
     f, r = res["frh"][b] / MM, res["rrh"][b] / MM
-    ax[0].plot(f, r, "o-", ms=3)
+    a = ax[0]
+    if maps is not None:
+        x0, x1, y0, y1 = maps.czs.domain
+        pad_x, pad_y = 0.15 * (x1 - x0), 0.15 * (y1 - y0)
+        xs = np.linspace(min(x0, f.min()) - pad_x, max(x1, f.max()) + pad_x, 120)
+        ys = np.linspace(min(y0, r.min()) - pad_y, max(y1, r.max()) + pad_y, 120)
+        gx, gy = np.meshgrid(xs, ys)
+        cz = maps.czs(gx, gy)
+        bal = 100 * maps.balance(gx, gy)
+        c1 = a.contour(gx, gy, cz, levels=10, cmap="viridis", linewidths=0.8)
+        a.clabel(c1, fontsize=7, fmt="%.2f")
+        c2 = a.contour(gx, gy, bal, levels=8, colors="0.55", linestyles="--", linewidths=0.7)
+        a.clabel(c2, fontsize=7, fmt="%.1f %%")
+        a.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="k", lw=0.8, ls=":")
+    a.plot(f, r, "o-", color="tab:red", ms=3, lw=1.2)
     for k in range(0, res.speed_kph.size, max(1, res.speed_kph.size // 6)):
-        ax[0].annotate(f"{res.speed_kph[k]:g}", (f[k], r[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    eng = res.bump_engaged[b].any(axis=1)
-    if eng.any():
-        k = int(np.argmax(eng))
-        ax[0].plot(f[k], r[k], "s", color="goldenrod", label="bump stop touches")
-        ax[0].legend(fontsize=8)
-    ax[0].set(xlabel="FRH [mm]", ylabel="RRH [mm]", title="ride heights with speed [kph]")
-    ax[1].plot(res.speed_kph, 100 * res.balance_front[b])
-    ax[1].set(xlabel="speed [kph]", ylabel="front balance [%]", title="aero balance")
+        a.annotate(f"{res.speed_kph[k]:g}", (f[k], r[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    for j, (label, colour) in enumerate((("front", "goldenrod"), ("rear", "tab:brown"))):
+        hit = res.bump_engaged[b, :, j]
+        if hit.any():
+            k = int(np.argmax(hit))
+            a.plot(f[k], r[k], "s", color=colour, ms=7, label=f"{label} bump stop from {res.speed_kph[k]:g} kph")
+    a.legend(fontsize=7, loc="lower right")
+    a.set(xlabel="FRH [mm]", ylabel="RRH [mm]",
+          title="ride heights with speed [kph] over CzS [m^2] (solid)\nand front balance (dashed); dotted: map domain")
     fz = res["aero_f"][b] + res["aero_r"][b]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ax[2].plot(res.speed_kph, fz / res["drag"][b])
-    ax[2].set(xlabel="speed [kph]", ylabel="Fz / Fd", title="efficiency")
+    ax[1].plot(res.speed_kph, fz, label="downforce")
+    ax[1].plot(res.speed_kph, res["drag"][b], label="drag")
+    ax[1].set(xlabel="speed [kph]", ylabel="[N]", title="downforce and drag")
+    ax[1].legend(fontsize=8)
+    ax[2].plot(res.speed_kph, f, label="FRH")
+    ax[2].plot(res.speed_kph, r, label="RRH")
+    ax[2].set(xlabel="speed [kph]", ylabel="[mm]", title="ride heights")
+    ax[2].legend(fontsize=8)
     fig.suptitle(name)
-    for a in ax:
-        a.grid(alpha=0.3)
+    for x in ax:
+        x.grid(alpha=0.3)
+    fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
 
