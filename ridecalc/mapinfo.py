@@ -27,8 +27,8 @@ def _points(points, n: int, what: str) -> list[tuple]:
 def _fit_rows(label: str, data, surf, points, unit: str) -> list[list]:
     x0, x1, y0, y1 = surf.domain
     res = data.values - surf(data.frh_mm, data.rrh_mm)
-    rows = [[label, "points", data.values.size, ""], [label, "frh_range_mm", f"{x0:g} to {x1:g}", ""],
-            [label, "rrh_range_mm", f"{y0:g} to {y1:g}", ""], [label, "missing_cells", len(data.missing), ""],
+    rows = [[label, "points", data.values.size, ""], [label, "frh_min_mm", x0, ""], [label, "frh_max_mm", x1, ""],
+            [label, "rrh_min_mm", y0, ""], [label, "rrh_max_mm", y1, ""], [label, "missing_cells", len(data.missing), ""],
             [label, "fit", surf.method, ""], [label, "fit_rms_residual", float(np.sqrt(np.mean(res ** 2))), unit],
             [label, "fit_max_residual", float(np.max(np.abs(res))), unit]]
     for m in data.missing:

@@ -32,6 +32,7 @@ class Report:
     digits: dict = field(default_factory=dict)  # column -> decimals in the table
     table_columns: list[str] | None = None      # the table's subset (CSV and JSON carry every column)
     warnings: list[str] = field(default_factory=list)  # said once on stderr, whatever the format
+    wide_csv: bool = False   # a key/value table written to CSV as one row, a column per quantity
 
 
 def _clean(v):
@@ -83,6 +84,11 @@ def _cell(v, col: str, digits: dict) -> str:
 def to_csv(rep: Report) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
+    if rep.wide_csv:  # one value per cell and one type per column: a column per quantity
+        w.writerow([str(r[0]) for r in rep.rows])
+        w.writerow(["" if (v := _clean(r[1])) is None else (str(v).lower() if isinstance(v, bool) else v)
+                    for r in rep.rows])
+        return buf.getvalue()
     w.writerow(rep.columns)
     for row in rep.rows:
         out = []
@@ -337,7 +343,7 @@ def simulate_report(name: str, outcome, b: int = 0) -> Report:
     if v.bump_response and not v.porpoising:
         notes.append(bump_text(v))
     summary = {"setup": name} | {f: x for f, x in rows}
-    return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary)
+    return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary, wide_csv=True)
 
 
 TRACE_COLUMNS = ["time_s", "speed_kph", "frh_mm", "rrh_mm", "pitch_deg", "downforce_front_n",
@@ -528,7 +534,7 @@ def lap_report(o) -> Report:
     summary = {"setup": o.setup.name} | {k: v for k, v in rows}
     digits = {"value": 3}
     return Report(f"{o.setup.name}: lap of {r.track.length_m:.0f} m", ["quantity", "value"], rows, notes,
-                  summary, digits=digits)
+                  summary, digits=digits, wide_csv=True)
 
 
 def lap_trace_report(o) -> Report:
