@@ -503,8 +503,10 @@ def compare_report(cmp) -> Report:
 
     rows = []
     for name, a, b in cmp.figures:
-        rows.append([name, a, b, comparison_delta(a, b)])
-    notes = ["onsets: inf = no porpoising up to the top speed; two of them differ by 0"]
+        none = (lambda x: None if np.isinf(x) else x) if name.endswith("onset_kph") else (lambda x: x)  # noqa: E731
+        rows.append([name, none(a), none(b), comparison_delta(a, b)])
+    notes = ["onsets: - = no porpoising up to the top speed (+inf in --fail-if); two of them differ by 0, "
+             "none and one found by +-inf"]
     return Report(f"compare: a = {cmp.name_a}, b = {cmp.name_b}", ["figure", "a", "b", "delta"], rows, notes,
                   {"a": cmp.name_a, "b": cmp.name_b})
 
