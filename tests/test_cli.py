@@ -207,3 +207,11 @@ def test_check_shows_what_the_run_uses():
     assert "manoeuvre.file" in keys and "manoeuvre.from_kph" not in keys and "manoeuvre.duration_s" not in keys
     assert not any(k.startswith("sweep.") for k in keys)
     assert "tyre.vertical_stiffness_n_per_mm" in keys and "tyre.pressure_bar" not in keys
+
+
+def test_table_decimals_follow_the_unit():
+    from ridecalc import report
+
+    assert report._cell(0.009826, "pitch_pp_deg", {}) == "0.010"
+    assert report._cell(9.589, "frh_pp_mm", {}) == "9.59" and report._cell(28.33, "rrh_pp_mm", {}) == "28.33"
+    assert report._cell(7646.2, "mean_downforce_n", {}) == "7646"

@@ -130,3 +130,19 @@ def test_stiffer_rear_bump_stop_what_our_model_gives(onsets):
     assert onb < on2
     # and the dynamic rear ride height at 250 kph is indeed higher with the stiffer bump stop
     assert onsets["setup2_stiff_rear_bump"][1]["rrh"][0, 50] > onsets["setup2_porpoising"][1]["rrh"][0, 50]
+
+
+def test_each_column_is_one_mode_across_speeds():
+    """Across the bump-stop contacts (197-210 kph) #2's hop modes cross in frequency; sorted by
+    frequency their columns would swap. Named by energy, each column's frequency moves smoothly."""
+    from conftest import CONFIGS
+
+    from ridecalc import runs
+    from ridecalc.config import load_setup
+
+    st, _ = runs.stability_of([load_setup(CONFIGS / "setup2_porpoising.yaml")], np.arange(150.0, 300.0, 5.0))
+    for name in ("heave", "pitch", "front hop", "rear hop"):
+        f = st.freq_hz[0, :, st.names.index(name)]
+        assert np.isfinite(f).all() and (np.diff(f) > -0.05).all(), name
+    front, rear = (st.freq_hz[0, :, st.names.index(n)] for n in ("front hop", "rear hop"))
+    assert (front[0] > rear[0]) and (front[-1] > rear[-1]) and (front < rear).any()  # they do cross
