@@ -27,7 +27,7 @@ from ridecalc import car as carmod
 from ridecalc import inputs, porpoising, runs, simulation
 from ridecalc import point_mass_lap as lapmod
 from ridecalc.config import HalfCarSetup
-from ridecalc.errors import InputError
+from ridecalc.errors import ConvergenceError, InputError
 from ridecalc.mapfile import read_track
 
 AVERAGE_S = 0.3
@@ -149,7 +149,8 @@ def _time_domain(setup, res: lapmod.LapResult, car: lapmod.LapCar, maps, seeds):
     members = (np.zeros(len(roads), np.int64), np.arange(len(roads)))
     sim = simulation.run(b, drives, setup.integration.output_step_s, 0, runs=members)
     if not np.all(np.isfinite(sim.data)):
-        raise InputError(f"{setup.name}: the time-domain run along the lap diverged")
+        raise ConvergenceError(f"{setup.name}: the time-domain run along the lap grows without bound "
+                               "(look at the setup's stability, or run the lap with --no-time-domain)")
     dist = np.interp(sim.t_s, t, np.append(track.s_m, track.length_m))
     fz_qs, d_qs = (np.interp(sim.v_m_s, car.speeds_m_s, a) for a in (car.downforce_n, car.drag_n))
     n_avg = max(1, int(round(AVERAGE_S / (sim.t_s[1] - sim.t_s[0]))))
