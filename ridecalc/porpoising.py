@@ -13,8 +13,9 @@ peak-to-peak of successive cycles. Over every window of ``cycles`` cycles over t
 a row (one cycle under them may interrupt a run: two modes beating), the least-squares slope of
 the logarithm of the envelope per cycle is its growth; an oscillation whose envelope shrinks by
 less than ``decay_pct_per_cycle`` per cycle, and whose last cycle in the window is within that
-decay of the window's largest, is sustained (porpoising); one that shrinks faster is a bump response (reported with its peak, the cycles over the thresholds and the time it took to
-decay), never porpoising. The onset is the first sustained window, dated at the first sample in
+decay of the window's largest, is sustained (porpoising); one that shrinks faster is a bump
+response (reported with its peak, the cycles over the thresholds and the time it took to decay),
+never porpoising. The onset is the first sustained window, dated at the first sample in
 it where a ride height leaves the trend by half its peak-to-peak threshold: never before the
 disturbance that starts it.
 
