@@ -131,6 +131,8 @@ def recommend(downforce_at_decision: np.ndarray, porpoises: np.ndarray, max_shif
 
 
 MAX_CANDIDATES = 8
+STABILITY_CHUNK = 1000  # setups per stability batch (its eigenvectors: 0.1 GB per 1,000 setups)
+TD_CHUNK = 256          # setups per time-domain batch (their traces: 0.15 GB per 256 on a 20 s ramp)
 
 
 def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, tolerance_pct: float,
@@ -170,13 +172,20 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     base_bal = 100 * base_qs.balance_front[0]
     tick("stability", 0.1)
     speeds = stability_speeds(top_kph, margin_kph)
-    st = _stability(setups, speeds, maps)
+    # in chunks, so that a big study's memory stays flat (eigenvectors and traces are per point)
+    parts = [_stability(setups[i:i + STABILITY_CHUNK], speeds, maps) for i in range(0, len(setups), STABILITY_CHUNK)]
+    st = tuple(np.concatenate([np.asarray(p[j]) for p in parts]) if j != 2 else sum((list(p[2]) for p in parts), [])
+               for j in range(4))
     tick("time domain", 0.4)
     td = [None] * len(setups)
     td_max = np.inf
     if time_domain:
-        out = runs.simulate(setups, maps, seeds=1)
-        td, td_max = out.verdicts, float(out.sim.speed_kph.max())
+        td = []
+        for i in range(0, len(setups), TD_CHUNK):
+            out = runs.simulate(setups[i:i + TD_CHUNK], maps, seeds=1)
+            td += out.verdicts
+            td_max = float(out.sim.speed_kph.max())
+            tick("time domain", 0.4 + 0.25 * min(1.0, (i + TD_CHUNK) / len(setups)))
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, qsres["drag"], 100 * qsres.balance_front,
                       qsres.plank_contact.any(axis=1), st[0], st[1], st[2], st[3], td, top_kph,
                       base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
