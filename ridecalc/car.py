@@ -33,7 +33,7 @@ from ridecalc.elements import (
     tyre_rate,
 )
 from ridecalc.errors import InputError
-from ridecalc.mapfile import MapData, read_floor_map, read_map
+from ridecalc.mapfile import MapData, read_floor_map, read_map, read_run_list
 
 # --- packed parameter layout -----------------------------------------------------------------
 AXLE_FIELDS = (
@@ -134,9 +134,16 @@ class Maps:
 
 
 def _load_surface(ref, method: str, quantity: str, deltas: list) -> tuple[aero.Surface, MapData]:
-    data = read_map(ref.file, {"czs": "czs_m2", "cds": "cds_m2", "balance": "balance_front"}[quantity])
+    if ref.columns is not None:
+        frh, rrh, vals = read_run_list(ref.file, {"frh": ref.columns.frh, "rrh": ref.columns.rrh,
+                                                  "value": ref.columns.value}, ref.ride_height_unit)
+        data = MapData(str(ref.file), frh, rrh, vals["value"], quantity=quantity)
+    else:
+        data = read_map(ref.file, {"czs": "czs_m2", "cds": "cds_m2", "balance": "balance_front"}[quantity])
     surf = aero.fit(data, method)
     offset = sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in deltas if w.quantity == quantity)
+    if ref.values == "coefficient":  # CzS or CdS = coefficient x reference area
+        return aero.scaled(surf, ref.reference_area_m2, offset), data
     if quantity == "balance":
         if ref.values == "delta_points":
             surf = aero.scaled(surf, 0.01, ref.reference_front_pct / 100.0 + offset / 100.0)
@@ -154,11 +161,33 @@ def _load_surface(ref, method: str, quantity: str, deltas: list) -> tuple[aero.S
     return surf, data
 
 
+def _axle_surfaces(a, method: str) -> dict:
+    """CzS and balance from front and rear coefficients per run: CzS = (front + rear) x area,
+    balance = front / (front + rear), each fitted as a map of its own."""
+    ax = a.axles
+    c = ax.columns
+    frh, rrh, vals = read_run_list(ax.file, {"frh": c.frh, "rrh": c.rrh, "front": c.front, "rear": c.rear},
+                                   ax.ride_height_unit)
+    area = ax.reference_area_m2 if ax.values == "coefficient" else 1.0
+    total = (vals["front"] + vals["rear"]) * area
+    if (total <= 0).any():
+        k = int(np.flatnonzero(total <= 0)[0])
+        raise InputError(f"{ax.file}: run {k + 1}: front + rear downforce is not positive ({total[k]:g})")
+    out = {}
+    for q, v in (("czs", total), ("balance", vals["front"] * area / total)):
+        data = MapData(str(ax.file), frh, rrh, v, quantity=q)
+        offset = sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in a.wings if w.quantity == q)
+        surf = aero.fit(data, method)
+        out[q] = (aero.scaled(surf, 1.0, offset / 100.0 if q == "balance" else offset), data)
+    return out
+
+
 def load_maps(setup: HalfCarSetup) -> Maps:
     a = setup.aero
     out, src = {}, {}
+    axles = _axle_surfaces(a, a.fit) if a.axles is not None else {}
     for q in ("czs", "cds", "balance"):
-        out[q], src[q] = _load_surface(getattr(a, q), a.fit, q, a.wings)
+        out[q], src[q] = axles[q] if q in axles else _load_surface(getattr(a, q), a.fit, q, a.wings)
     return Maps(out["czs"], out["cds"], out["balance"], src)
 
 

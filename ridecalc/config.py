@@ -57,11 +57,40 @@ class _Model(BaseModel):
 
 
 # --- aero -------------------------------------------------------------------------------------
+class RunColumns(_Model):
+    """Which columns of a run list (a CFD or rig export in its own names) hold what."""
+
+    frh: str
+    rrh: str
+    value: str
+
+
 class MapRef(_Model):
     file: str
-    values: Literal["absolute", "percent_of_reference", "delta_points"] = "absolute"
+    values: Literal["absolute", "percent_of_reference", "delta_points", "coefficient"] = "absolute"
     reference_m2: num(gt=0, le=100) | None = None
     reference_front_pct: num(ge=0, le=100) | None = None
+    reference_area_m2: num(gt=0, le=100) | None = None   # values: coefficient (CzS = C x area)
+    columns: RunColumns | None = None                   # a run list: its own column names
+    ride_height_unit: Literal["mm", "m"] = "mm"
+
+
+class AxleColumns(_Model):
+    frh: str
+    rrh: str
+    front: str
+    rear: str
+
+
+class AxleRunList(_Model):
+    """Front and rear downforce coefficients (or m^2) per run: CzS = front + rear, balance =
+    front / (front + rear), instead of a CzS map and a balance map."""
+
+    file: str
+    columns: AxleColumns
+    ride_height_unit: Literal["mm", "m"] = "mm"
+    values: Literal["absolute", "coefficient"] = "absolute"
+    reference_area_m2: num(gt=0, le=100) | None = None
 
 
 class WingDelta(_Model):
@@ -97,15 +126,25 @@ class Unsteady(_Model):
 
 
 class HalfCarAero(_Model):
-    czs: MapRef
+    czs: MapRef | None = None
     cds: MapRef
-    balance: MapRef
+    balance: MapRef | None = None
+    axles: AxleRunList | None = None
     fit: Literal["polynomial", "cubic", "linear"] = "polynomial"
     drag_height_m: num(ge=0, le=5) = 0.0
     floor_length_m: num(gt=0, le=20) = 2.5
     decay: Decay | None = None
     unsteady: Unsteady | None = None
     wings: list[WingDelta] = []
+
+    @model_validator(mode="after")
+    def _one_way(self):
+        if self.axles is not None and (self.czs is not None or self.balance is not None):
+            raise ValueError("give either axles (front and rear coefficients) or czs and balance, not both "
+                             "(set czs: null and balance: null over a car file's maps)")
+        if self.axles is None and (self.czs is None or self.balance is None):
+            raise ValueError("give czs and balance maps, or axles (front and rear coefficients per run)")
+        return self
 
 
 # --- suspension and tyres ---------------------------------------------------------------------
@@ -546,20 +585,25 @@ def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
                                 f"static_ride_height_mm.{axle}: expected 0 < mm < 300 (found {rh})")
         if setup.mass.unsprung_front_kg * 2 + setup.mass.unsprung_rear_kg * 2 >= setup.mass.total_kg:
             problems.append(f"{_where(locs, ('mass',), file)}: mass: unsprung masses exceed the total mass")
-        for q, kinds in (("czs", ("absolute", "percent_of_reference")), ("cds", ("absolute", "percent_of_reference")),
+        for q, kinds in (("czs", ("absolute", "percent_of_reference", "coefficient")),
+                         ("cds", ("absolute", "percent_of_reference", "coefficient")),
                          ("balance", ("absolute", "delta_points"))):
-            if getattr(setup.aero, q).values not in kinds:
+            ref = getattr(setup.aero, q)
+            if ref is None:
+                continue
+            if ref.values not in kinds:
                 problems.append(f"{_where(locs, ('aero', q, 'values'), file)}: aero.{q}.values: expected "
-                                f"{' or '.join(kinds)} (found {getattr(setup.aero, q).values})")
-        if setup.aero.czs.values == "percent_of_reference" and setup.aero.czs.reference_m2 is None:
-            problems.append(f"{_where(locs, ('aero', 'czs'), file)}: aero.czs.reference_m2: required "
-                            "when values are percent_of_reference")
-        if setup.aero.cds.values == "percent_of_reference" and setup.aero.cds.reference_m2 is None:
-            problems.append(f"{_where(locs, ('aero', 'cds'), file)}: aero.cds.reference_m2: required "
-                            "when values are percent_of_reference")
-        if setup.aero.balance.values == "delta_points" and setup.aero.balance.reference_front_pct is None:
-            problems.append(f"{_where(locs, ('aero', 'balance'), file)}: aero.balance.reference_front_pct: "
-                            "required when values are delta_points")
+                                f"{' or '.join(kinds)} (found {ref.values})")
+                continue
+            for kind, key in (("percent_of_reference", "reference_m2"), ("delta_points", "reference_front_pct"),
+                              ("coefficient", "reference_area_m2")):
+                if ref.values == kind and getattr(ref, key) is None:
+                    problems.append(f"{_where(locs, ('aero', q), file)}: aero.{q}.{key}: required when values "
+                                    f"are {kind}")
+        ax = setup.aero.axles
+        if ax is not None and ax.values == "coefficient" and ax.reference_area_m2 is None:
+            problems.append(f"{_where(locs, ('aero', 'axles'), file)}: aero.axles.reference_area_m2: required "
+                            "when values are coefficient")
     if problems:
         raise InputError(f"{file}: {len(problems)} problem(s)", problems)
 

@@ -260,3 +260,30 @@ def read_track(path: str | Path) -> tuple[str, np.ndarray, np.ndarray]:
             k = int(np.flatnonzero(step <= 0)[0])
             raise InputError(f"{path}: points {k + 1} and {k + 2} of the race line coincide")
     return kind, x, y
+
+
+def read_run_list(path: str | Path, columns: dict[str, str], unit: str = "mm") -> tuple[np.ndarray, np.ndarray,
+                                                                                        dict[str, np.ndarray]]:
+    """A run list (CFD or rig export) in its own column names: ``columns`` maps ``frh``, ``rrh``
+    and each wanted quantity to a column; other columns are ignored. Ride heights in ``unit``
+    (mm or m) are returned in mm, negative ones kept (the data's domain is what it is)."""
+    path = Path(path)
+    rows = _rows(path)
+    line0, header = rows[0]
+    names = [h.strip() for h in header]
+    idx = {}
+    for key, col in columns.items():
+        if col not in names:
+            raise InputError(f"{path}:{line0}: no column {col!r} (for {key}); the columns are {', '.join(names)}")
+        idx[key] = names.index(col)
+    out = {key: [] for key in columns}
+    for line, row in rows[1:]:
+        if len(row) != len(names):
+            raise InputError(f"{path}:{line}: ragged row: {len(row)} cells, the header has {len(names)}")
+        for key, i in idx.items():
+            out[key].append(_number(path, line, i + 1, row[i], f"{key} ({columns[key]})"))
+    if len(out["frh"]) < 10:
+        raise InputError(f"{path}: a run list needs at least 10 runs (found {len(out['frh'])})")
+    scale = 1e3 if unit == "m" else 1.0
+    frh, rrh = np.array(out.pop("frh")) * scale, np.array(out.pop("rrh")) * scale
+    return frh, rrh, {k: np.array(v) for k, v in out.items()}

@@ -108,10 +108,11 @@ def setup_maps_report(setup: Setup, points, fit: str | None = None) -> Report:
     for q, unit in (("czs", "m^2"), ("cds", "m^2"), ("balance", "front fraction")):
         surf = getattr(maps, q)
         data = maps.sources[q]
-        ref = getattr(setup.aero, q)
-        scale = (ref.reference_m2 / 100 if ref.values == "percent_of_reference" else
-                 0.01 if ref.values == "delta_points" else 1.0)
-        offset = ref.reference_front_pct / 100 if ref.values == "delta_points" else 0.0
+        ref = getattr(setup.aero, q)  # None: derived from the axles' run list, already absolute
+        values = ref.values if ref is not None else "absolute"
+        scale = (ref.reference_m2 / 100 if values == "percent_of_reference" else
+                 0.01 if values == "delta_points" else ref.reference_area_m2 if values == "coefficient" else 1.0)
+        offset = ref.reference_front_pct / 100 if values == "delta_points" else 0.0
         absolute = type(data)(data.file, data.frh_mm, data.rrh_mm, data.values * scale + offset, data.grid,
                               data.missing)
         rows += _fit_rows(q, absolute, surf, points, unit)
