@@ -554,11 +554,18 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
             at: Optional[list[str]] = typer.Option(None, "--at", metavar="FRH,RRH", help="FRH,RRH in mm to evaluate (repeatable)."),
             fit: Optional[str] = typer.Option(None, "--fit", help="polynomial | cubic | linear (default: the "
                                                                    "setup's aero.fit, or polynomial for a file)."),
+            export: Optional[Path] = typer.Option(None, "--export", metavar="GRID.csv",
+                                                  help="A setup's fitted maps on a 1 mm grid, as a CSV ridecalc "
+                                                       "reads back."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """What an aero map holds: domain, missing cells, fit residuals, values at chosen points."""
-    from ridecalc import mapinfo
+    from ridecalc import mapinfo, outfile, report
 
     outputs(fmt, output)
+    if export is not None:
+        outfile.check_target(export, (".csv",), "the exported grid")
+        if source.suffix.lower() not in (".yaml", ".yml"):
+            raise InputError("--export takes a setup (its fitted maps), not a map file")
     points = []
     for item in at or []:
         vals = _numbers(item, "--at", ",", "FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
@@ -568,7 +575,12 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
     if fit is not None and fit not in ("polynomial", "cubic", "linear"):
         raise InputError(f"--fit {fit!r}: expected polynomial, cubic or linear")
     if source.suffix.lower() in (".yaml", ".yml"):
-        rep = mapinfo.setup_maps_report(_load(source), points, fit)
+        s = _load(source)
+        rep = mapinfo.setup_maps_report(s, points, fit)
+        if export is not None:
+            grid = mapinfo.export_grid(s, fit)
+            report.write_atomic(export, report.render(grid, "csv"))
+            info(f"wrote {export} ({len(grid.rows)} points)")
     else:
         rep = mapinfo.file_report(source, fit or "polynomial", points)
     emit(rep, fmt, output)

@@ -121,6 +121,26 @@ def setup_maps_report(setup: Setup, points, fit: str | None = None) -> Report:
                   {"setup": setup.name})
 
 
+EXPORT_STEP_MM = 1.0
+
+
+def export_grid(setup: Setup, fit: str | None = None) -> Report:
+    """A half car's three fitted maps, absolute and with its wing deltas, on a 1 mm grid over the
+    CzS map's domain, as a tidy CSV that ridecalc reads back (``frh_mm, rrh_mm, czs_m2, cds_m2,
+    balance_front``): what a run list or a coarse grid becomes after the fit."""
+    s = carmod.require_half(setup, "map --export")
+    if fit is not None:
+        s = s.model_copy(update={"aero": s.aero.model_copy(update={"fit": fit})})
+    maps = carmod.load_maps(s)
+    x0, x1, y0, y1 = maps.czs.domain
+    fx = np.arange(np.ceil(x0), np.floor(x1) + 1e-9, EXPORT_STEP_MM)
+    fy = np.arange(np.ceil(y0), np.floor(y1) + 1e-9, EXPORT_STEP_MM)
+    gx, gy = (a.ravel() for a in np.meshgrid(fx, fy, indexing="ij"))
+    cols = [gx, gy, maps.czs(gx, gy), maps.cds(gx, gy), maps.balance(gx, gy)]
+    return Report(f"{s.name}: fitted maps on a {EXPORT_STEP_MM:g} mm grid",
+                  ["frh_mm", "rrh_mm", "czs_m2", "cds_m2", "balance_front"], [list(r) for r in zip(*cols)])
+
+
 def _flatten(d, prefix=""):
     for k, v in d.items():
         key = f"{prefix}{k}"

@@ -78,3 +78,25 @@ def test_axles_or_maps_not_both(tmp_path):
         "../aero_maps/", f"{CONFIGS.parent / 'aero_maps'}/"))
     r = runner.invoke(app, ["check", str(p)])
     assert r.exit_code == 2 and "either axles" in r.stderr
+
+
+def test_map_export_is_a_grid_ridecalc_reads_back(tmp_path):
+    """The F1 scan's fitted maps exported on a 1 mm grid, then used as tidy maps: the same
+    downforce and balance (a polynomial evaluated on a grid and re-fitted is the same polynomial)."""
+    out = tmp_path / "grid.csv"
+    r = runner.invoke(app, ["map", str(F1), "--export", str(out)])
+    assert r.exit_code == 0, r.output
+    head = out.read_text().splitlines()[0]
+    assert head == "frh_mm,rrh_mm,czs_m2,cds_m2,balance_front"
+    text = F1.read_text().replace("car: gp2_car.yaml", f"car: {CONFIGS / 'gp2_car.yaml'}")
+    i = text.index("aero:")
+    j = text.index("sweep:")
+    maps = (f"aero:\n  axles: null\n  czs: {{file: {out}, values: absolute}}\n"
+            f"  cds: {{file: {out}, values: absolute}}\n  balance: {{file: {out}, values: absolute}}\n")
+    p = tmp_path / "back.yaml"
+    p.write_text(text[:i] + maps + text[j:])
+    sp = [100.0, 200.0, 280.0]
+    _, a, _ = runs.solve([load_setup(F1)], sp)
+    _, b, _ = runs.solve([load_setup(p)], sp)
+    np.testing.assert_allclose(a["aero_f"] + a["aero_r"], b["aero_f"] + b["aero_r"], rtol=1e-6)
+    np.testing.assert_allclose(a.balance_front, b.balance_front, rtol=1e-6)
