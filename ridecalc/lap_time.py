@@ -3,10 +3,10 @@
 1. The quasi-static solver gives the setup's downforce and drag at every speed; the point-mass lap
    of :mod:`ridecalc.point_mass_lap` runs on them.
 2. The time-domain model then drives that lap's own speed trace (braking and acceleration, so the
-   inertial pitch, on the setup's road and seed ensemble). Its downforce and drag, averaged over
-   ``AVERAGE_S`` (two porpoising cycles) and over the roads, divided by the quasi-static values at
-   the same speed, scale the lap's aero point by point; the lap runs again, and so on until the
-   lap time moves less than ``CONVERGED_S``.
+   inertial pitch, on the setup's road and seed ensemble). The grip its tyre loads give and its
+   drag, averaged over ``AVERAGE_S`` (two porpoising cycles) and over the roads, against the
+   quasi-static values at the same speed, scale the lap's downforce and drag point by point (see
+   below); the lap runs again, and so on until the lap time moves less than ``CONVERGED_S``.
 3. Where the time-domain run porpoises (sustained over the thresholds, as ``simulate`` decides it)
    is reported by distance, with the vertical acceleration the driver gets there.
 
@@ -190,13 +190,12 @@ def _load_for_grip(grip, mu0, k, n0):
 
 def _stretches(setup, sim, dist) -> list:
     """Where the first road's run porpoises (sustained over the thresholds), by distance."""
-    p = setup.porpoising
     fs = 1.0 / float(sim.t_s[1] - sim.t_s[0])
     f = porpoising._band(sim["frh"][0] / MM, fs)
     r = porpoising._band(sim["rrh"][0] / MM, fs)
-    pitch = porpoising._band(np.degrees(np.arctan((sim["rrh"][0] - sim["frh"][0]) / setup.wheelbase_m)), fs)
+    pitch = porpoising._band(runs.rake_deg(sim, 0, setup.wheelbase_m), fs)
     acc = sim["accel"][0]
-    thr = porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles, p.decay_pct_per_cycle)
+    thr = porpoising.Thresholds.of(setup.porpoising)
     out = []
     for i0, i1 in porpoising.episodes(sim.t_s, f, r, pitch, np.abs(porpoising._band(acc, fs)), thr):
         out.append(Porpoise(float(dist[i0]), float(dist[min(i1, dist.size - 1)]),

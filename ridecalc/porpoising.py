@@ -113,6 +113,11 @@ class Thresholds:
     cycles: int = 3
     decay_pct_per_cycle: float = 5.0
 
+    @classmethod
+    def of(cls, cfg) -> "Thresholds":
+        """From a setup's ``porpoising`` section (anything with these attributes)."""
+        return cls(cfg.rh_pp_mm, cfg.pitch_pp_deg, cfg.accel_g, cfg.cycles, cfg.decay_pct_per_cycle)
+
     @property
     def decay_per_cycle(self) -> float:
         """The same as a logarithmic decrement (ln of one cycle's amplitude over the next's)."""

@@ -120,14 +120,14 @@ class SweepResult:
         return np.nan_to_num(self.onset_kph, nan=np.inf) < self.top_kph
 
 
-def recommend(downforce_at_decision: np.ndarray, porpoises: np.ndarray, max_shift_pct: np.ndarray,
+def recommend(score: np.ndarray, porpoises: np.ndarray, max_shift_pct: np.ndarray,
               tolerance_pct: float) -> tuple[np.ndarray, int]:
     """Eligible points (no porpoising, balance within the tolerance) and the index of the one
-    with the most downforce (-1 if none)."""
+    with the highest score, e.g. downforce at the decision speed (-1 if none)."""
     eligible = ~porpoises & (max_shift_pct <= tolerance_pct + 1e-12)
     if not eligible.any():
         return eligible, -1
-    return eligible, int(np.flatnonzero(eligible)[np.argmax(downforce_at_decision[eligible])])
+    return eligible, int(np.flatnonzero(eligible)[np.argmax(score[eligible])])
 
 
 MAX_CANDIDATES = 8
@@ -174,8 +174,8 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     speeds = stability_speeds(top_kph, margin_kph)
     # in chunks, so that a big study's memory stays flat (eigenvectors and traces are per point)
     parts = [_stability(setups[i:i + STABILITY_CHUNK], speeds, maps) for i in range(0, len(setups), STABILITY_CHUNK)]
-    st = tuple(np.concatenate([np.asarray(p[j]) for p in parts]) if j != 2 else sum((list(p[2]) for p in parts), [])
-               for j in range(4))
+    onset, hz, div = (np.concatenate([p[j] for p in parts]) for j in (0, 1, 3))
+    modes = [m for p in parts for m in p[2]]
     tick("time domain", 0.4)
     td = [None] * len(setups)
     td_max = np.inf
@@ -187,20 +187,21 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
             td_max = float(out.sim.speed_kph.max())
             tick("time domain", 0.4 + 0.25 * min(1.0, (i + TD_CHUNK) / len(setups)))
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, qsres["drag"], 100 * qsres.balance_front,
-                      qsres.plank_contact.any(axis=1), st[0], st[1], st[2], st[3], td, top_kph,
+                      qsres.plank_contact.any(axis=1), onset, hz, modes, div, td, top_kph,
                       base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
                       rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max)
     k = ref.index(decision)
-    ok = _qualifies(res.onset_kph, res.balance_shift_pct, top_kph + margin_kph, tolerance_pct)
-    res.eligible = ok
     if objective == "laptime":
         tick("lap times", 0.65)
         res.lap_time_s = _lap_times(setups, maps)
-        score = res.lap_time_s
+        score = -res.lap_time_s
     else:
-        score = -fz[:, k]
+        score = fz[:, k]
     res.objective = objective
-    order = [int(i) for i in np.argsort(score, kind="stable") if ok[i]]
+    # porpoising, for the rule, is an onset short of the top speed plus the margin
+    ok, _ = recommend(score, _short_of(res.onset_kph, top_kph + margin_kph), np.abs(res.balance_shift_pct).max(axis=1), tolerance_pct)
+    res.eligible = ok
+    order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
     tick("candidates", 0.7)
     for n, cand in enumerate(order[:MAX_CANDIDATES]):
         passed, why, spent, seeds = _holds(base, setups[cand], ref, speeds, maps, time_domain, top_kph + margin_kph,
@@ -251,9 +252,9 @@ def _stability(setups, speeds, maps):
     return st.onset_kph, st.onset_hz, st.onset_mode, st.divergence_kph
 
 
-def _qualifies(onset_kph, balance_shift_pct, clear_kph: float, tolerance_pct: float) -> np.ndarray:
-    clear = np.nan_to_num(onset_kph, nan=np.inf) >= clear_kph - 1e-9
-    return clear & (np.abs(balance_shift_pct).max(axis=1) <= tolerance_pct + 1e-12)
+def _short_of(onset_kph, clear_kph: float) -> np.ndarray:
+    """An onset (NaN: none found) before ``clear_kph``."""
+    return np.nan_to_num(onset_kph, nan=np.inf) < clear_kph - 1e-9
 
 
 def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm):
@@ -283,7 +284,7 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
             return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1
         hs = _stability(hood, speeds, maps)
         onset[1:] = np.fmin(hs[0], hs[3])
-        bad = np.flatnonzero(np.nan_to_num(onset, nan=np.inf) < clear_kph - 1e-9)
+        bad = np.flatnonzero(_short_of(onset, clear_kph))
         if bad.size:
             return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1
     if not time_domain:
@@ -292,7 +293,7 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     out = runs.simulate(group, maps)
     spent = len(out.runs) - 1  # the candidate's own seed was run with the grid
     td = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
-    bad = np.flatnonzero(np.nan_to_num(td, nan=np.inf) < clear_kph - 1e-9)
+    bad = np.flatnonzero(_short_of(td, clear_kph))
     if bad.size:
         return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds
     return True, "", spent, seeds

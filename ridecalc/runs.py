@@ -232,14 +232,11 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None, se
 
 def _detect(sim, b, setups, setup_of, trend, speed_kph, quarter: bool) -> list:
     """Verdict of every run of ``sim`` (run m is setup ``setup_of[m]``, its slow trend ``trend[m]``)."""
-    thr = []
-    for s in setups:
-        p = s.porpoising
-        thr.append(porpoising.Thresholds(p.rh_pp_mm, p.pitch_pp_deg, p.accel_g, p.cycles, p.decay_pct_per_cycle))
+    thr = [porpoising.Thresholds.of(s.porpoising) for s in setups]
     if quarter:
         pitch = np.zeros((setup_of.size, sim.t_s.size))
     else:
-        pitch = np.degrees(np.arctan((sim["rrh"] - sim["frh"]) / b.col("L")[setup_of, None]))
+        pitch = rake_deg(sim, slice(None), b.col("L")[setup_of, None])
     return porpoising.detect_batch(
         sim.t_s, speed_kph, sim["frh"] / MM, sim["rrh"] / MM, pitch, sim["accel"], trend, sim["plank"],
         sim["tyre_f"], sim["tyre_r"], [thr[i] for i in setup_of], quarter, seat_accel_g=sim["accel_seat"])
@@ -318,6 +315,7 @@ def _divergence(sim, half, step_s: float) -> str:
             "(look at its damping and the stability analysis), not the integration")
 
 
-def rake_deg(sim: simulation.SimResult, i: int, wheelbase_m: float) -> np.ndarray:
-    """Pitch as rake angle [deg], as in the quasi-static output: atan((RRH - FRH) / L)."""
+def rake_deg(sim: simulation.SimResult, i, wheelbase_m) -> np.ndarray:
+    """Pitch as rake angle [deg] of run(s) ``i`` (an index or a slice; ``wheelbase_m`` broadcast
+    against them), as in the quasi-static output: atan((RRH - FRH) / L)."""
     return np.degrees(np.arctan((sim["rrh"][i] - sim["frh"][i]) / wheelbase_m))
