@@ -297,24 +297,18 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
               fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
               plot: Optional[Path] = PlotOpt):
     """Modes (frequency, damping ratio) vs speed and the predicted porpoising onset."""
-    import numpy as np
-
     from ridecalc import report, runs
 
     outputs(fmt, output, plot)
     s = _load(setup)
     sp = parse_speeds(speeds, s)
     st, qsres = runs.stability_of([s], sp)
-    kerb_mm = None
-    if kerb:
-        zmin = np.nanmin(np.where(np.isnan(st.zeta[0]), np.inf, st.zeta[0]), axis=1)
-        stable = (zmin > 0) & (st.max_real_eig[0] <= 0)
-        kerb_mm = np.where(stable, np.nan, 0.0)
-        probe = stable & (np.asarray(sp) > 0)
-        kerb_mm[probe] = runs.kerb_thresholds(s, np.asarray(sp)[probe])
+    kerb_mm = runs.kerb_column(s, st) if kerb else None
     emit(report.stability_report(s.name, st, kerb_mm=kerb_mm), fmt, output)
     if plot is not None:
-        draw("stability_plot", plot, s.name, st, bump_kph=bump_speeds(s, qsres))
+        first = {} if runs.is_quarter(s) else qsres.first_bump_contact(0)
+        bumps = {axle: float(qsres.speed_kph[i]) for axle, i in first.items()}
+        draw("stability_plot", plot, s.name, st, bump_kph=bumps)
 
 
 @app.command(short_help="Time-domain run: porpoising or bump response.")
@@ -458,22 +452,6 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     emit(report.sweep_report(res), fmt, output)
     if plot is not None:
         draw("sweep_plot", plot, res)
-
-
-def bump_speeds(setup, res) -> dict:
-    """The first speed at which each bump stop is touched (half car), for the pictures."""
-    import numpy as np
-
-    from ridecalc import runs
-
-    if runs.is_quarter(setup):
-        return {}
-    out = {}
-    for j, axle in enumerate(("front", "rear")):
-        hit = res.bump_engaged[0, :, j]
-        if hit.any():
-            out[axle] = float(res.speed_kph[int(np.argmax(hit))])
-    return out
 
 
 def _triple(text: str, name: str) -> list[float]:

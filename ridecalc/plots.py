@@ -67,10 +67,10 @@ def solve_plot(name: str, res, path: Path, b: int = 0, maps=None) -> None:
     a.plot(f, r, "o-", color="tab:red", ms=3, lw=1.2)
     for k in range(0, res.speed_kph.size, max(1, res.speed_kph.size // 6)):
         a.annotate(f"{res.speed_kph[k]:g}", (f[k], r[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    for j, (label, colour) in enumerate((("front", "goldenrod"), ("rear", "tab:brown"))):
-        hit = res.bump_engaged[b, :, j]
-        if hit.any():
-            k = int(np.argmax(hit))
+    first = res.first_bump_contact(b)
+    for label, colour in (("front", "goldenrod"), ("rear", "tab:brown")):
+        if label in first:
+            k = first[label]
             a.plot(f[k], r[k], "s", color=colour, ms=7, label=f"{label} bump stop from {res.speed_kph[k]:g} kph")
     a.legend(fontsize=7, loc="lower right")
     a.set(xlabel="FRH [mm]", ylabel="RRH [mm]",

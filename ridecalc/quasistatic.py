@@ -210,6 +210,11 @@ class QSResult:
     def bump_engaged(self) -> np.ndarray:
         return self.raw[..., [C_SF, C_SR]] > self.bump_engage_m[:, None, :]
 
+    def first_bump_contact(self, b: int = 0) -> dict[str, int]:
+        """Per axle whose bump stop setup ``b`` touches: the index of the first speed it does."""
+        eng = self.bump_engaged[b]
+        return {axle: int(np.argmax(eng[:, j])) for j, axle in enumerate(("front", "rear")) if eng[:, j].any()}
+
     @property
     def outside_map(self) -> np.ndarray:
         x0, x1, y0, y1 = self.domain

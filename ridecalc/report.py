@@ -212,9 +212,9 @@ def solve_report(name: str, batch, res, b: int = 0) -> Report:
     }
     rows = [list(r) for r in zip(*(cols[c] for c in SOLVE_COLUMNS))]
     notes, summary = [], {}
-    for axle, label in ((0, "front"), (1, "rear")):
-        eng = res.bump_engaged[b, :, axle]
-        start = float(res.speed_kph[np.argmax(eng)]) if eng.any() else None
+    first = res.first_bump_contact(b)
+    for label in ("front", "rear"):
+        start = float(res.speed_kph[first[label]]) if label in first else None
         summary[f"bump_{label}_from_kph"] = start
         notes.append(f"{label} bump stop: " + (f"touches from {start:g} kph" if start is not None
                                                else "not reached"))
@@ -270,8 +270,7 @@ def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
         row = [v]
         for m in range(nm):
             row += [st.freq_hz[b, k, m], st.zeta[b, k, m]]
-        z = np.nanmin(st.zeta[b, k]) if np.isfinite(st.zeta[b, k]).any() else np.nan
-        row += [z, bool(z > 0 and st.max_real_eig[b, k] <= 0)]
+        row += [st.min_zeta[b, k], bool(st.stable[b, k])]
         if kerb_mm is not None:
             row.append(kerb_mm[k])
         rows.append(row)
@@ -286,9 +285,8 @@ def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
     if kerb_mm is not None:
         from ridecalc.runs import KERB_HEIGHTS_MM, KERB_LENGTH_M
 
-        stable = np.array([r[-2] for r in rows], bool)
         trig = np.asarray(kerb_mm, float)
-        low = [f"{v:g}" for v, k, ok in zip(st.speed_kph, trig, stable) if ok and np.isfinite(k)]
+        low = [f"{v:g}" for v, k, ok in zip(st.speed_kph, trig, st.stable[b]) if ok and np.isfinite(k)]
         notes.append(f"kerb_trigger_mm: the smallest kerb ({KERB_LENGTH_M:g} m raised cosine met at constant speed, "
                      f"tried at {', '.join(f'{h:g}' for h in KERB_HEIGHTS_MM)} mm) after which the car porpoises "
                      "on its own; 0 where it needs none (linearly unstable), none where even the largest decays")

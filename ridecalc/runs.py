@@ -297,6 +297,16 @@ def kerb_thresholds(setup: Setup, speed_kph, heights_mm=KERB_HEIGHTS_MM, maps=No
     return out
 
 
+def kerb_column(setup: Setup, st, b: int = 0) -> np.ndarray:
+    """Per speed of a stability result: 0 where the car is linearly unstable (it needs no kerb),
+    else the smallest kerb that sets it off (:func:`kerb_thresholds`; NaN: none does, or 0 kph)."""
+    stable = st.stable[b]
+    out = np.where(stable, np.nan, 0.0)
+    probe = stable & (st.speed_kph > 0)
+    out[probe] = kerb_thresholds(setup, st.speed_kph[probe])
+    return out
+
+
 def _divergence(sim, half, step_s: float) -> str:
     """Why a run blew up, from the same run at half the step: a physical growth diverges at half
     the step too, at about the same time; a numerical instability of the integrator does not."""

@@ -46,6 +46,17 @@ class StabilityResult:
     onset_mode: list
     divergence_kph: np.ndarray  # (B,)
 
+    @property
+    def min_zeta(self) -> np.ndarray:
+        """(B, K) the least damping ratio among the oscillatory modes shown, NaN where none is."""
+        z = np.where(np.isnan(self.zeta), np.inf, self.zeta).min(axis=2)
+        return np.where(np.isfinite(z), z, np.nan)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """(B, K) every mode damped and no real root above zero."""
+        return (np.nan_to_num(self.min_zeta, nan=-1.0) > 0) & (self.max_real_eig <= 0)
+
 
 @njit(cache=True, parallel=True)
 def jacobians(model, p, dtab, s0, s1, s2, fx, fc, x_eq, v, out):
