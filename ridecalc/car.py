@@ -133,6 +133,11 @@ class Maps:
     sources: dict = field(default_factory=dict)  # quantity -> MapData
 
 
+def _wing_offset(deltas: list, quantity: str) -> float:
+    """The Eq. 3 deltas of the wings on one map quantity (m^2, or points of balance)."""
+    return sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in deltas if w.quantity == quantity)
+
+
 def _load_surface(ref, method: str, quantity: str, deltas: list) -> tuple[aero.Surface, MapData]:
     if ref.columns is not None:
         frh, rrh, vals = read_run_list(ref.file, {"frh": ref.columns.frh, "rrh": ref.columns.rrh,
@@ -141,7 +146,7 @@ def _load_surface(ref, method: str, quantity: str, deltas: list) -> tuple[aero.S
     else:
         data = read_map(ref.file, {"czs": "czs_m2", "cds": "cds_m2", "balance": "balance_front"}[quantity])
     surf = aero.fit(data, method)
-    offset = sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in deltas if w.quantity == quantity)
+    offset = _wing_offset(deltas, quantity)
     if ref.values == "coefficient":  # CzS or CdS = coefficient x reference area
         return aero.scaled(surf, ref.reference_area_m2, offset), data
     if quantity == "balance":
@@ -176,7 +181,7 @@ def _axle_surfaces(a, method: str) -> dict:
     out = {}
     for q, v in (("czs", total), ("balance", vals["front"] * area / total)):
         data = MapData(str(ax.file), frh, rrh, v, quantity=q)
-        offset = sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in a.wings if w.quantity == q)
+        offset = _wing_offset(a.wings, q)
         surf = aero.fit(data, method)
         out[q] = (aero.scaled(surf, 1.0, offset / 100.0 if q == "balance" else offset), data)
     return out

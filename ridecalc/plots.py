@@ -41,6 +41,7 @@ def _save(fig, path: Path) -> None:
     outfile.check_target(path, PICTURE_SUFFIXES, "a plot")
     with outfile.atomic(path) as tmp:
         fig.savefig(tmp, dpi=130, bbox_inches="tight")
+    _pyplot().close(fig)  # every picture is drawn once: free it
 
 
 def solve_plot(name: str, res, path: Path, b: int = 0, maps=None) -> None:
@@ -89,7 +90,6 @@ def solve_plot(name: str, res, path: Path, b: int = 0, maps=None) -> None:
         x.grid(alpha=0.3)
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
 
 
 def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0) -> None:
@@ -140,7 +140,6 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0) -> None:
     fig.suptitle(f"{name}: {what}")
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
 
 
 def sweep_plot(res, path: Path) -> None:
@@ -153,7 +152,7 @@ def sweep_plot(res, path: Path) -> None:
     nf, nr = res.shape
     frh = res.frh_mm.reshape(nf, nr)[:, 0]
     rrh = res.rrh_mm.reshape(nf, nr)[0]
-    reach = min(res.stab_max_kph, res.td_max_kph)
+    reach = res.reach_kph
     onset = np.ma.masked_invalid(np.where(res.onset_kph < reach, res.onset_kph, np.nan))
     k = res.ref_kph.index(res.decision_kph)
     clear = res.top_kph + res.margin_kph
@@ -186,7 +185,6 @@ def sweep_plot(res, path: Path) -> None:
     fig.suptitle(res.base.name)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     _save(fig, path)
-    plt.close(fig)
 
 
 def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None) -> None:
@@ -228,7 +226,6 @@ def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None) -> None
     fig.suptitle(f"{name}: {onset}")
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
 
 
 def lap_plot(o, path: Path) -> None:

@@ -385,7 +385,7 @@ def sweep_report(res) -> Report:
     k = res.ref_kph.index(d)
     shift = np.abs(res.balance_shift_pct).max(axis=1)
     onset_kph, source, margin = res.onset_kph, res.onset_source, res.onset_margin_kph
-    reach = min(res.stab_max_kph, res.td_max_kph)
+    reach = res.reach_kph
     rows = []
     for i in range(res.frh_mm.size):
         v = res.td[i]
@@ -477,7 +477,7 @@ def _grid_view(res) -> str:
     nf, nr = res.shape
     frh = res.frh_mm.reshape(nf, nr)[:, 0]
     rrh = res.rrh_mm.reshape(nf, nr)[0]
-    reach = min(res.stab_max_kph, res.td_max_kph)
+    reach = res.reach_kph
     lines = ["onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none up to "
              f"{reach:g}; eligible needs {res.top_kph + res.margin_kph:g}; * recommended, [ ] base"]
     lines.append("FRH\\RRH " + "".join(f"{r:>8g}" for r in rrh))

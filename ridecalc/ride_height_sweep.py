@@ -111,6 +111,11 @@ class SweepResult:
         return out
 
     @property
+    def reach_kph(self) -> float:
+        """The highest speed both analyses looked at: no onset found means none up to here."""
+        return min(self.stab_max_kph, self.td_max_kph)
+
+    @property
     def onset_margin_kph(self) -> np.ndarray:
         """Onset minus the top speed; NaN when neither analysis finds an onset in its range."""
         return self.onset_kph - self.top_kph

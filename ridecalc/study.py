@@ -169,8 +169,7 @@ def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, ref_kph, 
     data = base.model_dump()
     here = np.array([_get(data, k) for k in keys], float)
     span = np.array([max(f.high - f.low, 1e-12) for f in factors])
-    base_index = int(np.argmin(np.hypot.reduce((points - here) / span, axis=1))) if len(keys) > 1 else \
-        int(np.argmin(np.abs(points[:, 0] - here[0])))
+    base_index = int(np.argmin((((points - here) / span) ** 2).sum(axis=1)))  # the point nearest the base
     res = sweepmod.evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain,
                             progress, margin_kph, rh_tolerance_mm, objective)
     res.varied_keys = keys
@@ -185,7 +184,7 @@ def sensitivity(res) -> list[tuple[str, str, float]]:
     x = np.asarray(res.varied, float)
     if x.shape[0] < x.shape[1] + 2:
         return []
-    reach = min(res.stab_max_kph, res.td_max_kph)
+    reach = res.reach_kph
     k = res.ref_kph.index(res.decision_kph)
     out = []
     for figure, y in (("onset_kph", np.minimum(np.nan_to_num(res.onset_kph, nan=reach), reach)),
