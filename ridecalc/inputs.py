@@ -103,8 +103,9 @@ def roughness(gd_n0: float, seed: int, dist_m: np.ndarray) -> np.ndarray:
     return np.sqrt(gd_n0) * ((1.0 - f) * z[i] + f * z[(i + 1) % ROUGH_SAMPLES])
 
 
-def road_heights(spec: RoadSpec, dist_m: np.ndarray, time_s: np.ndarray) -> np.ndarray:
-    """Road height [m] under a point that has travelled ``dist_m`` (front axle time base ``time_s``)."""
+def road_heights(spec: RoadSpec, dist_m: np.ndarray) -> np.ndarray:
+    """Road height [m] under a point that has travelled ``dist_m``: roughness and profile depend on
+    the distance alone."""
     z = np.zeros_like(dist_m)
     if spec.rough_scale > 0 and spec.rough_gd_m3 > 0:
         z += spec.rough_scale * roughness(spec.rough_gd_m3, spec.seed, dist_m)
@@ -145,8 +146,8 @@ def drive(trace: SpeedTrace, road: RoadSpec, wheelbase_m: float, step_s: float, 
     a = trace.accel(t)
     dist = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
     front_at = lambda ts: float(np.interp(ts, t, dist))  # noqa: E731
-    zf = road_heights(road, dist, t) + bump_heights(road, dist, front_at)
-    zr = road_heights(road, dist - wheelbase_m, t) + bump_heights(road, dist - wheelbase_m, front_at)
+    zf = road_heights(road, dist) + bump_heights(road, dist, front_at)
+    zr = road_heights(road, dist - wheelbase_m) + bump_heights(road, dist - wheelbase_m, front_at)
     vzf = np.gradient(zf, t)
     vzr = np.gradient(zr, t)
     return Drive(step_s, t, v, a, zf, zr, vzf, vzr)
