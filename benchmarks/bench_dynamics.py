@@ -14,10 +14,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ridecalc.physics import car as carmod
-from ridecalc.analysis import quasistatic as qs
 from ridecalc.analysis import runs, simulation
-from ridecalc.physics.aero import NO_FLOOR
 from ridecalc.input.config import load_setup
+from ridecalc.physics.dynamics import inputs as rhs_inputs
 from ridecalc.physics.dynamics import rhs_one
 from ridecalc.physics.inputs import drive
 
@@ -47,12 +46,11 @@ def main() -> None:
 
     print(f"kernel throughput: {len(grid) * steps / t_many / 1e6:.2f} M setup-steps/s on this machine's cores")
 
-    s0, s1, s2 = qs.surfaces(many)
-    fl = NO_FLOOR
+    car = many.arrays
     x0 = simulation.initial_state(many, drv.v[0] * 3.6, drv.z_front[0], drv.z_rear[0])
-    x0 = simulation.settle(many, drv, x0, 0, None)
+    x0 = simulation.settle(many, drv, x0)
     t_eval = np.arange(0, trace.duration_s, 0.005)
-    ref = simulation.run(many, drv, 0.005, 0, None, x0.copy())
+    ref = simulation.run(many, drv, 0.005, x0.copy())
 
     # two ways to hand scipy the inputs: held constant over each half step (what the RK4 kernel
     # sees at its stage times, but a step input to an adaptive solver, which then shrinks its
@@ -60,8 +58,8 @@ def main() -> None:
     def held(b):
         def f(t, x):
             i = min(int(t / (drv.h / 2)), drv.t.size - 1)
-            dx, _ = rhs_one(0, many.p, b, many.dtab, s0, s1, s2, fl[0], fl[1], x, drv.v[i], drv.a[i],
-                            drv.z_front[i], drv.z_rear[i], drv.vz_front[i], drv.vz_rear[i])
+            dx, _ = rhs_one(car, b, x, rhs_inputs(drv.v[i], drv.a[i], drv.z_front[i], drv.z_rear[i],
+                                                  drv.vz_front[i], drv.vz_rear[i]))
             return dx
         return f
 
@@ -74,8 +72,8 @@ def main() -> None:
             def at(a):
                 return a[i] + w * (a[i + 1] - a[i])
 
-            dx, _ = rhs_one(0, many.p, b, many.dtab, s0, s1, s2, fl[0], fl[1], x, at(drv.v), at(drv.a),
-                            at(drv.z_front), at(drv.z_rear), at(drv.vz_front), at(drv.vz_rear))
+            dx, _ = rhs_one(car, b, x, rhs_inputs(at(drv.v), at(drv.a), at(drv.z_front), at(drv.z_rear),
+                                                  at(drv.vz_front), at(drv.vz_rear)))
             return dx
         return f
 
@@ -89,7 +87,7 @@ def main() -> None:
             assert sol.success
             nfev.append(sol.nfev)
             road = np.interp(t_eval, drv.t, drv.z_front)
-            rh = many.col("RHS", 0)[b] + sol.y[0] + many.col("A")[b] * sol.y[1] - road
+            rh = many.col("rh_static", 0)[b] + sol.y[0] + many.col("a")[b] * sol.y[1] - road
             calm = t_eval < CALM_S  # before any of these setups porpoises (growth amplifies differences)
             err.append(np.abs(rh - ref["frh"][b][: rh.size])[calm].max() * 1e3)
         per = float(np.mean(times))

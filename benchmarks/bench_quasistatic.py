@@ -45,16 +45,16 @@ def main() -> None:
     # the straightforward alternative: fsolve per speed point on the same two residuals
     from ridecalc.analysis.quasistatic import _state
 
-    s0, s1, s2 = qs.surfaces(single)
+    car = single.arrays
     aer = np.empty(12)
     out = np.empty(qs.NC)
 
     def residual(w, v):
-        g0, g1, *_ = _state(single.p, 0, single.dtab, s0, s1, s2, w[0], w[1], v, aer, out)
+        g0, g1, *_ = _state(car, 0, w[0], w[1], v, aer, out)
         return [g0, g1]
 
     def run_fsolve():
-        w = np.array([single.col("WS", 0)[0], single.col("WS", 1)[0]])
+        w = np.array([single.col("w_static", 0)[0], single.col("w_static", 1)[0]])
         for v in speeds / 3.6:
             w = fsolve(residual, w, args=(v,), xtol=1e-12)
         return w

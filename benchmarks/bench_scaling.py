@@ -36,7 +36,7 @@ def stages(base, setups, ramp_s: float) -> dict:
     maps = carmod.load_maps(base)
     out = {}
     t = time.perf_counter()
-    b, res, _ = runs.solve(setups, [150.0, 250.0, 290.0], maps)
+    b, res = runs.solve(setups, [150.0, 250.0, 290.0], maps)
     out["quasi-static"] = time.perf_counter() - t
     t = time.perf_counter()
     runs.stability_of(setups, sweep.stability_speeds(290.0, 10.0), maps, bottoming_ends=True)
@@ -47,7 +47,7 @@ def stages(base, setups, ramp_s: float) -> dict:
     sim = simulation.run(b, drv, base.integration.output_step_s)
     out["integration"] = time.perf_counter() - t
     t = time.perf_counter()
-    trend = runs._trend(b, None, sim)
+    trend = runs._trend(b, sim)
     m = np.arange(len(setups))
     runs._detect(sim, b, setups, m, trend[:, :3], sim.speed_kph, False)
     out["post"] = time.perf_counter() - t
@@ -74,7 +74,7 @@ def main() -> None:
     sim = simulation.run(b, drv, base.integration.output_step_s)
     t = time.perf_counter()
     for _ in range(10):
-        trend = runs._trend(b, None, sim)
+        trend = runs._trend(b, sim)
         runs._detect(sim, b, setups, np.arange(len(setups)), trend[:, :3], sim.speed_kph, False)
     print(f"post-processing of 10,000 setups (10 chunks of 1,000, 20 s ramps): {time.perf_counter() - t:.2f} s")
 

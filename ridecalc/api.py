@@ -156,7 +156,7 @@ def solve(setup, speeds_kph=None, partial: bool = False) -> Result:
 
     s = _setup(setup)
     sp = _speeds(s, speeds_kph)
-    batch, res, _ = runs.solve([s], sp)
+    batch, res = runs.solve([s], sp)
     ok = res.converged[0]
     failure = None if ok.all() else runs.convergence_message(s, res)
     if failure and not partial:

@@ -43,8 +43,8 @@ def test_axle_coefficients_in_metres_give_the_maps_they_stand_for(tmp_path):
     (tmp_path / "b.yaml").write_text(base + f"aero:\n  czs: {{file: {tmp_path / 'tidy.csv'}, values: absolute}}\n"
                                      f"  balance: {{file: {tmp_path / 'tidy.csv'}, values: absolute}}\n")
     sp = np.arange(0.0, 291.0, 10.0)
-    _, ra, _ = runs.solve([load_setup(tmp_path / "a.yaml")], sp)
-    _, rb, _ = runs.solve([load_setup(tmp_path / "b.yaml")], sp)
+    _, ra = runs.solve([load_setup(tmp_path / "a.yaml")], sp)
+    _, rb = runs.solve([load_setup(tmp_path / "b.yaml")], sp)
     for k in ("frh", "rrh", "aero_f", "aero_r"):
         np.testing.assert_allclose(ra[k], rb[k], rtol=1e-7, atol=1e-9)  # the files hold 12 digits
 
@@ -58,7 +58,7 @@ def test_the_bundled_f1_scan_setup():
     # the Eq. 2 fit through noisy data: residuals of a few per cent of CzS ~ 4 m^2, not zero
     assert 0.005 < rows[("czs", "fit_rms_residual")] < 0.2
     s = load_setup(F1)
-    _, res, _ = runs.solve([s], [0.0, 250.0])
+    _, res = runs.solve([s], [0.0, 250.0])
     assert res.converged.all() and 0.40 < res.balance_front[0, 1] < 0.50
 
 
@@ -96,8 +96,8 @@ def test_map_export_is_a_grid_ridecalc_reads_back(tmp_path):
     p = tmp_path / "back.yaml"
     p.write_text(text[:i] + maps + text[j:])
     sp = [100.0, 200.0, 280.0]
-    _, a, _ = runs.solve([load_setup(F1)], sp)
-    _, b, _ = runs.solve([load_setup(p)], sp)
+    _, a = runs.solve([load_setup(F1)], sp)
+    _, b = runs.solve([load_setup(p)], sp)
     np.testing.assert_allclose(a["aero_f"] + a["aero_r"], b["aero_f"] + b["aero_r"], rtol=1e-6)
     np.testing.assert_allclose(a.balance_front, b.balance_front, rtol=1e-6)
 
@@ -174,8 +174,8 @@ def test_an_rbf_setup_runs_everywhere_and_stays_near_the_polynomial(tmp_path):
     (tmp_path / "rbf.yaml").write_text(text.replace("car: gp2_car.yaml", f"car: {CONFIGS / 'gp2_car.yaml'}")
                                        .replace("../aero_maps", str(CONFIGS.parent / "aero_maps")))
     sp = np.arange(100.0, 291.0, 10.0)
-    _, a, _ = runs.solve([load_setup(tmp_path / "rbf.yaml")], sp)
-    _, b, _ = runs.solve([load_setup(F1)], sp)
+    _, a = runs.solve([load_setup(tmp_path / "rbf.yaml")], sp)
+    _, b = runs.solve([load_setup(F1)], sp)
     assert not np.allclose(a["frh"], b["frh"], rtol=0, atol=1e-6)
     np.testing.assert_allclose(a["frh"], b["frh"], atol=1.5e-3)  # within 1.5 mm: both fit the same runs
     r = runner.invoke(app, ["solve", str(tmp_path / "rbf.yaml")])
@@ -242,8 +242,8 @@ def test_an_aer_map_gives_the_car_its_tidy_twin_gives(tmp_path):
                                      f"  cds: {{file: {t}, values: absolute}}\n"
                                      f"  balance: {{file: {t}, values: absolute}}\n")
     sp = np.arange(0.0, 291.0, 10.0)
-    _, ra, _ = runs.solve([load_setup(tmp_path / "a.yaml")], sp)
-    _, rb, _ = runs.solve([load_setup(tmp_path / "b.yaml")], sp)
+    _, ra = runs.solve([load_setup(tmp_path / "a.yaml")], sp)
+    _, rb = runs.solve([load_setup(tmp_path / "b.yaml")], sp)
     for k in ("frh", "rrh", "aero_f", "aero_r", "drag"):
         np.testing.assert_allclose(ra[k], rb[k], rtol=1e-7, atol=1e-9)
     r = runner.invoke(app, ["map", str(tmp_path / "car.aer"), "--at", "15,40", "-f", "json"])
@@ -313,7 +313,7 @@ def _log_setup(tmp_path, log, **channels) -> "object":
 
 def _qs_heights(sp_kph):
     sp = np.arange(0.0, 301.0, 5.0)
-    _, res, _ = runs.solve([load_setup(CONFIGS / "setup1_baseline.yaml")], sp)
+    _, res = runs.solve([load_setup(CONFIGS / "setup1_baseline.yaml")], sp)
     return (np.interp(sp_kph, sp, res["frh"][0] * 1e3), np.interp(sp_kph, sp, res["rrh"][0] * 1e3))
 
 

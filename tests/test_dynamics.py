@@ -11,11 +11,10 @@ from ridecalc.physics import car as carmod
 from ridecalc.physics import inputs
 from ridecalc.analysis import simulation
 from ridecalc.analysis import quasistatic as qs
-from ridecalc.physics.aero import NO_FLOOR
 from ridecalc.input.config import load_setup
+from ridecalc.physics.dynamics import inputs as rhs_inputs
 from ridecalc.physics.dynamics import rhs_one
-
-FLOOR0 = NO_FLOOR
+from ridecalc.physics.models import HALF
 
 
 def _bump_road(v_kph, at_s=0.3, h_m=0.004, length_m=1.0):
@@ -32,19 +31,18 @@ def _bump_rate(s, start, h, length, v):
     return np.where((u >= 0) & (u <= length), 0.5 * h * np.sin(2 * np.pi * u / length) * 2 * np.pi / length * v, 0.0)
 
 
-def _reference(b, setup, v_kph, duration, x0, model=0, floor=FLOOR0, at_s=0.3, h=0.004, length=1.0):
+def _reference(b, setup, v_kph, duration, x0, at_s=0.3, h=0.004, length=1.0):
     """scipy's DOP853 at tight tolerance on the same right-hand side, analytic road input."""
     v = v_kph / 3.6
     start = at_s * v
-    L = setup.wheelbase_m if model == 0 else 0.0
-    s0, s1, s2 = qs.surfaces(b)
+    L = setup.wheelbase_m if b.model is HALF else 0.0
+    car = b.arrays
 
     def f(t, x):
         d = v * t
         zf, zr = _bump_height(d, start, h, length), _bump_height(d - L, start, h, length)
         vzf, vzr = _bump_rate(d, start, h, length, v), _bump_rate(d - L, start, h, length, v)
-        dx, _ = rhs_one(model, b.p, 0, b.dtab, s0, s1, s2, floor[0], floor[1], x, v, 0.0, float(zf), float(zr),
-                        float(vzf), float(vzr))
+        dx, _ = rhs_one(car, 0, x, rhs_inputs(v, 0.0, float(zf), float(zr), float(vzf), float(vzr)))
         return dx
 
     t_eval = np.arange(0, duration + 1e-12, 0.005)
@@ -53,11 +51,11 @@ def _reference(b, setup, v_kph, duration, x0, model=0, floor=FLOOR0, at_s=0.3, h
     return sol
 
 
-def _ours(b, setup, v_kph, duration, step, x0, model=0, floor=None, at_s=0.3, h=0.004, length=1.0):
+def _ours(b, setup, v_kph, duration, step, x0, at_s=0.3, h=0.004, length=1.0):
     road = inputs.RoadSpec(bumps=(inputs.Bump(h, length, None, at_s),))
-    L = setup.wheelbase_m if model == 0 else 0.0
+    L = setup.wheelbase_m if b.model is HALF else 0.0
     drv = inputs.drive(inputs.constant(v_kph, duration), road, L, step, duration)
-    return simulation.run(b, drv, 0.005, model, floor, x0[None, :].copy())
+    return simulation.run(b, drv, 0.005, x0[None, :].copy())
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +69,8 @@ def test_half_car_matches_solve_ivp(setup2):
     x0 = qs.equilibrium_states(b, qs.solve(b, [230.0]))[0, 0]
     ref = _reference(b, s, 230.0, 1.5, x0)
     ours = _ours(b, s, 230.0, 1.5, 0.0005, x0)
-    zb_f = ref.y[0] + b.col("A")[0] * ref.y[1]
-    frh_ref = b.col("RHS", 0)[0] + zb_f - _bump_height(230 / 3.6 * ref.t, 0.3 * 230 / 3.6, 0.004, 1.0)
+    zb_f = ref.y[0] + b.col("a")[0] * ref.y[1]
+    frh_ref = b.col("rh_static", 0)[0] + zb_f - _bump_height(230 / 3.6 * ref.t, 0.3 * 230 / 3.6, 0.004, 1.0)
     err = np.abs(ours["frh"][0] - frh_ref).max()
     swing = np.ptp(frh_ref)
     assert swing > 1e-3                 # the bump really moved the car
@@ -85,8 +83,8 @@ def test_halving_the_step_shows_fourth_order(setup2):
     s, b = setup2
     x0 = qs.equilibrium_states(b, qs.solve(b, [230.0]))[0, 0]
     ref = _reference(b, s, 230.0, 1.0, x0)
-    zb_f = ref.y[0] + b.col("A")[0] * ref.y[1]
-    frh_ref = b.col("RHS", 0)[0] + zb_f - _bump_height(230 / 3.6 * ref.t, 0.3 * 230 / 3.6, 0.004, 1.0)
+    zb_f = ref.y[0] + b.col("a")[0] * ref.y[1]
+    frh_ref = b.col("rh_static", 0)[0] + zb_f - _bump_height(230 / 3.6 * ref.t, 0.3 * 230 / 3.6, 0.004, 1.0)
     errs = [np.abs(_ours(b, s, 230.0, 1.0, h, x0)["frh"][0] - frh_ref).max() for h in (0.0025, 0.00125)]
     # bump-stop contact and the bump/rebound damper kink are not smooth, so RK4 loses some of its
     # order there; halving the step must still cut the error several times
@@ -98,27 +96,23 @@ def test_halving_the_step_on_a_smooth_quarter_car_is_fourth_order():
     # flat road, symmetric damper, no bump stop, C2 floor spline, released 2 mm off equilibrium:
     # nothing non-smooth on the path, so the error must fall by 2^4
     s = load_setup(CONFIGS / "quarter_dynamic.yaml")
-    b, floor = carmod.quarter_batch([s])
-    res = qs.solve_quarter(b, floor, [200.0])
-    x0 = qs.quarter_states(b, res, [200.0])[0, 0]
+    b = carmod.quarter_batch([s])
+    x0 = qs.solve_model(b, [200.0]).states(b)[0, 0]
     x0[0] += 0.002
-    fl = (floor.rh_mm, floor.coeffs)
-    ref = _reference(b, s, 200.0, 1.0, x0, model=1, floor=fl, h=0.0)
-    rh_ref = b.col("RHS", 0)[0] + ref.y[0]
-    errs = [np.abs(_ours(b, s, 200.0, 1.0, h, x0, model=1, floor=fl, h=0.0)["frh"][0] - rh_ref).max()
+    ref = _reference(b, s, 200.0, 1.0, x0, h=0.0)
+    rh_ref = b.col("rh_static", 0)[0] + ref.y[0]
+    errs = [np.abs(_ours(b, s, 200.0, 1.0, h, x0, h=0.0)["frh"][0] - rh_ref).max()
             for h in (0.0025, 0.00125)]
     assert 12 < errs[0] / errs[1] < 20
 
 
 def test_quarter_car_with_unsteady_aero_matches_solve_ivp():
     s = load_setup(CONFIGS / "quarter_dynamic.yaml")
-    b, floor = carmod.quarter_batch([s])
-    res = qs.solve_quarter(b, floor, [200.0])
-    x0 = qs.quarter_states(b, res, [200.0])[0, 0]
-    fl = (floor.rh_mm, floor.coeffs)
-    ref = _reference(b, s, 200.0, 1.5, x0, model=1, floor=fl, h=0.01)
-    ours = _ours(b, s, 200.0, 1.5, 0.0005, x0, model=1, floor=fl, h=0.01)
-    rh_ref = b.col("RHS", 0)[0] + ref.y[0] - _bump_height(200 / 3.6 * ref.t, 0.3 * 200 / 3.6, 0.01, 1.0)
+    b = carmod.quarter_batch([s])
+    x0 = qs.solve_model(b, [200.0]).states(b)[0, 0]
+    ref = _reference(b, s, 200.0, 1.5, x0, h=0.01)
+    ours = _ours(b, s, 200.0, 1.5, 0.0005, x0, h=0.01)
+    rh_ref = b.col("rh_static", 0)[0] + ref.y[0] - _bump_height(200 / 3.6 * ref.t, 0.3 * 200 / 3.6, 0.01, 1.0)
     assert np.ptp(rh_ref) > 5e-3
     assert np.abs(ours["frh"][0] - rh_ref).max() < 1e-6
 
@@ -129,7 +123,7 @@ def test_constant_speed_settles_on_the_quasi_static_solution():
     x_start = qs.equilibrium_states(b, qs.solve(b, [150.0]))[0, 0]   # from another speed's equilibrium
     target = qs.solve(b, [200.0])
     drv = inputs.drive(inputs.constant(200.0, 14.0), inputs.RoadSpec(), s.wheelbase_m, 0.001, 14.0)
-    out = simulation.run(b, drv, 0.005, 0, None, x_start[None, :].copy())
+    out = simulation.run(b, drv, 0.005, x_start[None, :].copy())
     assert abs(out["frh"][0, 0] - target["frh"][0, 0]) > 1e-4         # it had somewhere to go
     assert abs(out["frh"][0, -1] - target["frh"][0, 0]) < 1e-9        # 1e-6 mm
     assert abs(out["rrh"][0, -1] - target["rrh"][0, 0]) < 1e-9
@@ -150,9 +144,8 @@ def test_inertial_pitch_under_acceleration():
     s = load_setup(CONFIGS / "setup1_baseline.yaml")
     b = carmod.batch([s])
     x = qs.equilibrium_states(b, qs.solve(b, [150.0]))[0, 0]
-    s0, s1, s2 = qs.surfaces(b)
-    still, _ = rhs_one(0, b.p, 0, b.dtab, s0, s1, s2, *FLOOR0, x, 150 / 3.6, 0.0, 0.0, 0.0, 0.0, 0.0)
-    accel, _ = rhs_one(0, b.p, 0, b.dtab, s0, s1, s2, *FLOOR0, x, 150 / 3.6, 5.0, 0.0, 0.0, 0.0, 0.0)
+    still, _ = rhs_one(b.arrays, 0, x, rhs_inputs(v=150 / 3.6))
+    accel, _ = rhs_one(b.arrays, 0, x, rhs_inputs(v=150 / 3.6, acc=5.0))
     expected = s.mass.total_kg * 5.0 * s.mass.cg_height_m / s.mass.sprung_pitch_inertia_kg_m2
     assert accel[5] - still[5] == pytest.approx(expected)   # nose-up pitch acceleration
 
@@ -172,5 +165,5 @@ def test_an_accelerating_start_has_no_start_up_transient(setup2):
     assert abs(out["accel"][0, 0]) < 1e-9                 # g: it starts at rest under the inertial pitch
     # starting from the constant-speed equilibrium instead kicks the pitch mode
     x_qs = qs.equilibrium_states(b, qs.solve(b, [150.0]))[:, 0, :]
-    kicked = simulation.run(b, drv, 0.005, 0, None, x_qs)
+    kicked = simulation.run(b, drv, 0.005, x_qs)
     assert np.ptp(out["pitch"][0]) < np.ptp(kicked["pitch"][0]) / 5

@@ -104,10 +104,10 @@ def test_third_element_engaged_at_static(simple_car):
     from ridecalc.physics.forces import wheel_force
 
     # at static the wheel carries its static load, the third element 60 N/mm x 1 mm of it
-    fw, _, _ = wheel_force(b.p, 0, 0, b.dtab, b.col("WS", 0)[0])
-    assert fw == pytest.approx(b.col("FS", 0)[0], rel=1e-12)
+    fw, _, _ = wheel_force(b.corner[0, 0], b.dtab[0, 0], b.col("w_static", 0)[0])
+    assert fw == pytest.approx(b.col("f_static", 0)[0], rel=1e-12)
     f_static = 600 * G * 0.45 / 2 - 15 * G
-    assert b.col("WS", 0)[0] == pytest.approx((f_static - 0.5 * 60.0) / 100e3, rel=1e-9)
+    assert b.col("w_static", 0)[0] == pytest.approx((f_static - 0.5 * 60.0) / 100e3, rel=1e-9)
     speeds = np.arange(0, 301, 50.0)
     res = qs.solve(b, speeds)
     dfw = 0.5 * 1.2 * (speeds / 3.6) ** 2 * 1.5 * 0.40 / 2
@@ -146,9 +146,9 @@ def test_convective_lag_time_constant(tmp_path):
                  "aero: {decay: {exponent: 7}, unsteady: {convective_lengths: 1.0}}\n")
     s = load_setup(p)
     b = carmod.batch([s])
-    from ridecalc.physics.dynamics import _tau
+    from ridecalc.physics.dynamics import _lag_tau
 
-    assert _tau(b.p, 0, 70.0) == pytest.approx(2.5 / 70.0)
+    assert _lag_tau(b.body[0], 70.0) == pytest.approx(2.5 / 70.0)
     st, _ = runs.stability_of([s], np.arange(150, 291, 10.0))
     assert np.isfinite(st.zeta).any()
 

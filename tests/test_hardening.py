@@ -360,7 +360,7 @@ def test_random_plausible_setups_solve(setups):
     """500 random setups in all (10 batches of 50): each solves at every speed, or fails only where
     the car bottoms (plank on the ground or a bump stop compressed), and says so."""
     speeds = np.arange(0.0, 291.0, 10.0)
-    _, res, _ = runs.solve(setups, speeds)
+    _, res = runs.solve(setups, speeds)
     for b in np.where(~res.converged.all(axis=1))[0]:
         msg = runs.convergence_message(setups[b], res, int(b))
         assert "bottoms" in msg, msg

@@ -48,11 +48,11 @@ def test_cache_is_keyed_on_the_source(tmp_path):
     probe = ("import sys; sys.meta_path[:] = [m for m in sys.meta_path if 'editable' not in repr(m)]; "
              "import ridecalc, numpy as np; from ridecalc.physics.forces import wheel_force; "
              "from ridecalc.physics.elements import MotionRatio; "
-             "p = np.zeros((1, 200)); import ridecalc.physics.car as c; o = c.AX; "
-             "p[0, o['K']] = 1e5; p[0, o['DBS']] = 0.001; p[0, o['E1']] = 1e6; p[0, o['KSTOP']] = 1e7; "
-             "d = np.zeros((1, 2, 2 * 801)); d[0, 0] = MotionRatio.constant(1.0).deflection_table(); "
+             "import ridecalc.physics.car as c; corner = np.zeros((1, 1), c.CORNER); sp = corner['spring']; "
+             "sp['k'] = 1e5; sp['d_bump'] = 0.001; sp['e1'] = 1e6; sp['k_stop'] = 1e7; "
+             "d = np.zeros((1, 1, 2 * c.W_GRID_N)); d[0, 0] = MotionRatio.constant(1.0).deflection_table(); "
              "assert ridecalc.__file__.startswith(sys.argv[1]), ridecalc.__file__; "
-             "print(ridecalc.KERNEL_CACHE_DIR); print(wheel_force(p, 0, 0, d, 0.002)[0])")
+             "print(ridecalc.KERNEL_CACHE_DIR); print(wheel_force(corner[0, 0], d[0, 0], 0.002)[0])")
 
     def run():
         out = subprocess.run([sys.executable, "-c", probe, str(pkg)], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)

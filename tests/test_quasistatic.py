@@ -80,7 +80,7 @@ def test_negative_bump_gap_is_engaged_at_static(simple_car):
     e = (50e3, 20e6, 0.0, 0.0)
     f_static = 600 * G * 0.45 / 2 - 15 * G
     d_static = (f_static - bump_force(1e-3, *e)[0]) / 100e3
-    assert b.col("WS", 0)[0] == pytest.approx(d_static, abs=1e-12)
+    assert b.col("w_static", 0)[0] == pytest.approx(d_static, abs=1e-12)
     d_contact = d_static - 1e-3
     for k, v in enumerate(SPEEDS):
         load = f_static + 0.5 * 1.2 * (v / 3.6) ** 2 * 1.5 * 0.4 / 2
@@ -111,13 +111,12 @@ def _independent_residual(b, s, v):
         aero = (q * cz * ab * decay(frh, ref[0]), q * cz * (1 - ab) * decay(rrh, ref[1]))
         out = []
         for ax, rh in enumerate((frh, rrh)):
-            o = ax * carmod.NA
-            p = b.p[0]
-            load = p[o + carmod.AX["FS"]] + aero[ax] / 2
-            w = brentq(lambda w: wheel_force(b.p, 0, ax, b.dtab, w)[0] - load, -0.01, 0.2, xtol=1e-15)
-            kt = p[o + carmod.AX["KT0"]] + p[o + carmod.AX["KT2"]] * v * v
-            dr = (load + p[o + carmod.AX["MU"]] * G) / kt + p[o + carmod.AX["G7"]] * v * v
-            rh_model = p[o + carmod.AX["RHS"]] - (w - p[o + carmod.AX["WS"]]) - (dr - p[o + carmod.AX["DRS"]])
+            c = b.corner[0, ax]
+            load = c["f_static"] + aero[ax] / 2
+            w = brentq(lambda w: wheel_force(c, b.dtab[0, ax], w)[0] - load, -0.01, 0.2, xtol=1e-15)
+            kt = c["tyre"]["k0"] + c["tyre"]["t2"] * v * v
+            dr = (load + c["m_unsprung"] * G) / kt + c["tyre"]["t7"] * v * v
+            rh_model = c["rh_static"] - (w - c["w_static"]) - (dr - c["dr_static"])
             out.append(rh - rh_model)
         return out
 

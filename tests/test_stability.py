@@ -63,14 +63,14 @@ def test_half_car_static_modes_match_the_linear_stiffness_matrix(tmp_path):
     b = carmod.batch([s])
     st, _ = runs.stability_of([s], [0.0])
     # undamped check on the 4x4 mass/stiffness system at rest (no aero at 0 kph)
-    a, bb = b.col("A")[0], b.col("B")[0]
+    a, bb = b.col("a")[0], b.col("b")[0]
     kf = 2 * 700e3 / 1.6 ** 2
     kr = 2 * 500e3 / 1.5 ** 2
     ktf, ktr = 2 * 320e3, 2 * 340e3
     K = np.array([[kf + kr, kf * a - kr * bb, -kf, -kr],
                   [kf * a - kr * bb, kf * a * a + kr * bb * bb, -kf * a, kr * bb],
                   [-kf, -kf * a, kf + ktf, 0], [-kr, kr * bb, 0, kr + ktr]])
-    M = np.diag([b.col("MS")[0], 900.0, 36.0, 44.0])
+    M = np.diag([b.col("m_sprung")[0], 900.0, 36.0, 44.0])
     w = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real))
     np.testing.assert_allclose(np.sort(st.freq_hz[0, 0]), w / (2 * np.pi), rtol=1e-6)
     np.testing.assert_allclose(st.zeta[0, 0], 0.0, atol=1e-7)

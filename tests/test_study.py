@@ -39,7 +39,7 @@ def test_study_points_equal_single_runs_and_the_sensitivity_has_the_physics_sign
     base = load_setup(S2)
     one = rows[3]   # 500 N/mm, 39 mm
     s = study.point_setup(base, ["suspension.rear.spring_n_per_mm", "static_ride_height_mm.rear"], [500, 39], "x")
-    _, res, _ = runs.solve([s], [250.0])
+    _, res = runs.solve([s], [250.0])
     assert one["downforce_250kph_n"] == pytest.approx(float(res["aero_f"][0, 0] + res["aero_r"][0, 0]), rel=1e-9)
     st, _ = runs.stability_of([s], np.arange(0.0, 320.0 + 1e-9, 5.0))
     assert one["stability_onset_kph"] == pytest.approx(float(st.onset_kph[0]), abs=1e-6)

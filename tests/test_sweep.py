@@ -32,7 +32,7 @@ def test_points_equal_single_runs(small):
     i = 3  # +5 / +10: setup #3
     s3 = load_setup(CONFIGS / "setup3_raised_5_10.yaml")
     assert (res.frh_mm[i], res.rrh_mm[i]) == (19.0, 45.0)
-    _, alone, _ = runs.solve([s3], res.ref_kph)
+    _, alone = runs.solve([s3], res.ref_kph)
     np.testing.assert_allclose(res.downforce_n[i], alone["aero_f"][0] + alone["aero_r"][0], rtol=1e-12)
     st, _ = runs.stability_of([carmod.with_static_heights(base, 14.0, 35.0)],
                               np.arange(0.0, 290.0 + 1e-9, sweep.STABILITY_STEP_KPH))

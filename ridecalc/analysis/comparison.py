@@ -90,7 +90,7 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
     and with ``lap`` its lap time (porpoising's cost included with the time domain)."""
     out: dict[str, float] = {}
     st, res = runs.stability_of([setup], np.arange(0.0, setup.top_speed_kph + 1e-9, 5.0))
-    _, qs, _ = runs.solve([setup], speeds_kph)
+    _, qs = runs.solve([setup], speeds_kph)
     quarter = runs.is_quarter(setup)
     for k, v in enumerate(speeds_kph):
         tag = f"{v:g}kph"

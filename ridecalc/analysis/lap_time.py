@@ -59,7 +59,7 @@ def lap_car(setup: HalfCarSetup, maps=None) -> lapmod.LapCar:
 
 
 def _lap_car_and_heights(setup: HalfCarSetup, maps=None):
-    _, res, _ = runs.solve([setup], GRID_KPH, maps)
+    _, res = runs.solve([setup], GRID_KPH, maps)
     car = car_from(setup, res, 0)
     if car is None:
         raise InputError(f"{setup.name}: no quasi-static equilibrium up to {GRID_KPH[4]:g} kph: "
@@ -148,7 +148,7 @@ def _time_domain(setup, res: lapmod.LapResult, car: lapmod.LapCar, maps, seeds):
     step = setup.integration.step_s
     drives = [inputs.drive(trace, road, setup.wheelbase_m, step, res.lap_time_s) for road in roads]
     members = (np.zeros(len(roads), np.int64), np.arange(len(roads)))
-    sim = simulation.run(b, drives, setup.integration.output_step_s, 0, runs=members)
+    sim = simulation.run(b, drives, setup.integration.output_step_s, runs=members)
     if not np.all(np.isfinite(sim.data)):
         raise ConvergenceError(f"{setup.name}: the time-domain run along the lap grows without bound "
                                "(look at the setup's stability, or run the lap with --no-time-domain)")

@@ -254,14 +254,14 @@ def check_report(setup: Setup) -> tuple[Report, list[str]]:
         for q in ("czs", "cds", "balance"):
             warnings += [str(m) for m in maps.sources[q].missing]
         for axle, label in ((0, "front"), (1, "rear")):
-            rows += [[f"derived.{label}.static_tyre_load_n", b.col("FTS", axle)[0]],
-                     [f"derived.{label}.static_suspension_load_n", b.col("FS", axle)[0]],
-                     [f"derived.{label}.static_wheel_travel_mm", b.col("WS", axle)[0] / MM],
-                     [f"derived.{label}.static_tyre_deflection_mm", b.col("DRS", axle)[0] / MM],
-                     [f"derived.{label}.bump_stop_contact_spring_mm", b.col("DBS", axle)[0] / MM]]
-        rows += [["derived.sprung_mass_kg", b.col("MS")[0]], ["derived.cg_to_front_axle_m", b.col("A")[0]]]
+            rows += [[f"derived.{label}.static_tyre_load_n", b.col("f_tyre_static", axle)[0]],
+                     [f"derived.{label}.static_suspension_load_n", b.col("f_static", axle)[0]],
+                     [f"derived.{label}.static_wheel_travel_mm", b.col("w_static", axle)[0] / MM],
+                     [f"derived.{label}.static_tyre_deflection_mm", b.col("dr_static", axle)[0] / MM],
+                     [f"derived.{label}.bump_stop_contact_spring_mm", b.col("spring.d_bump", axle)[0] / MM]]
+        rows += [["derived.sprung_mass_kg", b.col("m_sprung")[0]], ["derived.cg_to_front_axle_m", b.col("a")[0]]]
     else:
-        b, floor = carmod.quarter_batch([setup])
-        rows += [["derived.floor_peak_rh_mm", floor.peak_rh_mm], ["derived.floor_peak_czs_m2", floor.peak_czs_m2],
-                 ["derived.static_wheel_travel_mm", b.col("WS", 0)[0] / MM]]
+        b = carmod.quarter_batch([setup])
+        rows += [["derived.floor_peak_rh_mm", b.floor.peak_rh_mm], ["derived.floor_peak_czs_m2", b.floor.peak_czs_m2],
+                 ["derived.static_wheel_travel_mm", b.col("w_static", 0)[0] / MM]]
     return Report(f"{setup.name}: resolved configuration", ["key", "value"], rows, [], {"setup": setup.name}), warnings

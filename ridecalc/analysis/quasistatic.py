@@ -19,7 +19,8 @@ import numpy as np
 from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
-from ridecalc.physics.car import AX, FRONT, GL, NA, CarBatch
+from ridecalc.physics.car import FRONT, CarBatch
+from ridecalc.physics.models import HALF
 from ridecalc.physics.elements import MM, G, motion_ratio_map, tyre_growth, tyre_rate
 from ridecalc.physics.forces import (
     A_BAL,
@@ -45,11 +46,6 @@ MAX_STEP_M = 0.004    # Newton step limit per iteration [m]
 LINE_SEARCH = 12      # halvings of a Newton step that would raise the residual
 JUMP_MM = 3.0         # a jump between consecutive speeds larger than this, with a fold, is flagged
 
-_KT0, _KT2, _KT3, _G7, _G8 = AX["KT0"], AX["KT2"], AX["KT3"], AX["G7"], AX["G8"]
-_MU, _RHS, _WS, _DRS, _FS = AX["MU"], AX["RHS"], AX["WS"], AX["DRS"], AX["FS"]
-_HD, _L, _KPL, _RHO, _USC = GL["HD"], GL["L"], GL["KPL"], GL["RHO"], GL["US_CZS"]
-_NA = NA
-
 # output columns of the kernel
 COLS = ("frh", "rrh", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r", "aero_f", "aero_r", "drag",
         "czs", "cds", "ab_map", "plank_f", "plank_r", "iters", "residual", "det", "converged", "spring_f",
@@ -64,7 +60,25 @@ C_SF, C_SR, C_SLF, C_SLR = C["spring_f"], C["spring_r"], C["slope_f"], C["slope_
 
 
 @njit(cache=True)
-def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
+def _tyre_and_height(c, fw, w, v):
+    """Tyre rate [N/m], deflection [m] and ride height [m] of corner ``c`` carrying the wheel
+    force ``fw`` at wheel travel ``w`` and speed ``v`` (Eqs. 15-16; RH from the static one)."""
+    t = c.tyre
+    kt = tyre_rate(v, t.k0, t.t2, t.t3)
+    dr = (fw + c.m_unsprung * G) / kt + tyre_growth(v, t.t7, t.t8)
+    return kt, dr, c.rh_static - (w - c.w_static) - (dr - c.dr_static)
+
+
+@njit(cache=True)
+def _plank(body, rh):
+    """Static plank contact force [N] and its slope per metre of ride height."""
+    if rh < 0.0:
+        return -body.k_plank * rh, -body.k_plank
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def _state(car, b, w_f, w_r, v, aer, res):
     """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
     fw = np.empty(2)
     kw = np.empty(2)
@@ -74,26 +88,20 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
     ft = np.empty(2)
     pl = np.empty(2)
     dpl = np.empty(2)
+    body = car.body[b]
     for ax in range(2):
-        o = ax * _NA
+        c = car.corner[b, ax]
         w = w_f if ax == 0 else w_r
-        fw[ax], kw[ax], _ = wheel_force(p, b, ax, dtab, w)
-        kt = tyre_rate(v, p[b, o + _KT0], p[b, o + _KT2], p[b, o + _KT3])
-        ft[ax] = fw[ax] + p[b, o + _MU] * G
-        dr[ax] = ft[ax] / kt + tyre_growth(v, p[b, o + _G7], p[b, o + _G8])
-        rh[ax] = p[b, o + _RHS] - (w - p[b, o + _WS]) - (dr[ax] - p[b, o + _DRS])
+        fw[ax], kw[ax], _ = wheel_force(c, car.dtab[b, ax], w)
+        kt, dr[ax], rh[ax] = _tyre_and_height(c, fw[ax], w, v)
+        ft[ax] = fw[ax] + c.m_unsprung * G
         drdw[ax] = -1.0 - kw[ax] / kt
-        if rh[ax] < 0.0:
-            pl[ax] = -p[b, _KPL] * rh[ax]
-            dpl[ax] = -p[b, _KPL]
-        else:
-            pl[ax] = 0.0
-            dpl[ax] = 0.0
-    axle_aero(p, b, czs_s, cds_s, bal_s, rh[0], rh[1], v, aer)
-    hl = p[b, _HD] / p[b, _L]
+        pl[ax], dpl[ax] = _plank(body, rh[ax])
+    axle_aero(car, b, rh[0], rh[1], v, aer)
+    hl = body.h_drag / body.wheelbase
     tr = aer[A_DRAG] * hl
-    g0 = fw[0] - p[b, _FS] - 0.5 * (aer[A_FZF] - pl[0] - tr)
-    g1 = fw[1] - p[b, _NA + _FS] - 0.5 * (aer[A_FZR] - pl[1] + tr)
+    g0 = fw[0] - car.corner[b, 0].f_static - 0.5 * (aer[A_FZF] - pl[0] - tr)
+    g1 = fw[1] - car.corner[b, 1].f_static - 0.5 * (aer[A_FZR] - pl[1] + tr)
     # d(load)/d(rh_j)
     j00 = kw[0] - 0.5 * (aer[A_DFZF_DFRH] - dpl[0] - aer[A_DDRAG_DFRH] * hl) * drdw[0]
     j01 = -0.5 * (aer[A_DFZF_DRRH] - aer[A_DDRAG_DRRH] * hl) * drdw[1]
@@ -119,13 +127,13 @@ def _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, res):
     res[C_KWR] = kw[1]
     res[C_SLF] = aer[A_DFZF_DFRH]
     res[C_SLR] = aer[A_DFZR_DRRH]
-    res[C_SF] = motion_ratio_map(w_f, dtab[b, 0])[0]
-    res[C_SR] = motion_ratio_map(w_r, dtab[b, 1])[0]
+    res[C_SF] = motion_ratio_map(w_f, car.dtab[b, 0])[0]
+    res[C_SR] = motion_ratio_map(w_r, car.dtab[b, 1])[0]
     return g0, g1, j00, j01, j10, j11
 
 
 @njit(cache=True)
-def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
+def solve_point(car, b, v, w_f, w_r, out):
     """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels.
 
     Safeguarded: a step is at most MAX_STEP_M, and one that would raise the force residual is
@@ -135,7 +143,7 @@ def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
     aer = np.empty(NAO)
     conv = 0.0
     it = 0
-    g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
+    g0, g1, j00, j01, j10, j11 = _state(car, b, w_f, w_r, v, aer, out)
     for it in range(1, MAX_ITER + 1):  # noqa: B007 (it is reported after the loop)
         det = j00 * j11 - j01 * j10
         if det == 0.0 or not np.isfinite(det):
@@ -149,7 +157,7 @@ def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
         res_m = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
         merit = g0 * g0 + g1 * g1
         for _ in range(LINE_SEARCH):
-            n0, n1, k00, k01, k10, k11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f + d0, w_r + d1, v, aer, out)
+            n0, n1, k00, k01, k10, k11 = _state(car, b, w_f + d0, w_r + d1, v, aer, out)
             if n0 * n0 + n1 * n1 <= merit:
                 break
             d0 *= 0.5
@@ -161,7 +169,7 @@ def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
         if step < TOL_M and res_m < TOL_M:
             conv = 1.0
             break
-    g0, g1, j00, j01, j10, j11 = _state(p, b, dtab, czs_s, cds_s, bal_s, w_f, w_r, v, aer, out)
+    g0, g1, j00, j01, j10, j11 = _state(car, b, w_f, w_r, v, aer, out)
     out[C_IT] = it
     out[C_RES] = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
     out[C_DET] = j00 * j11 - j01 * j10
@@ -170,26 +178,26 @@ def solve_point(p, b, dtab, czs_s, cds_s, bal_s, v, w_f, w_r, out):
 
 
 @njit(cache=True)
-def _solve_setup(p, b, dtab, czs_s, cds_s, bal_s, v, out):
+def _solve_setup(car, b, v, out):
     """Setup ``b`` at every speed, in increasing order, each from the previous solution."""
-    w_f = p[b, _WS]
-    w_r = p[b, _NA + _WS]
+    w_f = car.corner[b, 0].w_static
+    w_r = car.corner[b, 1].w_static
     for k in range(v.shape[0]):
-        w_f, w_r = solve_point(p, b, dtab, czs_s, cds_s, bal_s, v[k], w_f, w_r, out[b, k])
+        w_f, w_r = solve_point(car, b, v[k], w_f, w_r, out[b, k])
 
 
 @njit(cache=True)
-def solve_batch(p, dtab, czs_s, cds_s, bal_s, v, out):
+def solve_batch(car, v, out):
     """Every setup of the batch (one thread: a command's batch is small and starts at once)."""
-    for b in range(p.shape[0]):
-        _solve_setup(p, b, dtab, czs_s, cds_s, bal_s, v, out)
+    for b in range(out.shape[0]):
+        _solve_setup(car, b, v, out)
 
 
 @njit(cache=True, parallel=True)
-def solve_batch_parallel(p, dtab, czs_s, cds_s, bal_s, v, out):
+def solve_batch_parallel(car, v, out):
     """The same on every core, for big batches (compiled the first time one comes)."""
-    for b in prange(p.shape[0]):
-        _solve_setup(p, b, dtab, czs_s, cds_s, bal_s, v, out)
+    for b in prange(out.shape[0]):
+        _solve_setup(car, b, v, out)
 
 
 PARALLEL_POINTS = 20_000  # setups x speeds from which solve() uses every core
@@ -211,6 +219,15 @@ class QSResult:
     @property
     def converged(self) -> np.ndarray:
         return self["converged"] > 0
+
+    def states(self, batch: CarBatch) -> np.ndarray:
+        """The model's state vectors (B, K, 10) at these equilibria (see :func:`equilibrium_states`)."""
+        return equilibrium_states(batch, self)
+
+    def trend(self) -> list[np.ndarray]:
+        """FRH, RRH [mm], pitch as rake [deg] and downforce [N] (B, K): what a time-domain run
+        oscillates about."""
+        return [self["frh"] / MM, self["rrh"] / MM, self.rake_deg, self["aero_f"] + self["aero_r"]]
 
     @property
     def balance_front(self) -> np.ndarray:
@@ -266,11 +283,6 @@ def jumps(rh_m: np.ndarray) -> np.ndarray:
     return out
 
 
-def surfaces(batch: CarBatch):
-    m = batch.maps
-    return tuple((s.x_edges, s.y_edges, np.ascontiguousarray(s.coeffs)) for s in (m.czs, m.cds, m.balance))
-
-
 def solve(batch: CarBatch, speed_kph) -> QSResult:
     """Quasi-static solution of every setup of ``batch`` at every speed (sorted ascending)."""
     v_kph = np.asarray(speed_kph, dtype=float)
@@ -278,67 +290,63 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
     v = v_kph[order] / 3.6
     out = np.zeros((batch.size, v.size, NC))
     kernel = solve_batch_parallel if batch.size * v.size >= PARALLEL_POINTS and batch.size > 1 else solve_batch
-    kernel(batch.p, batch.dtab, *surfaces(batch), v, out)
+    kernel(batch.arrays, v, out)
     raw = np.empty_like(out)
     raw[:, order] = out
     m = batch.maps.czs
-    return QSResult(v_kph, raw, batch.col("L"), np.stack([batch.col("DBS", 0), batch.col("DBS", 1)], 1),
-                    m.domain)
+    return QSResult(v_kph, raw, batch.col("wheelbase"),
+                    np.stack([batch.col("spring.d_bump", 0), batch.col("spring.d_bump", 1)], 1), m.domain)
 
 
 def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
     """Half-car state vectors (B, K, 10) at the quasi-static equilibria, on a flat road."""
-    a, bb, L = batch.col("A"), batch.col("B"), batch.col("L")
+    a, bb, L = batch.col("a"), batch.col("b"), batch.col("wheelbase")
     x = np.zeros(res.raw.shape[:2] + (10,))
-    zbf = res["frh"] - batch.col("RHS", 0)[:, None]
-    zbr = res["rrh"] - batch.col("RHS", 1)[:, None]
+    zbf = res["frh"] - batch.col("rh_static", 0)[:, None]
+    zbr = res["rrh"] - batch.col("rh_static", 1)[:, None]
     x[..., 0] = (bb[:, None] * zbf + a[:, None] * zbr) / L[:, None]
     x[..., 1] = (zbf - zbr) / L[:, None]
-    x[..., 2] = zbf + res["w_f"] - batch.col("WS", 0)[:, None]
-    x[..., 3] = zbr + res["w_r"] - batch.col("WS", 1)[:, None]
+    x[..., 2] = zbf + res["w_f"] - batch.col("w_static", 0)[:, None]
+    x[..., 3] = zbr + res["w_r"] - batch.col("w_static", 1)[:, None]
     x[..., 8] = res["aero_f"]
     x[..., 9] = res["aero_r"]
     return x
 
 
 @njit(cache=True)
-def _quarter_residual(p, b, dtab, fx, fc, w, v):
-    fw, kw, _ = wheel_force(p, b, FRONT, dtab, w)
-    kt = tyre_rate(v, p[b, _KT0], p[b, _KT2], p[b, _KT3])
-    ft = fw + p[b, _MU] * G
-    dr = ft / kt + tyre_growth(v, p[b, _G7], p[b, _G8])
-    rh = p[b, _RHS] - (w - p[b, _WS]) - (dr - p[b, _DRS])
+def _quarter_residual(car, b, w, v):
+    c = car.corner[b, 0]
+    body = car.body[b]
+    fw, kw, _ = wheel_force(c, car.dtab[b, FRONT], w)
+    kt, dr, rh = _tyre_and_height(c, fw, w, v)
+    ft = fw + c.m_unsprung * G
     drdw = -1.0 - kw / kt
-    q = 0.5 * p[b, _RHO] * v * v
-    cz, dcz = eval_floor(fx, fc, rh / MM)
-    load = q * (cz + p[b, _USC])
+    q = 0.5 * body.rho * v * v
+    cz, dcz = eval_floor(car.floor_rh, car.floor_c, rh / MM)
+    load = q * (cz + body.upper_czs)
     dload = q * dcz / MM
-    pl = 0.0
-    dpl = 0.0
-    if rh < 0.0:
-        pl = -p[b, _KPL] * rh
-        dpl = -p[b, _KPL]
-    g = fw - p[b, _FS] - load + pl
+    pl, dpl = _plank(body, rh)
+    g = fw - c.f_static - load + pl
     dg = kw - (dload - dpl) * drdw
     return g, dg, rh, dr, ft, load, kw
 
 
 @njit(cache=True)
-def solve_quarter_batch(p, dtab, fx, fc, v, out):
+def solve_quarter_batch(car, v, out):
     """Quarter car: Newton on the wheel travel, marching up the speeds; out[b, k] = (rh, w, dr,
     tyre load, aero load, converged, d(residual)/dw)."""
-    for b in range(p.shape[0]):
-        w = p[b, _WS]
+    for b in range(out.shape[0]):
+        w = car.corner[b, 0].w_static
         for k in range(v.shape[0]):
             conv = 0.0
-            g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])
+            g, dg, rh, dr, ft, load, kw = _quarter_residual(car, b, w, v[k])
             for _ in range(MAX_ITER):
                 step = -g / dg
                 if abs(step) > MAX_STEP_M:
                     step = MAX_STEP_M * np.sign(step)
                 res_m = abs(g) / kw
                 for _ in range(LINE_SEARCH):  # halve a step that would raise the residual
-                    g1, dg1, rh, dr, ft, load, kw1 = _quarter_residual(p, b, dtab, fx, fc, w + step, v[k])
+                    g1, dg1, rh, dr, ft, load, kw1 = _quarter_residual(car, b, w + step, v[k])
                     if abs(g1) <= abs(g):
                         break
                     step *= 0.5
@@ -347,7 +355,7 @@ def solve_quarter_batch(p, dtab, fx, fc, v, out):
                 if abs(step) < TOL_M and res_m < TOL_M:
                     conv = 1.0
                     break
-            g, dg, rh, dr, ft, load, kw = _quarter_residual(p, b, dtab, fx, fc, w, v[k])
+            g, dg, rh, dr, ft, load, kw = _quarter_residual(car, b, w, v[k])
             out[b, k, 0] = rh
             out[b, k, 1] = w
             out[b, k, 2] = dr
@@ -357,19 +365,56 @@ def solve_quarter_batch(p, dtab, fx, fc, v, out):
             out[b, k, 6] = dg
 
 
-def solve_quarter(batch: CarBatch, floor, speed_kph) -> np.ndarray:
+@dataclass
+class QuarterQS:
+    """Quasi-static solution of a batch of quarter cars: ``raw`` (B, K, 7) as
+    :func:`solve_quarter_batch` writes it (ride height, wheel travel, tyre deflection [m], tyre
+    and aero load [N], converged, residual slope)."""
+
+    speed_kph: np.ndarray
+    raw: np.ndarray
+
+    @property
+    def converged(self) -> np.ndarray:
+        return self.raw[..., 5] > 0
+
+    @property
+    def fold(self) -> np.ndarray:
+        return ~self.converged | jumps(self.raw[..., 0])
+
+    @property
+    def plank_contact(self) -> np.ndarray:
+        return self.raw[..., 0] <= 0
+
+    def states(self, batch: CarBatch) -> np.ndarray:
+        return quarter_states(batch, self.raw, self.speed_kph)
+
+    def trend(self) -> list[np.ndarray]:
+        """The same four channels as the half car's: its one ride height twice, no pitch."""
+        rh = self.raw[..., 0] / MM
+        return [rh, rh, np.zeros_like(rh), self.raw[..., 4]]
+
+
+def solve_model(batch: CarBatch, speed_kph):
+    """The quasi-static solution of a batch of either model (a :class:`QSResult` or a :class:`QuarterQS`)."""
+    if batch.model is HALF:
+        return solve(batch, speed_kph)
+    return QuarterQS(np.asarray(speed_kph, float), solve_quarter(batch, speed_kph))
+
+
+def solve_quarter(batch: CarBatch, speed_kph) -> np.ndarray:
     v = np.asarray(speed_kph, dtype=float) / 3.6
     out = np.zeros((batch.size, v.size, 7))
-    solve_quarter_batch(batch.p, batch.dtab, floor.rh_mm, floor.coeffs, v, out)
+    solve_quarter_batch(batch.arrays, v, out)
     return out
 
 
 def quarter_states(batch: CarBatch, out: np.ndarray, speed_kph) -> np.ndarray:
     """Quarter-car state vectors (B, K, 5) at the quasi-static equilibria."""
     x = np.zeros(out.shape[:2] + (5,))
-    x[..., 0] = out[..., 0] - batch.col("RHS", 0)[:, None]
-    x[..., 1] = x[..., 0] + out[..., 1] - batch.col("WS", 0)[:, None]
+    x[..., 0] = out[..., 0] - batch.col("rh_static", 0)[:, None]
+    x[..., 1] = x[..., 0] + out[..., 1] - batch.col("w_static", 0)[:, None]
     # the lag state holds the floor share only; the upper-body load is not lagged
-    q = 0.5 * batch.col("RHO")[:, None] * (np.asarray(speed_kph, float)[None, :] / 3.6) ** 2
-    x[..., 4] = out[..., 4] - q * batch.col("US_CZS")[:, None]
+    q = 0.5 * batch.col("rho")[:, None] * (np.asarray(speed_kph, float)[None, :] / 3.6) ** 2
+    x[..., 4] = out[..., 4] - q * batch.col("upper_czs")[:, None]
     return x

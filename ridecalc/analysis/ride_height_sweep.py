@@ -178,7 +178,7 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     maps = carmod.load_maps(base)
     decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
     ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
-    _, base_qs, _ = runs.solve([base], ref, maps)
+    _, base_qs = runs.solve([base], ref, maps)
     base_bal = 100 * base_qs.balance_front[0]
     speeds = stability_speeds(top_kph, margin_kph)
     tick("points", 0.0)
@@ -228,7 +228,7 @@ def _lap_times(setups, maps) -> np.ndarray:
 
     setups = list(setups)
     track = lap_time.track_of(setups[0])
-    _, res, _ = runs.solve(setups, lap_time.GRID_KPH, maps)
+    _, res = runs.solve(setups, lap_time.GRID_KPH, maps)
     out = np.full(len(setups), np.nan)
     for i, s in enumerate(setups):
         car = lap_time.car_from(s, res, i)
@@ -279,7 +279,7 @@ def chunk_figures(setups: list, ref: list[float], speeds: np.ndarray, maps, time
 
 
 def _quasi_static(setups, ref, maps):
-    _, qsres, _ = runs.solve(setups, ref, maps)
+    _, qsres = runs.solve(setups, ref, maps)
     runs.check_converged(qsres, setups)
     return qsres
 

@@ -16,7 +16,6 @@ from ridecalc.physics import inputs
 from ridecalc.analysis import porpoising, simulation
 from ridecalc.analysis import stability_analysis as stability
 from ridecalc.analysis import quasistatic as qs
-from ridecalc.physics.aero import NO_FLOOR
 from ridecalc.input.config import QuarterCarSetup, Setup
 from ridecalc.errors import ConvergenceError, InputError
 from ridecalc.input.mapfile import read_road_profile, read_speed_trace
@@ -29,31 +28,15 @@ def is_quarter(setup: Setup) -> bool:
 
 
 # --- quasi-static -----------------------------------------------------------------------------
-@dataclass
-class QuarterQS:
-    speed_kph: np.ndarray
-    raw: np.ndarray  # (B, K, 7)
-
-    @property
-    def converged(self):
-        return self.raw[..., 5] > 0
-
-    @property
-    def fold(self):
-        return ~self.converged | qs.jumps(self.raw[..., 0])
-
-    @property
-    def plank_contact(self):
-        return self.raw[..., 0] <= 0
+def car_batch(setups: list[Setup], maps=None) -> carmod.CarBatch:
+    """The setups (all of one model) as one batch of parameter records."""
+    return carmod.quarter_batch(setups) if is_quarter(setups[0]) else carmod.batch(setups, maps)
 
 
 def solve(setups: list[Setup], speed_kph, maps=None):
-    """Quasi-static results of a batch of setups of one kind."""
-    if is_quarter(setups[0]):
-        b, floor = carmod.quarter_batch(setups)
-        return b, QuarterQS(np.asarray(speed_kph, float), qs.solve_quarter(b, floor, speed_kph)), floor
-    b = carmod.batch(setups, maps)
-    return b, qs.solve(b, speed_kph), None
+    """Quasi-static results of a batch of setups of one kind: (batch, result)."""
+    b = car_batch(setups, maps)
+    return b, qs.solve_model(b, speed_kph)
 
 
 def convergence_message(setup: Setup, res, b: int = 0) -> str:
@@ -87,23 +70,17 @@ def stability_of(setups: list[Setup], speed_kph, maps=None, bottoming_ends: bool
     (snap-down) counts as a static divergence from that speed. With ``bottoming_ends`` a speed
     without equilibrium (the car bottoms) is a divergence too, instead of an error: the sweep
     looks past the top speed, where a low setup may run out of travel."""
-    b, res, floor = solve(setups, speed_kph, maps)
+    b, res = solve(setups, speed_kph, maps)
     if not bottoming_ends:
         check_converged(res, setups)
     sp = np.asarray(speed_kph, float)
-    if floor is not None:
-        x = qs.quarter_states(b, res.raw, speed_kph)
-    else:
-        x = qs.equilibrium_states(b, res)
+    x = res.states(b)
     bad = ~res.converged
     if bad.any():
         # hold the last equilibrium found: no mode changes past the failure, which is the divergence
         for i, k in zip(*np.nonzero(bad)):
             x[i, k] = x[i, k - 1] if k > 0 else x[i, k]
-    if floor is not None:
-        st = stability.analyse(1, b.p, b.dtab, qs.surfaces(b), (floor.rh_mm, floor.coeffs), x, sp)
-    else:
-        st = stability.analyse(0, b.p, b.dtab, qs.surfaces(b), NO_FLOOR, x, sp)
+    st = stability.analyse(b, x, sp)
     fold = res.fold
     for i in range(len(setups)):
         if fold[i].any():
@@ -165,8 +142,8 @@ class SimOutcome:
     def static_travel_m(self, b: int) -> tuple[float, float]:
         """Static wheel travel of setup ``b``, front and rear: the zero of the reported travels
         (a quarter car has one corner, reported in both)."""
-        rear = 0 if is_quarter(self.setups[b]) else 1
-        return float(self.batch.col("WS", 0)[b]), float(self.batch.col("WS", rear)[b])
+        rear = self.batch.corner.shape[1] - 1
+        return float(self.batch.col("w_static", 0)[b]), float(self.batch.col("w_static", rear)[b])
 
     def mean_downforce_n(self, b: int) -> tuple[float, float]:
         """Mean downforce over the run, in the time domain and quasi-statically at the same speeds:
@@ -175,18 +152,12 @@ class SimOutcome:
         return float(td.mean()), float(self.trend[b, 3].mean())
 
 
-def _trend(b, floor, sim):
+def _trend(b, sim):
     """Quasi-static frh, rrh, pitch and downforce at each sample's speed (detection removes the
     first three as the slow part of the motion); one interpolation per channel for the batch."""
     lo, hi = float(sim.speed_kph.min()), float(sim.speed_kph.max())
     grid = np.arange(np.floor(lo), np.ceil(hi) + 1.0, 1.0)
-    if floor is not None:
-        res = QuarterQS(grid, qs.solve_quarter(b, floor, grid))
-        rh = res.raw[..., 0] / MM
-        chans = [rh, rh, np.zeros_like(rh), res.raw[..., 4]]
-    else:
-        res = qs.solve(b, grid)
-        chans = [res["frh"] / MM, res["rrh"] / MM, res.rake_deg, res["aero_f"] + res["aero_r"]]
+    chans = qs.solve_model(b, grid).trend()
     # every sample's position on the 1 kph grid, found once for the whole batch
     u = np.clip(sim.speed_kph - grid[0], 0.0, grid.size - 1.0)
     i = np.minimum(np.floor(u).astype(np.int64), grid.size - 2) if grid.size > 1 else np.zeros(u.size, np.int64)
@@ -223,29 +194,16 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None, se
     roads = [road_spec(s0, k) for k in seed_list]
     nb, nr = len(setups), len(roads)
     members = (np.tile(np.arange(nb), nr), np.repeat(np.arange(nr), nb))
-    if quarter:
-        b, floor = carmod.quarter_batch(setups)
-    else:
-        b, floor = carmod.batch(setups, maps), None
+    b = car_batch(setups, maps)
 
     def integrate(step_s: float):
         drives = [inputs.drive(trace, road, L, step_s, dur) for road in roads]
-        if not quarter:
-            return simulation.run(b, drives, s0.integration.output_step_s, 0, runs=members)
-        v0 = drives[0].v[0] * 3.6
-        res = qs.solve_quarter(b, floor, [v0])
-        if not np.all(res[..., 5] > 0):
-            raise ConvergenceError(f"no quasi-static equilibrium at the start speed {v0:g} kph")
-        x0 = qs.quarter_states(b, res, [v0])[members[0], 0, :]
-        x0[:, :2] += np.array([d.z_front[0] for d in drives])[members[1], None]
-        fl = (floor.rh_mm, floor.coeffs)
-        x0 = simulation.settle(b, drives, x0, 1, fl, members)
-        return simulation.run(b, drives, s0.integration.output_step_s, 1, fl, x0, runs=members)
+        return simulation.run(b, drives, s0.integration.output_step_s, runs=members)
 
     sim = integrate(s0.integration.step_s)
     if not np.all(np.isfinite(sim.data)):
         raise ConvergenceError(_divergence(sim, integrate(s0.integration.step_s / 2), s0.integration.step_s))
-    trend = _trend(b, floor, sim)
+    trend = _trend(b, sim)
     per_run = _detect(sim, b, setups, members[0], trend[members[0], :3], sim.speed_kph, quarter)
     verdicts = [porpoising.ensemble(per_run[i::nb]) for i in range(nb)]
     return SimOutcome(sim, trend, verdicts, list(setups), b, seed_list, per_run)
@@ -257,7 +215,7 @@ def _detect(sim, b, setups, setup_of, trend, speed_kph, quarter: bool) -> list:
     if quarter:
         pitch = np.zeros((setup_of.size, sim.t_s.size))
     else:
-        pitch = rake_deg(sim, slice(None), b.col("L")[setup_of, None])
+        pitch = rake_deg(sim, slice(None), b.col("wheelbase")[setup_of, None])
     return porpoising.detect_batch(
         sim.t_s, speed_kph, sim["frh"] / MM, sim["rrh"] / MM, pitch, sim["accel"], trend, sim["plank"],
         sim["tyre_f"], sim["tyre_r"], [thr[i] for i in setup_of], quarter, seat_accel_g=sim["accel_seat"])
@@ -278,20 +236,11 @@ def kerb_thresholds(setup: Setup, speed_kph, heights_mm=KERB_HEIGHTS_MM, maps=No
     sp = np.asarray(speed_kph, float)
     hs = np.asarray(sorted(heights_mm), float)
     quarter = is_quarter(setup)
-    if quarter:
-        b, floor = carmod.quarter_batch([setup])
-        res = qs.solve_quarter(b, floor, sp)
-        ok = res[0, :, 5] > 0
-        eq = qs.quarter_states(b, res, sp)[0]
-        trend_k = np.stack([res[0, :, 0] / MM, res[0, :, 0] / MM, np.zeros(sp.size)], axis=1)
-        fl, L, model = (floor.rh_mm, floor.coeffs), 0.0, 1
-    else:
-        b = carmod.batch([setup], maps)
-        res = qs.solve(b, sp)
-        ok = res.converged[0]
-        eq = qs.equilibrium_states(b, res)[0]
-        trend_k = np.stack([res["frh"][0] / MM, res["rrh"][0] / MM, res.rake_deg[0]], axis=1)
-        fl, L, model = None, setup.wheelbase_m, 0
+    b, res = solve([setup], sp, maps)
+    ok = res.converged[0]
+    eq = res.states(b)[0]
+    trend_k = np.stack([c[0] for c in res.trend()[:3]], axis=1)
+    L = 0.0 if quarter else setup.wheelbase_m
     out = np.full(sp.size, np.nan)
     ks = np.flatnonzero(ok & (sp > 0))
     if ks.size == 0:
@@ -304,7 +253,7 @@ def kerb_thresholds(setup: Setup, speed_kph, heights_mm=KERB_HEIGHTS_MM, maps=No
     n = len(pairs)
     kk = np.array([k for k, _ in pairs])
     members = (np.zeros(n, np.int64), np.arange(n))
-    sim = simulation.run(b, drives, setup.integration.output_step_s, model, fl, eq[kk].copy(), runs=members)
+    sim = simulation.run(b, drives, setup.integration.output_step_s, eq[kk].copy(), runs=members)
     trend = np.repeat(trend_k[kk][:, :, None], sim.t_s.size, axis=2)
     speeds = np.repeat(sp[kk][:, None], sim.t_s.size, axis=1)
     finite = np.isfinite(sim.data).all(axis=(1, 2))

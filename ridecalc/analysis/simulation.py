@@ -12,10 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ridecalc.analysis import quasistatic as qs
-from ridecalc.physics.aero import NO_FLOOR
 from ridecalc.physics.car import CarBatch
-from ridecalc.physics.dynamics import CH, NO, integrate
-from ridecalc.physics.models import layout
+from ridecalc.physics.dynamics import CH, NO, DriveArrays, inputs, integrate
+from ridecalc.physics.models import HALF, Layout
 from ridecalc.errors import ConvergenceError
 
 
@@ -28,7 +27,7 @@ class SimResult:
     v_m_s: np.ndarray
     a_m_s2: np.ndarray
     data: np.ndarray
-    model: int
+    model: Layout
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, CH[name], :]
@@ -43,22 +42,28 @@ SETTLE_TOL = 1e-9  # scaled residual of a start at rest: accelerations [0.1 m/s^
 
 def initial_state(batch: CarBatch, speed_kph: float, zf0, zr0, setup_of=None) -> np.ndarray:
     """Quasi-static rest state at ``speed_kph`` of each run (setup ``setup_of[m]``, default every
-    setup once) on the road heights ``zf0``, ``zr0`` under its axles at t = 0."""
-    res = qs.solve(batch, [speed_kph])
+    setup once) on the road heights ``zf0``, ``zr0`` under its axles at t = 0 (the quarter car's
+    one corner stands on ``zf0``)."""
+    res = qs.solve_model(batch, [speed_kph])
     if not np.all(res.converged):
         raise ConvergenceError(f"no quasi-static equilibrium at the start speed {speed_kph:g} kph")
     sel = np.arange(batch.size) if setup_of is None else np.asarray(setup_of)
-    x = qs.equilibrium_states(batch, res)[sel, 0, :]
-    a, b, L = batch.col("A")[sel], batch.col("B")[sel], batch.col("L")[sel]
+    x = res.states(batch)[sel, 0, :]
+    zf0 = np.broadcast_to(np.asarray(zf0, float), sel.shape)
+    zr0 = np.broadcast_to(np.asarray(zr0, float), sel.shape)
     # the same equilibrium relative to the road under each axle at t = 0
-    x[:, 0] += (b * zf0 + a * zr0) / L
-    x[:, 1] += (zf0 - zr0) / L
-    x[:, 2] += zf0
-    x[:, 3] += zr0
+    if batch.model is HALF:
+        a, b, L = batch.col("a")[sel], batch.col("b")[sel], batch.col("wheelbase")[sel]
+        x[:, 0] += (b * zf0 + a * zr0) / L
+        x[:, 1] += (zf0 - zr0) / L
+        x[:, 2] += zf0
+        x[:, 3] += zr0
+    else:
+        x[:, :2] += zf0[:, None]
     return x
 
 
-def settle(batch: CarBatch, drv, x0: np.ndarray, model: int, floor, runs=None) -> np.ndarray:
+def settle(batch: CarBatch, drv, x0: np.ndarray, runs=None) -> np.ndarray:
     """The rest state of the dynamic model under the inputs at t = 0, from the quasi-static guess.
 
     It differs from the quasi-static equilibrium only by what the quasi-static model leaves out
@@ -70,23 +75,20 @@ def settle(batch: CarBatch, drv, x0: np.ndarray, model: int, floor, runs=None) -
     from ridecalc.physics.dynamics import rhs_one
 
     drives, setup_of, road_of = _runs(drv, runs, batch.size)
-    fx, fc = floor if floor is not None else NO_FLOOR
-    surf = qs.surfaces(batch)
-    lay = layout(model)
-    npos, lags = lay.n_positions, lay.lag_states
+    car = batch.arrays
+    npos, lags = batch.model.n_positions, batch.model.lag_states
     free = list(range(npos)) + lags
     out = x0.copy()
     for m in range(setup_of.size):
         b = int(setup_of[m])
         d = drives[road_of[m]]
-        v0, a0 = d.v[0], d.a[0]
-        z = (d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0])
+        u = inputs(d.v[0], d.a[0], d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0])
         x = x0[m].copy()
         scale = np.where(np.arange(x.size) < npos, 1e-3, np.maximum(1.0, np.abs(x)))[free]
 
-        def resid(u, b=b, x=x, scale=scale, z=z, v0=v0, a0=a0):
-            x[free] = u * scale
-            dx, _ = rhs_one(model, batch.p, b, batch.dtab, *surf, fx, fc, x, v0, a0, *z)
+        def resid(w, b=b, x=x, scale=scale, u=u):
+            x[free] = w * scale
+            dx, _ = rhs_one(car, b, x, u)
             return np.concatenate([dx[npos:2 * npos] * 1e-1, dx[lags] / scale[npos:] * 1e-2])
 
         sol = root(resid, x0[m][free] / scale, method="hybr", options={"xtol": 1e-13})
@@ -105,8 +107,7 @@ def _runs(drv, runs, n):
     return drives, setup_of, road_of
 
 
-def run(batch: CarBatch, drv, output_step_s: float, model: int = 0, floor=None,
-        x0: np.ndarray | None = None, runs=None) -> SimResult:
+def run(batch: CarBatch, drv, output_step_s: float, x0: np.ndarray | None = None, runs=None) -> SimResult:
     """Integrate setups of ``batch`` over ``drv``; record every ``output_step_s``.
 
     ``drv`` is one :class:`Drive` for the whole batch, or a list of drives of one length and step
@@ -125,14 +126,11 @@ def run(batch: CarBatch, drv, output_step_s: float, model: int = 0, floor=None,
         zf0 = np.array([d.z_front[0] for d in drives])[road_of]
         zr0 = np.array([d.z_rear[0] for d in drives])[road_of]
         x0 = initial_state(batch, d0.v[0] * 3.6, zf0, zr0, setup_of)
-        x0 = settle(batch, drives, x0, model, floor, (setup_of, road_of))
-    nx = layout(model).n_states
-    assert x0.shape == (nm, nx)
+        x0 = settle(batch, drives, x0, (setup_of, road_of))
+    assert x0.shape == (nm, batch.model.n_states)
     out = np.zeros((nm, NO, nrec))
-    fx, fc = floor if floor is not None else NO_FLOOR
-    inputs = [np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
-              for k in ("v", "a", "z_front", "z_rear", "vz_front", "vz_rear")]
-    integrate(model, batch.p, batch.dtab, *qs.surfaces(batch), fx, fc, np.ascontiguousarray(x0), d0.h,
-              *inputs, setup_of, road_of, every, out)
+    arrays = DriveArrays(*(np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
+                           for k in ("v", "a", "z_front", "z_rear", "vz_front", "vz_rear")))
+    integrate(batch.arrays, arrays, np.ascontiguousarray(x0), d0.h, setup_of, road_of, every, out)
     idx = 2 * every * np.arange(nrec)
-    return SimResult(d0.t[idx], d0.v[idx], d0.a[idx], out, model)
+    return SimResult(d0.t[idx], d0.v[idx], d0.a[idx], out, batch.model)

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from ridecalc.physics.car import CarBatch
 from ridecalc.physics.dynamics import NO, _rhs
-from ridecalc.physics.models import HALF, QUARTER, layout
+from ridecalc.physics.models import HALF, QUARTER
 
 # A complex pair this close to critical damping is two nearly equal real roots split by
 # round-off (the two aero lags share one time constant): not an oscillation.
@@ -59,47 +60,46 @@ class StabilityResult:
 
 
 @njit(cache=True, parallel=True)
-def jacobians(model, p, dtab, s0, s1, s2, fx, fc, x_eq, v, out):
+def jacobians(car, x_eq, v, out):
     """Central-difference Jacobians of the right-hand side at every equilibrium x_eq[b, k] and
     speed v[k] (constant speed, flat road): out[b, k] is n x n."""
     nb, nk, n = x_eq.shape
-    n_mech = _N_MECH_HALF if model == 0 else _N_MECH_QUARTER
+    n_mech = _N_MECH_HALF if car.model == 0 else _N_MECH_QUARTER
     for job in prange(nb * nk):
         b = job // nk
         k = job % nk
         fp = np.empty(n)
         fm = np.empty(n)
         rec = np.empty(NO)
+        u = (v[k], 0.0, 0.0, 0.0, 0.0, 0.0)  # the inputs (INPUTS): constant speed, flat road
         x = x_eq[b, k].copy()
         for i in range(n):
             h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
             xi = x[i]
             x[i] = xi + h
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fp, rec)
+            _rhs(car, b, x, u, fp, rec)
             x[i] = xi - h
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v[k], 0.0, 0.0, 0.0, 0.0, 0.0, fm, rec)
+            _rhs(car, b, x, u, fm, rec)
             x[i] = xi
             for r in range(n):
                 out[b, k, r, i] = (fp[r] - fm[r]) / (2.0 * h)
 
 
-def _masses(model: int, p) -> np.ndarray:
+def _masses(batch: CarBatch) -> np.ndarray:
     """(B, M) masses and inertia of the position coordinates, for naming modes by kinetic energy."""
-    from ridecalc.physics.car import AX, GL, NA
+    if batch.model is HALF:
+        return np.stack([batch.col("m_sprung"), batch.col("i_pitch"), 2 * batch.col("m_unsprung", 0),
+                         2 * batch.col("m_unsprung", 1)], axis=1)
+    return np.stack([batch.col("m_sprung"), batch.col("m_unsprung", 0)], axis=1)
 
-    if model == 0:
-        return np.stack([p[:, GL["MS"]], p[:, GL["IYY"]], 2 * p[:, AX["MU"]], 2 * p[:, NA + AX["MU"]]], axis=1)
-    return np.stack([p[:, GL["MS"]], p[:, AX["MU"]]], axis=1)
 
-
-def analyse(model: int, p, dtab, surf, floor, x_eq: np.ndarray, speed_kph: np.ndarray) -> StabilityResult:
+def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> StabilityResult:
     """Modes of every setup (axis 0 of ``x_eq``) at every speed (axis 1), all at once."""
     nb, nk, nx = x_eq.shape
-    lay = layout(model)
+    lay = batch.model
     nm, names = lay.n_positions, lay.modes
     jac = np.zeros((nb, nk, nx, nx))
-    jacobians(model, p, dtab, *surf, floor[0], floor[1], np.ascontiguousarray(x_eq),
-              np.asarray(speed_kph, float) / 3.6, jac)
+    jacobians(batch.arrays, np.ascontiguousarray(x_eq), np.asarray(speed_kph, float) / 3.6, jac)
     ok = np.isfinite(jac).all(axis=(2, 3))
     jac[~ok] = 0.0
     lam, vec = np.linalg.eig(jac)                                    # (B, K, n), (B, K, n, n)
@@ -112,7 +112,7 @@ def analyse(model: int, p, dtab, surf, floor, x_eq: np.ndarray, speed_kph: np.nd
     maxreal[~ok] = -np.inf
     # name each mode by where its kinetic energy is (velocity part of the eigenvector), one mode
     # per coordinate, so that a column is one mode across speeds even where two cross in frequency
-    m = _masses(model, p)[:, None, :, None]                          # (B, 1, M, 1)
+    m = _masses(batch)[:, None, :, None]                          # (B, 1, M, 1)
     energy = m * np.abs(vec[:, :, nm:2 * nm, :]) ** 2                # (B, K, M, n)
     share = energy / np.maximum(energy.sum(axis=2, keepdims=True), 1e-300)
     col = _assign(share, osc, lam.imag)                              # (B, K, n): coordinate or -1

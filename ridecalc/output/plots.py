@@ -12,6 +12,7 @@ import numpy as np
 
 from ridecalc.output import outfile
 from ridecalc.errors import InputError
+from ridecalc.physics.models import QUARTER
 
 MM = 1e-3
 
@@ -102,7 +103,7 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0, log=None) 
     plt = _pyplot()
     s = outcome.sim
     setup = outcome.setups[b]
-    quarter = s.model == 1
+    quarter = s.model is QUARTER
     thr = setup.porpoising
     panels = ([("ride height [mm]", [(s["frh"][b] / MM, "RH")])] if quarter else
               [("ride height [mm]", [(s["frh"][b] / MM, "front"), (s["rrh"][b] / MM, "rear")]),

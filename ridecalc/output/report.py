@@ -19,6 +19,7 @@ import numpy as np
 
 from ridecalc.output import outfile
 from ridecalc.errors import InputError
+from ridecalc.physics.models import QUARTER
 
 MM = 1e-3
 
@@ -196,13 +197,13 @@ SOLVE_TABLE = ["speed_kph", "frh_mm", "rrh_mm", "rake_deg", "downforce_n", "down
 
 def solve_report(name: str, batch, res, b: int = 0) -> Report:
     """Quasi-static table of setup ``b`` (half car)."""
-    q = 0.5 * batch.col("RHO")[b] * (res.speed_kph / 3.6) ** 2
+    q = 0.5 * batch.col("rho")[b] * (res.speed_kph / 3.6) ** 2
     fz = res["aero_f"][b] + res["aero_r"][b]
     fd = res["drag"][b]
     with np.errstate(invalid="ignore", divide="ignore"):
         eff = np.where(fd > 0, fz / np.where(fd > 0, fd, 1), np.nan)
         czs_eff = np.where(q > 0, fz / np.where(q > 0, q, 1), res["czs"][b])
-    ws = [batch.col("WS", 0)[b], batch.col("WS", 1)[b]]
+    ws = [batch.col("w_static", 0)[b], batch.col("w_static", 1)[b]]
     cols = {
         "speed_kph": res.speed_kph, "frh_mm": res["frh"][b] / MM, "rrh_mm": res["rrh"][b] / MM,
         "rake_deg": res.rake_deg[b], "downforce_front_n": res["aero_f"][b], "downforce_rear_n": res["aero_r"][b],
@@ -252,7 +253,7 @@ QUARTER_COLUMNS = ["speed_kph", "rh_mm", "susp_travel_mm", "tyre_defl_mm", "tyre
 
 def quarter_solve_report(name: str, batch, res, b: int = 0) -> Report:
     r = res.raw[b]
-    rows = [[v, r[k, 0] / MM, (r[k, 1] - batch.col("WS", 0)[b]) / MM, r[k, 2] / MM, r[k, 3], r[k, 4],
+    rows = [[v, r[k, 0] / MM, (r[k, 1] - batch.col("w_static", 0)[b]) / MM, r[k, 2] / MM, r[k, 3], r[k, 4],
              bool(r[k, 5] > 0)] for k, v in enumerate(res.speed_kph)]
     warnings = []
     for flag, text in ((res.plank_contact[b], "the plank touches the ground"),
@@ -327,7 +328,7 @@ def bump_text(v) -> str:
 def simulate_report(name: str, outcome, b: int = 0) -> Report:
     v = outcome.verdicts[b]
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
-    if outcome.sim.model == 1:  # one ride height, no pitch
+    if outcome.sim.model is QUARTER:  # one ride height, no pitch
         rows = [["rh_pp_mm", v.frh_pp_mm] if f == "frh_pp_mm" else [f, x] for f, x in rows
                 if f not in ("rrh_pp_mm", "pitch_pp_deg")]
     td, qs_mean = outcome.mean_downforce_n(b)
@@ -364,7 +365,7 @@ QUARTER_TRACE_COLUMNS = ["time_s", "speed_kph", "rh_mm", "downforce_n", "accel_v
 def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
     s = outcome.sim
     batch_ws = outcome.static_travel_m(b)
-    if s.model == 1:  # the quarter car: one corner, one ride height, no pitch
+    if s.model is QUARTER:  # the quarter car: one corner, one ride height, no pitch
         cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["aero_f"][b], s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM,
                 s["dr_f"][b] / MM, s["tyre_f"][b], s["plank"][b]]
         return Report(f"{name}: time histories", QUARTER_TRACE_COLUMNS, [list(r) for r in zip(*cols)])

@@ -334,10 +334,6 @@ def decay_factor(rh, rh_ref, inv_exponent):
     return f, inv_exponent * f / rh
 
 
-# The floor-curve arguments of the compiled kernels when the model is the half car (unused there).
-NO_FLOOR = (np.zeros(2), np.zeros((4, 1)))
-
-
 @dataclass(frozen=True)
 class FloorCurve:
     """Quarter-car floor CzS vs ride height: scipy's cubic spline, kept as per-interval cubics."""

@@ -13,10 +13,13 @@ A batch of B setups sharing one set of aero maps is a ``CarBatch``: one row of `
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
 from ridecalc.physics import aero
+from ridecalc.physics.models import HALF, QUARTER, Layout
 from ridecalc.input.config import HalfCarSetup, QuarterCarSetup, TyreCfg, UnitCfg
 from ridecalc.physics.elements import (
     MM,
@@ -37,25 +40,68 @@ from ridecalc.physics.elements import (
 from ridecalc.errors import InputError
 from ridecalc.input.mapfile import MapData, read_floor_map, read_aer, read_map, read_run_list
 
-# --- packed parameter layout -----------------------------------------------------------------
-AXLE_FIELDS = (
-    "P", "K", "DBS", "E1", "E2", "E3", "E4", "KSTOP",
-    "T_P", "T_K", "T_MR", "T_ENG", "T_DBS", "T_E1", "T_E2", "T_E3", "T_E4",
-    "CB", "CR", "KNEE", "CBH", "CRH", "MULT",
-    "KT0", "KT2", "KT3", "G7", "G8", "CT",
-    "MU", "RHS", "WS", "DRS", "FS", "RHREF", "FTS",
-)
-NA = len(AXLE_FIELDS)
+# --- parameter records ------------------------------------------------------------------------
+# Every compiled kernel reads a setup's parameters from named records (numpy structured dtypes,
+# SI): one CORNER record per axle (the quarter car has one corner), holding one record per
+# element, and one BODY record. A field is named after the element law's argument it feeds.
+
+
+def _record(*fields) -> np.dtype:
+    return np.dtype([(f, np.float64) if isinstance(f, str) else f for f in fields], align=True)
+
+
+# spring/gas unit at the spring (Eqs. 10-11): preload [N], rate [N/m], deflection where the bump
+# stop touches [m] (NEVER: no bump stop), the bump stop's law coefficients, droop-stop rate [N/m]
+SPRING = _record("preload", "k", "d_bump", "e1", "e2", "e3", "e4", "k_stop")
+# third (heave) element of the axle: motion ratio (0: there is none), preload [N], rate [N/m],
+# travel at which it engages [m], its own bump stop (contact [m] and law); droop rate: the spring's
+THIRD = _record("mr", "preload", "k", "d_engage", "d_bump", "e1", "e2", "e3", "e4")
+# damper at the spring: bump and rebound slopes [N s/m], knee [m/s], slopes past the knee, multiplier
+DAMPER = _record("c_bump", "c_rebound", "knee", "c_bump_high", "c_rebound_high", "mult")
+# tyre (Eqs. 15-16): stiffness terms k0 [N/m], t2, t3; growth terms t7, t8; damping c [N s/m]
+TYRE = _record("k0", "t2", "t3", "t7", "t8", "c")
+# one axle's corner (per wheel unless named): the elements; unsprung mass [kg]; static ride height,
+# wheel travel and tyre deflection [m]; static suspension and tyre loads [N]; decay reference [m]
+CORNER = _record(("spring", SPRING), ("third", THIRD), ("damper", DAMPER), ("tyre", TYRE),
+                 "m_unsprung", "rh_static", "w_static", "dr_static", "f_static", "f_tyre_static", "rh_ref")
+# the whole car: sprung mass [kg], CG to front and rear axle and wheelbase [m], pitch inertia
+# [kg m^2], CG height [m], total mass [kg], driver's seat ahead of the CG [m]; air density [kg/m^3],
+# drag height [m], 1/decay exponent (0: no decay), aero lag as a time constant [s] or a length
+# [m] (tau = length / V; both 0: no lag), the quarter car's upper-body CzS [m^2]; plank contact
+# stiffness [N/m] and damping [N s/m]
+BODY = _record("m_sprung", "a", "b", "wheelbase", "i_pitch", "h_cg", "m_total", "seat",
+               "rho", "h_drag", "inv_decay", "lag_time", "lag_length", "upper_czs", "k_plank", "c_plank")
+AXLES = ("front", "rear")
 # Axle indices for the compiled kernels, typed int64: a literal 0 or 1 at a call site would make
 # numba compile a separate copy of every corner function for each axle.
 FRONT = np.int64(0)
 REAR = np.int64(1)
-GLOBAL_FIELDS = ("MS", "A", "B", "L", "IYY", "HCG", "HD", "RHO", "INV_A", "TAU", "TAU_L", "KPL", "CPL",
-                 "MTOT", "US_CZS", "SEAT")
-NP = 2 * NA + len(GLOBAL_FIELDS)
-AXLES = ("front", "rear")
-AX = {name: i for i, name in enumerate(AXLE_FIELDS)}   # column within an axle's block
-GL = {name: 2 * NA + i for i, name in enumerate(GLOBAL_FIELDS)}
+_EMPTY = np.zeros(0)
+_EMPTY_COEFFS = np.zeros((0, 0, 4, 4))
+_EMPTY_FLOOR = np.zeros((4, 0))
+
+
+class CarArrays(NamedTuple):
+    """What the compiled kernels get of a batch: the model's code (``models.Layout.code``), the
+    parameter records, the motion-ratio tables and the model's aero (the half car's three fitted
+    surfaces as edges and bicubic coefficients, the quarter car's floor curve; the other model's
+    arrays are empty)."""
+
+    model: int
+    corner: np.ndarray    # (B, axles) CORNER
+    body: np.ndarray      # (B,) BODY
+    dtab: np.ndarray      # (B, axles, 2 W_GRID_N) spring deflection and its slope vs wheel travel
+    czs_x: np.ndarray
+    czs_y: np.ndarray
+    czs_c: np.ndarray
+    cds_x: np.ndarray
+    cds_y: np.ndarray
+    cds_c: np.ndarray
+    bal_x: np.ndarray
+    bal_y: np.ndarray
+    bal_c: np.ndarray
+    floor_rh: np.ndarray  # [mm]
+    floor_c: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -230,19 +276,48 @@ def half_car(setup: HalfCarSetup) -> HalfCar:
 
 @dataclass
 class CarBatch:
-    p: np.ndarray            # (B, NP)
-    dtab: np.ndarray         # (B, 2, 2 W_GRID_N) spring deflection and its slope on the wheel-travel grid
-    maps: Maps
+    """B setups of one model (half car: sharing the first one's aero maps; quarter car: its floor
+    map) as named records; ``arrays`` is what the compiled kernels take."""
+
+    model: Layout
+    corner: np.ndarray       # (B, axles) CORNER records
+    body: np.ndarray         # (B,) BODY records
+    dtab: np.ndarray         # (B, axles, 2 W_GRID_N) spring deflection and its slope on the wheel-travel grid
     setups: list
+    maps: Maps | None = None
+    floor: aero.FloorCurve | None = None
 
     @property
     def size(self) -> int:
-        return self.p.shape[0]
+        return self.body.shape[0]
 
     def col(self, name: str, axle: int | None = None) -> np.ndarray:
-        if axle is None:
-            return self.p[:, GL[name]]
-        return self.p[:, axle * NA + AX[name]]
+        """One parameter of every setup: a BODY field, or with ``axle`` a CORNER field (a dotted
+        name reaches into an element: ``"spring.d_bump"``)."""
+        rec = self.body if axle is None else self.corner[:, axle]
+        for part in name.split("."):
+            rec = rec[part]
+        return rec
+
+    @cached_property
+    def arrays(self) -> CarArrays:
+        if self.maps is not None:
+            surf = [a for m in (self.maps.czs, self.maps.cds, self.maps.balance)
+                    for a in (m.x_edges, m.y_edges, np.ascontiguousarray(m.coeffs))]
+        else:
+            surf = [_EMPTY, _EMPTY, _EMPTY_COEFFS] * 3
+        fl = (self.floor.rh_mm, self.floor.coeffs) if self.floor is not None else (_EMPTY, _EMPTY_FLOOR)
+        return CarArrays(self.model.code, self.corner, self.body, self.dtab, *surf, *fl)
+
+
+def _put(rec: np.ndarray, values: dict) -> None:
+    """Write ``values`` (dotted field names) into the record ``rec`` (a 0-d view of a batch's row)."""
+    for name, v in values.items():
+        *path, last = name.split(".")
+        view = rec
+        for part in path:
+            view = view[part]
+        view[last] = v
 
 
 def _static_corner(c: Corner, static_tyre_n: float, dtab: np.ndarray, key: tuple) -> tuple[float, float, float]:
@@ -274,28 +349,30 @@ def _static_corner(c: Corner, static_tyre_n: float, dtab: np.ndarray, key: tuple
     return fs, ws, ds
 
 
-def _axle_row(row: np.ndarray, base: int, c: Corner, static_tyre_n: float, rhs_m: float,
-              rhref_m: float, dtab: np.ndarray, key: tuple) -> None:
+def _corner_values(c: Corner, static_tyre_n: float, rhs_m: float, rhref_m: float, dtab: np.ndarray,
+                   key: tuple) -> dict:
+    """One corner's CORNER record (dotted names) at its static load."""
     u = c.unit
     fs, ws, ds = _static_corner(c, static_tyre_n, dtab, key)
     gap, e = stop_si(u.bump_stop)
-    dbs = ds + gap
-    vals = dict(P=u.preload_n, K=u.spring_n_per_mm * 1e3, DBS=dbs, E1=e[0], E2=e[1], E3=e[2], E4=e[3],
-                KSTOP=u.droop_stop_n_per_mm * 1e3)
+    vals = {"spring.preload": u.preload_n, "spring.k": u.spring_n_per_mm * 1e3, "spring.d_bump": ds + gap,
+            "spring.e1": e[0], "spring.e2": e[1], "spring.e3": e[2], "spring.e4": e[3],
+            "spring.k_stop": u.droop_stop_n_per_mm * 1e3}
     if c.third is not None:
         t = c.third
         tbs, te = stop_si(t.bump_stop)
         # a third element is there when it has a motion ratio (validated >= 0.1; absent: 0)
-        vals.update(T_P=t.preload_n, T_K=t.spring_n_per_mm * 1e3, T_MR=t.motion_ratio,
-                    T_ENG=ws / t.motion_ratio + t.gap_mm * MM, T_DBS=tbs,
-                    T_E1=te[0], T_E2=te[1], T_E3=te[2], T_E4=te[3])
-    cb, cr, knee, cbh, crh, mult = c.damper.si()
+        vals.update({"third.mr": t.motion_ratio, "third.preload": t.preload_n, "third.k": t.spring_n_per_mm * 1e3,
+                     "third.d_engage": ws / t.motion_ratio + t.gap_mm * MM, "third.d_bump": tbs,
+                     "third.e1": te[0], "third.e2": te[1], "third.e3": te[2], "third.e4": te[3]})
+    for name, v in zip(DAMPER.names, c.damper.si()):
+        vals["damper." + name] = v
     k0, t2, t3, t7, t8 = c.tyre.si()
-    vals.update(CB=cb, CR=cr, KNEE=knee, CBH=cbh, CRH=crh, MULT=mult, KT0=k0, KT2=t2, KT3=t3, G7=t7, G8=t8,
-                CT=c.tyre.damping_n_s_per_mm * 1e3, MU=c.unsprung_kg, RHS=rhs_m, WS=ws,
-                DRS=static_tyre_n / k0, FS=fs, RHREF=rhref_m, FTS=static_tyre_n)
-    for k, v in vals.items():
-        row[base + AX[k]] = v
+    vals.update({"tyre.k0": k0, "tyre.t2": t2, "tyre.t3": t3, "tyre.t7": t7, "tyre.t8": t8,
+                 "tyre.c": c.tyre.damping_n_s_per_mm * 1e3, "m_unsprung": c.unsprung_kg, "rh_static": rhs_m,
+                 "w_static": ws, "dr_static": static_tyre_n / k0, "f_static": fs, "f_tyre_static": static_tyre_n,
+                 "rh_ref": rhref_m})
+    return vals
 
 
 def _lag(unsteady) -> tuple[float, float]:
@@ -308,9 +385,10 @@ def _lag(unsteady) -> tuple[float, float]:
 
 
 def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
-    """Pack setups (sharing the first one's aero maps) into one batch."""
+    """Half cars (sharing the first one's aero maps) as one batch."""
     maps = maps or load_maps(setups[0])
-    p = np.zeros((len(setups), NP))
+    corner = np.zeros((len(setups), 2), CORNER)
+    body = np.zeros(len(setups), BODY)
     dtab = np.zeros((len(setups), 2, 2 * W_GRID_N))
     for b, s in enumerate(setups):
         hc = half_car(s)
@@ -326,20 +404,19 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
         for axle, (c, tload, rhs, ref) in enumerate(((hc.front, tyre_f, rh.front, ref_f),
                                                      (hc.rear, tyre_r, rh.rear, ref_r))):
             dtab[b, axle] = c.unit.motion_ratio.deflection_table()
-            _axle_row(p[b], axle * NA, c, tload, rhs * MM, ref, dtab[b, axle], ("suspension", AXLES[axle]))
+            _put(corner[b, axle], _corner_values(c, tload, rhs * MM, ref, dtab[b, axle], ("suspension", AXLES[axle])))
         ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
-        sprung_f = 2 * p[b, AX["FS"]] / G
+        sprung_f = 2 * corner[b, 0]["f_static"] / G
         a = L * (1 - sprung_f / ms)
         tau, kconv = _lag(s.aero.unsteady)
-        vals = dict(MS=ms, A=a, B=L - a, L=L, IYY=m.sprung_pitch_inertia_kg_m2, HCG=m.cg_height_m,
-                    HD=s.aero.drag_height_m, RHO=s.conditions.air_density_kg_m3,
-                    INV_A=(1.0 / dec.exponent if dec is not None else 0.0), TAU=tau,
-                    TAU_L=kconv * s.aero.floor_length_m, KPL=s.plank.contact_stiffness_n_per_mm * 1e3,
-                    CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=m.total_kg, US_CZS=0.0,
-                    SEAT=m.driver_seat_ahead_of_cg_m)
-        for k, v in vals.items():
-            p[b, GL[k]] = v
-    return CarBatch(p, dtab, maps, list(setups))
+        _put(body[b], dict(m_sprung=ms, a=a, b=L - a, wheelbase=L, i_pitch=m.sprung_pitch_inertia_kg_m2,
+                           h_cg=m.cg_height_m, m_total=m.total_kg, seat=m.driver_seat_ahead_of_cg_m,
+                           rho=s.conditions.air_density_kg_m3, h_drag=s.aero.drag_height_m,
+                           inv_decay=(1.0 / dec.exponent if dec is not None else 0.0), lag_time=tau,
+                           lag_length=kconv * s.aero.floor_length_m,
+                           k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
+                           c_plank=s.plank.contact_damping_n_s_per_mm * 1e3))
+    return CarBatch(HALF, corner, body, dtab, list(setups), maps=maps)
 
 
 def static_tyre_loads_n(setup: HalfCarSetup) -> tuple[float, float]:
@@ -385,30 +462,27 @@ def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) ->
     return setup.model_copy(update={"static_ride_height_mm": rh})
 
 
-def quarter_batch(setups: list[QuarterCarSetup]) -> tuple[CarBatch, aero.FloorCurve]:
-    """Pack quarter cars (sharing the first one's floor map) into the same layout, axle 0 only."""
+def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
+    """Quarter cars (sharing the first one's floor map) as one batch: one corner each."""
     rh, cz = read_floor_map(setups[0].aero.floor.file)
     floor = aero.FloorCurve.from_points(rh, cz)
-    p = np.zeros((len(setups), NP))
-    dtab = np.zeros((len(setups), 2, 2 * W_GRID_N))
+    corner = np.zeros((len(setups), 1), CORNER)
+    body = np.zeros(len(setups), BODY)
+    dtab = np.zeros((len(setups), 1, 2 * W_GRID_N))
     for b, s in enumerate(setups):
         c = _corner(s.suspension, s.tyre, s.mass.unsprung_kg)
-        dtab[b, 0] = dtab[b, 1] = c.unit.motion_ratio.deflection_table()
-        # one corner carries the sprung mass: as an "axle" of two identical half-mass wheels
+        dtab[b, 0] = c.unit.motion_ratio.deflection_table()
+        # the corner carries the whole sprung mass (its "wheel" is the quarter car's one wheel)
         tyre_static = (s.mass.sprung_kg + s.mass.unsprung_kg) * G
-        _axle_row(p[b], 0, c, tyre_static, s.static_ride_height_mm * MM, s.static_ride_height_mm * MM, dtab[b, 0],
-                  ("suspension",))
+        rhs = s.static_ride_height_mm * MM
+        _put(corner[b, 0], _corner_values(c, tyre_static, rhs, rhs, dtab[b, 0], ("suspension",)))
         tau, kconv = _lag(s.aero.unsteady)
-        vals = dict(MS=s.mass.sprung_kg, L=1.0, RHO=s.conditions.air_density_kg_m3, TAU=tau,
-                    TAU_L=kconv * s.aero.floor_length_m, KPL=s.plank.contact_stiffness_n_per_mm * 1e3,
-                    CPL=s.plank.contact_damping_n_s_per_mm * 1e3, MTOT=s.mass.sprung_kg + s.mass.unsprung_kg,
-                    US_CZS=s.aero.upper_czs_m2)
-        for k, v in vals.items():
-            p[b, GL[k]] = v
-    empty = Maps(*(aero.Surface(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.zeros((1, 1, 4, 4)), "none",
-                                (0.0, 1.0, 0.0, 1.0)) for _ in range(3)))
-    return CarBatch(p, dtab, empty, list(setups)), floor
-
+        _put(body[b], dict(m_sprung=s.mass.sprung_kg, m_total=s.mass.sprung_kg + s.mass.unsprung_kg,
+                           rho=s.conditions.air_density_kg_m3, lag_time=tau,
+                           lag_length=kconv * s.aero.floor_length_m, upper_czs=s.aero.upper_czs_m2,
+                           k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
+                           c_plank=s.plank.contact_damping_n_s_per_mm * 1e3))
+    return CarBatch(QUARTER, corner, body, dtab, list(setups), floor=floor)
 
 
 def require_half(setup, command: str) -> HalfCarSetup:

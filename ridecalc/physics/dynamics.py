@@ -14,86 +14,106 @@ the same inputs (speed trace, road).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
-from ridecalc.physics.car import AX, FRONT, GL, NA, REAR
+from ridecalc.physics.car import FRONT, REAR
 from ridecalc.physics.elements import G, damper_force, tyre_force
 from ridecalc.physics.forces import axle_loads, wheel_force
 
+# the inputs of one right-hand-side evaluation (a drive's channels at one instant), by name:
+# speed [m/s], longitudinal acceleration [m/s^2], road height and its rate under each axle [m, m/s]
+INPUTS = ("v", "acc", "z_front", "z_rear", "vz_front", "vz_rear")
+NU = len(INPUTS)
+U_V, U_ACC, U_ZF, U_ZR, U_VZF, U_VZR = range(NU)  # in the order of INPUTS
 
-_CB, _CR, _KNEE, _CBH, _CRH, _MULT = (AX[k] for k in ("CB", "CR", "KNEE", "CBH", "CRH", "MULT"))
-_KT0, _KT2, _KT3, _G7, _G8, _CT = (AX[k] for k in ("KT0", "KT2", "KT3", "G7", "G8", "CT"))
-_MU, _RHS, _WS, _DRS = AX["MU"], AX["RHS"], AX["WS"], AX["DRS"]
-_MS, _A, _B, _IYY, _HCG, _HD = GL["MS"], GL["A"], GL["B"], GL["IYY"], GL["HCG"], GL["HD"]
-_TAU, _TAU_L, _KPL, _CPL, _MTOT, _RHO, _USC = (GL[k] for k in ("TAU", "TAU_L", "KPL", "CPL", "MTOT", "RHO",
-                                                                 "US_CZS"))
-_SEAT = GL["SEAT"]
-_NA = NA
 
-# recorded channels of the half car
+class DriveArrays(NamedTuple):
+    """Drives as the integrator reads them: one row per drive, sampled at every half step."""
+
+    v: np.ndarray
+    acc: np.ndarray
+    z_front: np.ndarray
+    z_rear: np.ndarray
+    vz_front: np.ndarray
+    vz_rear: np.ndarray
+
+
+# recorded channels (the quarter car writes its one ride height as frh and rrh), in the order of
+# the names unpacked below
 OUT = ("frh", "rrh", "pitch", "aero_f", "aero_r", "accel", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r",
        "plank", "drag", "z", "zu_f", "zu_r", "accel_seat")
 NO = len(OUT)
 CH = {name: i for i, name in enumerate(OUT)}  # channel -> its row of ``rec`` and of a result's data
 (_R_FRH, _R_RRH, _R_PITCH, _R_AERO_F, _R_AERO_R, _R_ACCEL, _R_W_F, _R_W_R, _R_DR_F, _R_DR_R, _R_TYRE_F, _R_TYRE_R,
- _R_PLANK, _R_DRAG, _R_Z, _R_ZU_F, _R_ZU_R, _R_ACCEL_SEAT) = (CH[n] for n in (
-    "frh", "rrh", "pitch", "aero_f", "aero_r", "accel", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r", "plank",
-    "drag", "z", "zu_f", "zu_r", "accel_seat"))
+ _R_PLANK, _R_DRAG, _R_Z, _R_ZU_F, _R_ZU_R, _R_ACCEL_SEAT) = range(NO)
 
 
 @njit(cache=True)
-def _lagged(p, b):
-    """The aero lags (a time constant, or convective lengths, is given)."""
-    return p[b, _TAU] > 0.0 or p[b, _TAU_L] > 0.0
+def _lag_tau(body, v):
+    """The aero lag's time constant at speed ``v`` (a time constant, or convective lengths); 0: no lag."""
+    if body.lag_time > 0.0:
+        return body.lag_time
+    return body.lag_length / max(v, 1.0)
 
 
 @njit(cache=True)
-def _tau(p, b, v):
-    if p[b, _TAU] > 0.0:
-        return p[b, _TAU]
-    return p[b, _TAU_L] / max(v, 1.0)
-
-
-@njit(cache=True)
-def _corner(p, b, axle, dtab, w, vw, zr, vzr, zu, vu, v):
-    """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels]."""
-    o = axle * _NA
-    fw, _, s = wheel_force(p, b, axle, dtab, w)
-    fd = damper_force(s * vw, p[b, o + _CB], p[b, o + _CR], p[b, o + _KNEE], p[b, o + _CBH], p[b, o + _CRH],
-                      p[b, o + _MULT]) * s
-    dr = p[b, o + _DRS] + zr - zu
-    ft = tyre_force(dr, v, p[b, o + _KT0], p[b, o + _KT2], p[b, o + _KT3], p[b, o + _G7], p[b, o + _G8])
+def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
+    """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels] of
+    corner ``c`` (its record and motion-ratio table) at wheel travel ``w`` and its rate ``vw``,
+    road height ``zr`` and rate ``vzr``, axle height ``zu`` and rate ``vu``, speed ``v``; and the
+    tyre's deflection."""
+    fw, _, s = wheel_force(c, dtab, w)
+    d = c.damper
+    fd = damper_force(s * vw, d.c_bump, d.c_rebound, d.knee, d.c_bump_high, d.c_rebound_high, d.mult) * s
+    dr = c.dr_static + zr - zu
+    t = c.tyre
+    ft = tyre_force(dr, v, t.k0, t.t2, t.t3, t.t7, t.t8)
     if ft > 0.0:
-        ft = max(ft + p[b, o + _CT] * (vzr - vu), 0.0)
+        ft = max(ft + t.c * (vzr - vu), 0.0)
     return 2.0 * (fw + fd), 2.0 * ft, dr
 
 
 @njit(cache=True)
-def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_r, dx, rec):
-    """Right-hand side of the half car for setup ``b``; ``rec`` receives the recorded channels."""
-    a = p[b, _A]
-    bb = p[b, _B]
+def _plank(body, rh, vb, vzr):
+    """Plank contact force [N, up] at ride height ``rh`` with the body point's and road's rates."""
+    if rh < 0.0:
+        return max(-body.k_plank * rh - body.c_plank * (vb - vzr), 0.0)
+    return 0.0
+
+
+@njit(cache=True)
+def rhs_half(car, b, x, u, dx, rec):
+    """Right-hand side of the half car for setup ``b`` under inputs ``u``; ``rec`` receives the
+    recorded channels."""
+    body = car.body[b]
+    cf = car.corner[b, 0]
+    cr = car.corner[b, 1]
+    v = u[U_V]
+    zr_f = u[U_ZF]
+    zr_r = u[U_ZR]
+    vzr_f = u[U_VZF]
+    vzr_r = u[U_VZR]
+    a = body.a
+    bb = body.b
     zbf = x[0] + a * x[1]
     zbr = x[0] - bb * x[1]
     vbf = x[4] + a * x[5]
     vbr = x[4] - bb * x[5]
-    w_f = p[b, _WS] + x[2] - zbf
-    w_r = p[b, _NA + _WS] + x[3] - zbr
-    fs_f, ft_f, dr_f = _corner(p, b, FRONT, dtab, w_f, x[6] - vbf, zr_f, vzr_f, x[2], x[6], v)
-    fs_r, ft_r, dr_r = _corner(p, b, REAR, dtab, w_r, x[7] - vbr, zr_r, vzr_r, x[3], x[7], v)
-    rh_f = p[b, _RHS] + zbf - zr_f
-    rh_r = p[b, _NA + _RHS] + zbr - zr_r
-    pl_f = 0.0
-    pl_r = 0.0
-    if rh_f < 0.0:
-        pl_f = max(-p[b, _KPL] * rh_f - p[b, _CPL] * (vbf - vzr_f), 0.0)
-    if rh_r < 0.0:
-        pl_r = max(-p[b, _KPL] * rh_r - p[b, _CPL] * (vbr - vzr_r), 0.0)
-    f_qs, r_qs, drag = axle_loads(p, b, czs_s, cds_s, bal_s, rh_f, rh_r, v)
-    if _lagged(p, b):
-        tau = _tau(p, b, v)
+    w_f = cf.w_static + x[2] - zbf
+    w_r = cr.w_static + x[3] - zbr
+    fs_f, ft_f, dr_f = _corner(cf, car.dtab[b, FRONT], w_f, x[6] - vbf, zr_f, vzr_f, x[2], x[6], v)
+    fs_r, ft_r, dr_r = _corner(cr, car.dtab[b, REAR], w_r, x[7] - vbr, zr_r, vzr_r, x[3], x[7], v)
+    rh_f = cf.rh_static + zbf - zr_f
+    rh_r = cr.rh_static + zbr - zr_r
+    pl_f = _plank(body, rh_f, vbf, vzr_f)
+    pl_r = _plank(body, rh_r, vbr, vzr_r)
+    f_qs, r_qs, drag = axle_loads(car, b, rh_f, rh_r, v)
+    tau = _lag_tau(body, v)
+    if tau > 0.0:
         af = x[8]
         ar = x[9]
         dx[8] = (f_qs - af) / tau
@@ -103,17 +123,17 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
         ar = r_qs
         dx[8] = 0.0
         dx[9] = 0.0
-    ms = p[b, _MS]
+    ms = body.m_sprung
     fz = fs_f + fs_r + pl_f + pl_r - af - ar - ms * G
-    my = a * (fs_f + pl_f - af) - bb * (fs_r + pl_r - ar) + drag * p[b, _HD] + p[b, _MTOT] * acc * p[b, _HCG]
+    my = a * (fs_f + pl_f - af) - bb * (fs_r + pl_r - ar) + drag * body.h_drag + body.m_total * u[U_ACC] * body.h_cg
     dx[0] = x[4]
     dx[1] = x[5]
     dx[2] = x[6]
     dx[3] = x[7]
     dx[4] = fz / ms
-    dx[5] = my / p[b, _IYY]
-    dx[6] = (ft_f - fs_f - 2.0 * p[b, _MU] * G) / (2.0 * p[b, _MU])
-    dx[7] = (ft_r - fs_r - 2.0 * p[b, _NA + _MU] * G) / (2.0 * p[b, _NA + _MU])
+    dx[5] = my / body.i_pitch
+    dx[6] = (ft_f - fs_f - 2.0 * cf.m_unsprung * G) / (2.0 * cf.m_unsprung)
+    dx[7] = (ft_r - fs_r - 2.0 * cr.m_unsprung * G) / (2.0 * cr.m_unsprung)
     rec[_R_FRH] = rh_f
     rec[_R_RRH] = rh_r
     rec[_R_PITCH] = x[1]
@@ -131,32 +151,36 @@ def rhs_half(p, b, dtab, czs_s, cds_s, bal_s, x, v, acc, zr_f, zr_r, vzr_f, vzr_
     rec[_R_Z] = x[0]
     rec[_R_ZU_F] = x[2]
     rec[_R_ZU_R] = x[3]
-    rec[_R_ACCEL_SEAT] = (dx[4] + p[b, _SEAT] * dx[5]) / G
+    rec[_R_ACCEL_SEAT] = (dx[4] + body.seat * dx[5]) / G
 
 
 @njit(cache=True)
-def rhs_quarter(p, b, dtab, fx, fc, x, v, zr, vzr, dx, rec):
+def rhs_quarter(car, b, x, u, dx, rec):
     """Quarter car: sprung mass on one corner; upper downforce q*CzS_upper, floor q*CzS(RH) lagged."""
-    w = p[b, _WS] + x[1] - x[0]
-    fs, ft, dr = _corner(p, b, FRONT, dtab, w, x[3] - x[2], zr, vzr, x[1], x[3], v)
+    body = car.body[b]
+    c = car.corner[b, 0]
+    v = u[U_V]
+    zr = u[U_ZF]
+    vzr = u[U_VZF]
+    w = c.w_static + x[1] - x[0]
+    fs, ft, dr = _corner(c, car.dtab[b, FRONT], w, x[3] - x[2], zr, vzr, x[1], x[3], v)
     fs *= 0.5  # _corner returns two wheels
     ft *= 0.5
-    rh = p[b, _RHS] + x[0] - zr
-    q = 0.5 * p[b, _RHO] * v * v
-    cz, _ = eval_floor(fx, fc, rh * 1e3)
+    rh = c.rh_static + x[0] - zr
+    q = 0.5 * body.rho * v * v
+    cz, _ = eval_floor(car.floor_rh, car.floor_c, rh * 1e3)
     f_qs = q * cz
-    if _lagged(p, b):
+    tau = _lag_tau(body, v)
+    if tau > 0.0:
         ff = x[4]
-        dx[4] = (f_qs - ff) / _tau(p, b, v)
+        dx[4] = (f_qs - ff) / tau
     else:
         ff = f_qs
         dx[4] = 0.0
-    pl = 0.0
-    if rh < 0.0:
-        pl = max(-p[b, _KPL] * rh - p[b, _CPL] * (x[2] - vzr), 0.0)
-    up = q * p[b, _USC]
-    ms = p[b, _MS]
-    mu = p[b, _MU]
+    pl = _plank(body, rh, x[2], vzr)
+    up = q * body.upper_czs
+    ms = body.m_sprung
+    mu = c.m_unsprung
     dx[0] = x[2]
     dx[1] = x[3]
     dx[2] = (fs + pl - up - ff - ms * G) / ms
@@ -182,31 +206,30 @@ def rhs_quarter(p, b, dtab, fx, fc, x, v, zr, vzr, dx, rec):
 
 
 @njit(cache=True)
-def _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zrr, vzf, vzr, dx, rec):
-    if model == 0:
-        rhs_half(p, b, dtab, s0, s1, s2, x, v, acc, zf, zrr, vzf, vzr, dx, rec)
+def _rhs(car, b, x, u, dx, rec):
+    if car.model == 0:
+        rhs_half(car, b, x, u, dx, rec)
     else:
-        rhs_quarter(p, b, dtab, fx, fc, x, v, zf, vzf, dx, rec)
+        rhs_quarter(car, b, x, u, dx, rec)
+
+
+@njit(cache=True)
+def _inputs_at(drv, r, i):
+    """The inputs of drive ``r`` at half-step sample ``i`` (a tuple: values, not memory)."""
+    return (drv.v[r, i], drv.acc[r, i], drv.z_front[r, i], drv.z_rear[r, i], drv.vz_front[r, i], drv.vz_rear[r, i])
 
 
 @njit(cache=True, parallel=True)
-def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half, zr_half, vzf_half,
-              vzr_half, setup_of, road_of, every, out):
-    """RK4 with step ``h``; inputs sampled at every half step, one row per drive (a speed trace and
-    the road under each axle: ``v_half[r]``, ``zf_half[r]``...). Run ``m`` is setup ``setup_of[m]``
-    (its row of ``p``) on drive ``road_of[m]``; records every ``every`` steps."""
+def integrate(car, drv, x0, h, setup_of, road_of, every, out):
+    """RK4 with step ``h`` over the drives ``drv`` (a DriveArrays, sampled at every half step).
+    Run ``m`` is setup ``setup_of[m]`` on drive ``road_of[m]``, from state ``x0[m]``; records every
+    ``every`` steps into ``out[m]``."""
     nm = x0.shape[0]
     nx = x0.shape[1]
-    nsteps = (v_half.shape[1] - 1) // 2
+    nsteps = (drv.v.shape[1] - 1) // 2
     for m_ in prange(nm):
         b = setup_of[m_]
         r = road_of[m_]
-        vv = v_half[r]
-        aa = a_half[r]
-        zf = zf_half[r]
-        zr = zr_half[r]
-        vzf = vzf_half[r]
-        vzr = vzr_half[r]
         x = x0[m_].copy()
         k1 = np.empty(nx)
         k2 = np.empty(nx)
@@ -217,35 +240,38 @@ def integrate(model, p, dtab, s0, s1, s2, fx, fc, x0, h, v_half, a_half, zf_half
         j = 0
         for n in range(nsteps + 1):
             i0 = 2 * n
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, vv[i0], aa[i0], zf[i0], zr[i0],
-                 vzf[i0], vzr[i0], k1, rec)
+            u = _inputs_at(drv, r, i0)
+            _rhs(car, b, x, u, k1, rec)
             if n % every == 0:
                 out[m_, :, j] = rec
                 j += 1
             if n == nsteps:
                 break
-            i1 = i0 + 1
-            i2 = i0 + 2
+            u = _inputs_at(drv, r, i0 + 1)
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k1[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, vv[i1], aa[i1], zf[i1], zr[i1],
-                 vzf[i1], vzr[i1], k2, rec)
+            _rhs(car, b, xt, u, k2, rec)
             for m in range(nx):
                 xt[m] = x[m] + 0.5 * h * k2[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, vv[i1], aa[i1], zf[i1], zr[i1],
-                 vzf[i1], vzr[i1], k3, rec)
+            _rhs(car, b, xt, u, k3, rec)
+            u = _inputs_at(drv, r, i0 + 2)
             for m in range(nx):
                 xt[m] = x[m] + h * k3[m]
-            _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, xt, vv[i2], aa[i2], zf[i2], zr[i2],
-                 vzf[i2], vzr[i2], k4, rec)
+            _rhs(car, b, xt, u, k4, rec)
             for m in range(nx):
                 x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
 
 
 @njit(cache=True)
-def rhs_one(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr):
-    """One right-hand-side evaluation (for the linearisation and for scipy cross-checks)."""
+def rhs_one(car, b, x, u):
+    """One right-hand-side evaluation of setup ``b`` at state ``x`` under inputs ``u`` (``INPUTS``
+    names them): for the settling of a start and for scipy cross-checks."""
     dx = np.empty(x.shape[0])
     rec = np.empty(NO)
-    _rhs(model, p, b, dtab, s0, s1, s2, fx, fc, x, v, acc, zf, zr, vzf, vzr, dx, rec)
+    _rhs(car, b, x, (u[U_V], u[U_ACC], u[U_ZF], u[U_ZR], u[U_VZF], u[U_VZR]), dx, rec)
     return dx, rec
+
+
+def inputs(v=0.0, acc=0.0, z_front=0.0, z_rear=0.0, vz_front=0.0, vz_rear=0.0) -> np.ndarray:
+    """An input vector for :func:`rhs_one` by name (SI)."""
+    return np.array([v, acc, z_front, z_rear, vz_front, vz_rear], dtype=np.float64)

@@ -1,7 +1,7 @@
 """Compiled force evaluations of the half car shared by the quasi-static solver, the time-domain
 kernel and the linearisation: a corner's suspension force at the wheel, and the axle aero loads.
 
-They read the packed parameter rows of :mod:`ridecalc.physics.car` and call the element laws of
+They read the parameter records of :mod:`ridecalc.physics.car` (``CarArrays``) and call the element laws of
 :mod:`ridecalc.physics.elements` and the surfaces of :mod:`ridecalc.physics.aero`; nothing here is a second
 implementation of an element.
 """
@@ -11,20 +11,12 @@ from __future__ import annotations
 from numba import njit
 
 from ridecalc.physics.aero import decay_factor, eval_surface, eval_surface_value
-from ridecalc.physics.car import AX, GL, NA
 from ridecalc.physics.elements import (
     MM,
     motion_ratio_map,
     spring_unit_force,
     third_element_force,
 )
-
-_P, _K, _DBS, _E1, _E2, _E3, _E4, _KSTOP = (AX[k] for k in ("P", "K", "DBS", "E1", "E2", "E3", "E4", "KSTOP"))
-_T_P, _T_K, _T_MR, _T_ENG, _T_DBS = (AX[k] for k in ("T_P", "T_K", "T_MR", "T_ENG", "T_DBS"))
-_T_E1, _T_E2, _T_E3, _T_E4 = (AX[k] for k in ("T_E1", "T_E2", "T_E3", "T_E4"))
-_RHREF = AX["RHREF"]
-_RHO, _INV_A, _HD, _L = GL["RHO"], GL["INV_A"], GL["HD"], GL["L"]
-_NA = NA
 
 # what axle_aero writes, by name: loads [N], their slopes [N/m], the map values [m^2, fraction]
 AERO_OUT = ("fz_f", "fz_r", "drag", "dfzf_dfrh", "dfzf_drrh", "dfzr_dfrh", "dfzr_drrh", "ddrag_dfrh", "ddrag_drrh",
@@ -36,57 +28,59 @@ NAO = len(AERO_OUT)
 
 
 @njit(cache=True)
-def wheel_force(p, b, axle, dtab, w):
+def wheel_force(c, dtab, w):
     """Suspension force at one wheel [N], its rate [N/m] at wheel travel ``w`` (Eq. 13), including
-    that wheel's half of the axle's third element, and dD/dW = 1/MR there (for the damper)."""
-    o = axle * _NA
-    d, s, ds = motion_ratio_map(w, dtab[b, axle])
-    f, k = spring_unit_force(d, p[b, o + _P], p[b, o + _K], p[b, o + _DBS], p[b, o + _E1], p[b, o + _E2],
-                             p[b, o + _E3], p[b, o + _E4], p[b, o + _KSTOP])
+    that wheel's half of the axle's third element, and dD/dW = 1/MR there (for the damper): ``c``
+    is the corner's CORNER record, ``dtab`` its motion-ratio table."""
+    sp = c.spring
+    d, s, ds = motion_ratio_map(w, dtab)
+    f, k = spring_unit_force(d, sp.preload, sp.k, sp.d_bump, sp.e1, sp.e2, sp.e3, sp.e4, sp.k_stop)
     fw = f * s
     kw = k * s * s + f * ds
-    if p[b, o + _T_MR] > 0.0:  # a third element (its motion ratio; none: 0)
-        f3, k3 = third_element_force(w, p[b, o + _T_MR], p[b, o + _T_P], p[b, o + _T_K], p[b, o + _T_ENG],
-                                     p[b, o + _T_DBS], p[b, o + _T_E1], p[b, o + _T_E2], p[b, o + _T_E3],
-                                     p[b, o + _T_E4], p[b, o + _KSTOP])
+    t = c.third
+    if t.mr > 0.0:  # a third element (its motion ratio; none: 0)
+        f3, k3 = third_element_force(w, t.mr, t.preload, t.k, t.d_engage, t.d_bump, t.e1, t.e2, t.e3, t.e4,
+                                     sp.k_stop)
         fw += 0.5 * f3
         kw += 0.5 * k3
     return fw, kw, s
 
 
-@njit(cache=True)
-def axle_loads(p, b, czs_s, cds_s, bal_s, frh, rrh, v):
+@njit(cache=True, inline="always")
+def axle_loads(car, b, frh, rrh, v):
     """Front and rear axle downforce and drag [N] at ride heights ``frh``, ``rrh`` [m] and speed
     ``v`` [m/s]: the values of :func:`axle_aero` without its slopes (the time-domain kernel)."""
-    q = 0.5 * p[b, _RHO] * v * v
+    body = car.body[b]
+    q = 0.5 * body.rho * v * v
     x = frh / MM
     y = rrh / MM
-    cz = eval_surface_value(czs_s[0], czs_s[1], czs_s[2], x, y)
-    cd = eval_surface_value(cds_s[0], cds_s[1], cds_s[2], x, y)
-    ab = eval_surface_value(bal_s[0], bal_s[1], bal_s[2], x, y)
-    inv_a = p[b, _INV_A]
-    dfac, _ = decay_factor(frh, p[b, _RHREF], inv_a)
-    dfac_r, _ = decay_factor(rrh, p[b, _NA + _RHREF], inv_a)
+    cz = eval_surface_value(car.czs_x, car.czs_y, car.czs_c, x, y)
+    cd = eval_surface_value(car.cds_x, car.cds_y, car.cds_c, x, y)
+    ab = eval_surface_value(car.bal_x, car.bal_y, car.bal_c, x, y)
+    inv_a = body.inv_decay
+    dfac, _ = decay_factor(frh, car.corner[b, 0].rh_ref, inv_a)
+    dfac_r, _ = decay_factor(rrh, car.corner[b, 1].rh_ref, inv_a)
     return q * cz * ab * dfac, q * cz * (1.0 - ab) * dfac_r, q * cd
 
 
 @njit(cache=True)
-def axle_aero(p, b, czs_s, cds_s, bal_s, frh, rrh, v, out):
+def axle_aero(car, b, frh, rrh, v, out):
     """Quasi-static aero at ride heights ``frh``, ``rrh`` [m] and speed ``v`` [m/s] (Eqs. 4-8, 16-19).
 
     Fills ``out`` (``AERO_OUT`` names its entries) with the front and rear axle downforce and the
     drag [N], their slopes per metre of FRH and RRH [N/m], CzS, CdS [m^2] and the map's front share
     (before decay).
     """
-    q = 0.5 * p[b, _RHO] * v * v
+    body = car.body[b]
+    q = 0.5 * body.rho * v * v
     x = frh / MM
     y = rrh / MM
-    cz, czx, czy = eval_surface(czs_s[0], czs_s[1], czs_s[2], x, y)
-    cd, cdx, cdy = eval_surface(cds_s[0], cds_s[1], cds_s[2], x, y)
-    ab, abx, aby = eval_surface(bal_s[0], bal_s[1], bal_s[2], x, y)
-    inv_a = p[b, _INV_A]
-    dfac, ddf = decay_factor(frh, p[b, _RHREF], inv_a)
-    dfac_r, ddr = decay_factor(rrh, p[b, _NA + _RHREF], inv_a)
+    cz, czx, czy = eval_surface(car.czs_x, car.czs_y, car.czs_c, x, y)
+    cd, cdx, cdy = eval_surface(car.cds_x, car.cds_y, car.cds_c, x, y)
+    ab, abx, aby = eval_surface(car.bal_x, car.bal_y, car.bal_c, x, y)
+    inv_a = body.inv_decay
+    dfac, ddf = decay_factor(frh, car.corner[b, 0].rh_ref, inv_a)
+    dfac_r, ddr = decay_factor(rrh, car.corner[b, 1].rh_ref, inv_a)
     # per-metre slopes of the map quantities
     czx /= MM
     czy /= MM
