@@ -54,6 +54,17 @@ def _color() -> bool:
     return sys.stdout.isatty() and "NO_COLOR" not in os.environ
 
 
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is somewhere in the exception's chain of causes."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def guarded(fn):
     """Turn ridecalc's errors into one message and an exit code; anything else is an internal error."""
 
@@ -76,6 +87,9 @@ def guarded(fn):
             _err("interrupted")
             raise typer.Exit(130) from None
         except Exception as exc:  # noqa: BLE001 - the last line of defence
+            if _interrupted(exc):  # Ctrl-C inside a library that wrapped it (pydantic's class set-up)
+                _err("interrupted")
+                raise typer.Exit(130) from None
             if STATE["debug"]:
                 raise
             _err(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)")

@@ -405,3 +405,20 @@ def test_ctrl_c_never_shows_a_traceback(delay_s, tmp_path):
     assert proc.returncode in (130, -signal.SIGINT), (proc.returncode, stderr)
     assert "Traceback" not in stderr and stdout == ""
     assert not out.exists() and not list(tmp_path.glob(".sweep*"))
+
+
+def test_an_interrupt_a_library_wrapped_is_still_an_interrupt(monkeypatch, capsys):
+    """pydantic turns a Ctrl-C during its class set-up into a RuntimeError caused by the
+    KeyboardInterrupt: that is an "interrupted" (130), not an internal error (70)."""
+    from ridecalc import api
+
+    def wrapped(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise RuntimeError("Error calling __set_name__ on 'PydanticDescriptorProxy'") from exc
+
+    monkeypatch.setattr(api, "solve", wrapped)
+    assert cli.main(["solve", str(SETUP2)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "internal error" not in err
