@@ -1,4 +1,4 @@
-"""What the paper and the article show, in one place (SPEC section 8), for the tests to check."""
+"""What the paper and the article show, in one place, for the tests to check: the figures the bundled cases must reproduce."""
 
 SETUP2_ONSET_KPH = (200.0, 260.0)      # porpoising onset of the paper's setup #2 lies in this range
 SETUP2_FREQ_HZ = (5.0, 10.0)           # at this frequency (paper: about 6 Hz)

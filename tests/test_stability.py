@@ -1,4 +1,4 @@
-"""Linear stability against closed forms, and the bundled cases' verdicts (SPEC section 8)."""
+"""Linear stability against closed forms, and the bundled cases' verdicts (what the paper and the article show)."""
 
 from __future__ import annotations
 

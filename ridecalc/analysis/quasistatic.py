@@ -20,8 +20,9 @@ from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
 from ridecalc.physics.car import FRONT, CarBatch
-from ridecalc.physics.models import HALF
-from ridecalc.physics.elements import MM, G, motion_ratio_map, tyre_growth, tyre_rate
+from ridecalc.physics.dynamics import Q_LAG, Q_Z, Q_ZU, X_LAG_F, X_LAG_R, X_TH, X_Z, X_ZU_F, X_ZU_R
+from ridecalc.physics.models import HALF, QUARTER
+from ridecalc.physics.elements import MM, G, motion_ratio_map, plank_force, tyre_growth, tyre_rate
 from ridecalc.physics.forces import (
     A_BAL,
     A_CDS,
@@ -70,14 +71,6 @@ def _tyre_and_height(c, fw, w, v):
 
 
 @njit(cache=True)
-def _plank(body, rh):
-    """Static plank contact force [N] and its slope per metre of ride height."""
-    if rh < 0.0:
-        return -body.k_plank * rh, -body.k_plank
-    return 0.0, 0.0
-
-
-@njit(cache=True)
 def _state(car, b, w_f, w_r, v, aer, res):
     """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
     fw = np.empty(2)
@@ -96,7 +89,7 @@ def _state(car, b, w_f, w_r, v, aer, res):
         kt, dr[ax], rh[ax] = _tyre_and_height(c, fw[ax], w, v)
         ft[ax] = fw[ax] + c.m_unsprung * G
         drdw[ax] = -1.0 - kw[ax] / kt
-        pl[ax], dpl[ax] = _plank(body, rh[ax])
+        pl[ax], dpl[ax] = plank_force(rh[ax], 0.0, body.k_plank, body.c_plank)  # at rest
     axle_aero(car, b, rh[0], rh[1], v, aer)
     hl = body.h_drag / body.wheelbase
     tr = aer[A_DRAG] * hl
@@ -301,15 +294,15 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
 def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
     """Half-car state vectors (B, K, 10) at the quasi-static equilibria, on a flat road."""
     a, bb, L = batch.col("a"), batch.col("b"), batch.col("wheelbase")
-    x = np.zeros(res.raw.shape[:2] + (10,))
+    x = np.zeros(res.raw.shape[:2] + (HALF.n_states,))
     zbf = res["frh"] - batch.col("rh_static", 0)[:, None]
     zbr = res["rrh"] - batch.col("rh_static", 1)[:, None]
-    x[..., 0] = (bb[:, None] * zbf + a[:, None] * zbr) / L[:, None]
-    x[..., 1] = (zbf - zbr) / L[:, None]
-    x[..., 2] = zbf + res["w_f"] - batch.col("w_static", 0)[:, None]
-    x[..., 3] = zbr + res["w_r"] - batch.col("w_static", 1)[:, None]
-    x[..., 8] = res["aero_f"]
-    x[..., 9] = res["aero_r"]
+    x[..., X_Z] = (bb[:, None] * zbf + a[:, None] * zbr) / L[:, None]
+    x[..., X_TH] = (zbf - zbr) / L[:, None]
+    x[..., X_ZU_F] = zbf + res["w_f"] - batch.col("w_static", 0)[:, None]
+    x[..., X_ZU_R] = zbr + res["w_r"] - batch.col("w_static", 1)[:, None]
+    x[..., X_LAG_F] = res["aero_f"]
+    x[..., X_LAG_R] = res["aero_r"]
     return x
 
 
@@ -325,7 +318,7 @@ def _quarter_residual(car, b, w, v):
     cz, dcz = eval_floor(car.floor_rh, car.floor_c, rh / MM)
     load = q * (cz + body.upper_czs)
     dload = q * dcz / MM
-    pl, dpl = _plank(body, rh)
+    pl, dpl = plank_force(rh, 0.0, body.k_plank, body.c_plank)  # at rest
     g = fw - c.f_static - load + pl
     dg = kw - (dload - dpl) * drdw
     return g, dg, rh, dr, ft, load, kw
@@ -411,10 +404,10 @@ def solve_quarter(batch: CarBatch, speed_kph) -> np.ndarray:
 
 def quarter_states(batch: CarBatch, out: np.ndarray, speed_kph) -> np.ndarray:
     """Quarter-car state vectors (B, K, 5) at the quasi-static equilibria."""
-    x = np.zeros(out.shape[:2] + (5,))
-    x[..., 0] = out[..., 0] - batch.col("rh_static", 0)[:, None]
-    x[..., 1] = x[..., 0] + out[..., 1] - batch.col("w_static", 0)[:, None]
+    x = np.zeros(out.shape[:2] + (QUARTER.n_states,))
+    x[..., Q_Z] = out[..., 0] - batch.col("rh_static", 0)[:, None]
+    x[..., Q_ZU] = x[..., Q_Z] + out[..., 1] - batch.col("w_static", 0)[:, None]
     # the lag state holds the floor share only; the upper-body load is not lagged
     q = 0.5 * batch.col("rho")[:, None] * (np.asarray(speed_kph, float)[None, :] / 3.6) ** 2
-    x[..., 4] = out[..., 4] - q * batch.col("upper_czs")[:, None]
+    x[..., Q_LAG] = out[..., 4] - q * batch.col("upper_czs")[:, None]
     return x

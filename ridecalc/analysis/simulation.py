@@ -13,7 +13,7 @@ import numpy as np
 
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.physics.car import CarBatch
-from ridecalc.physics.dynamics import CH, NO, DriveArrays, inputs, integrate
+from ridecalc.physics.dynamics import CH, NO, Q_Z, Q_ZU, X_TH, X_Z, X_ZU_F, X_ZU_R, DriveArrays, inputs, integrate
 from ridecalc.physics.models import HALF, Layout
 from ridecalc.errors import ConvergenceError
 
@@ -54,12 +54,12 @@ def initial_state(batch: CarBatch, speed_kph: float, zf0, zr0, setup_of=None) ->
     # the same equilibrium relative to the road under each axle at t = 0
     if batch.model is HALF:
         a, b, L = batch.col("a")[sel], batch.col("b")[sel], batch.col("wheelbase")[sel]
-        x[:, 0] += (b * zf0 + a * zr0) / L
-        x[:, 1] += (zf0 - zr0) / L
-        x[:, 2] += zf0
-        x[:, 3] += zr0
+        x[:, X_Z] += (b * zf0 + a * zr0) / L
+        x[:, X_TH] += (zf0 - zr0) / L
+        x[:, X_ZU_F] += zf0
+        x[:, X_ZU_R] += zr0
     else:
-        x[:, :2] += zf0[:, None]
+        x[:, [Q_Z, Q_ZU]] += zf0[:, None]
     return x
 
 

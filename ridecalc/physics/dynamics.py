@@ -21,8 +21,13 @@ from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
 from ridecalc.physics.car import FRONT, REAR
-from ridecalc.physics.elements import G, damper_force, tyre_force
+from ridecalc.physics.elements import G, damper_force, plank_force, tyre_force
 from ridecalc.physics.forces import axle_loads, wheel_force
+from ridecalc.physics.models import HALF, QUARTER
+
+# state indices by name (physics.models holds the layouts)
+(X_Z, X_TH, X_ZU_F, X_ZU_R, X_VZ, X_VTH, X_VZU_F, X_VZU_R, X_LAG_F, X_LAG_R) = (HALF.index(n) for n in HALF.states)
+(Q_Z, Q_ZU, Q_VZ, Q_VZU, Q_LAG) = (QUARTER.index(n) for n in QUARTER.states)
 
 # the inputs of one right-hand-side evaluation (a drive's channels at one instant), by name:
 # speed [m/s], longitudinal acceleration [m/s^2], road height and its rate under each axle [m, m/s]
@@ -78,14 +83,6 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
 
 
 @njit(cache=True)
-def _plank(body, rh, vb, vzr):
-    """Plank contact force [N, up] at ride height ``rh`` with the body point's and road's rates."""
-    if rh < 0.0:
-        return max(-body.k_plank * rh - body.c_plank * (vb - vzr), 0.0)
-    return 0.0
-
-
-@njit(cache=True)
 def rhs_half(car, b, x, u, dx, rec):
     """Right-hand side of the half car for setup ``b`` under inputs ``u``; ``rec`` receives the
     recorded channels."""
@@ -99,47 +96,47 @@ def rhs_half(car, b, x, u, dx, rec):
     vzr_r = u[U_VZR]
     a = body.a
     bb = body.b
-    zbf = x[0] + a * x[1]
-    zbr = x[0] - bb * x[1]
-    vbf = x[4] + a * x[5]
-    vbr = x[4] - bb * x[5]
-    w_f = cf.w_static + x[2] - zbf
-    w_r = cr.w_static + x[3] - zbr
-    fs_f, ft_f, dr_f = _corner(cf, car.dtab[b, FRONT], w_f, x[6] - vbf, zr_f, vzr_f, x[2], x[6], v)
-    fs_r, ft_r, dr_r = _corner(cr, car.dtab[b, REAR], w_r, x[7] - vbr, zr_r, vzr_r, x[3], x[7], v)
+    zbf = x[X_Z] + a * x[X_TH]
+    zbr = x[X_Z] - bb * x[X_TH]
+    vbf = x[X_VZ] + a * x[X_VTH]
+    vbr = x[X_VZ] - bb * x[X_VTH]
+    w_f = cf.w_static + x[X_ZU_F] - zbf
+    w_r = cr.w_static + x[X_ZU_R] - zbr
+    fs_f, ft_f, dr_f = _corner(cf, car.dtab[b, FRONT], w_f, x[X_VZU_F] - vbf, zr_f, vzr_f, x[X_ZU_F], x[X_VZU_F], v)
+    fs_r, ft_r, dr_r = _corner(cr, car.dtab[b, REAR], w_r, x[X_VZU_R] - vbr, zr_r, vzr_r, x[X_ZU_R], x[X_VZU_R], v)
     rh_f = cf.rh_static + zbf - zr_f
     rh_r = cr.rh_static + zbr - zr_r
-    pl_f = _plank(body, rh_f, vbf, vzr_f)
-    pl_r = _plank(body, rh_r, vbr, vzr_r)
+    pl_f, _ = plank_force(rh_f, vbf - vzr_f, body.k_plank, body.c_plank)
+    pl_r, _ = plank_force(rh_r, vbr - vzr_r, body.k_plank, body.c_plank)
     f_qs, r_qs, drag = axle_loads(car, b, rh_f, rh_r, v)
     tau = _lag_tau(body, v)
     if tau > 0.0:
-        af = x[8]
-        ar = x[9]
-        dx[8] = (f_qs - af) / tau
-        dx[9] = (r_qs - ar) / tau
+        af = x[X_LAG_F]
+        ar = x[X_LAG_R]
+        dx[X_LAG_F] = (f_qs - af) / tau
+        dx[X_LAG_R] = (r_qs - ar) / tau
     else:
         af = f_qs
         ar = r_qs
-        dx[8] = 0.0
-        dx[9] = 0.0
+        dx[X_LAG_F] = 0.0
+        dx[X_LAG_R] = 0.0
     ms = body.m_sprung
     fz = fs_f + fs_r + pl_f + pl_r - af - ar - ms * G
     my = a * (fs_f + pl_f - af) - bb * (fs_r + pl_r - ar) + drag * body.h_drag + body.m_total * u[U_ACC] * body.h_cg
-    dx[0] = x[4]
-    dx[1] = x[5]
-    dx[2] = x[6]
-    dx[3] = x[7]
-    dx[4] = fz / ms
-    dx[5] = my / body.i_pitch
-    dx[6] = (ft_f - fs_f - 2.0 * cf.m_unsprung * G) / (2.0 * cf.m_unsprung)
-    dx[7] = (ft_r - fs_r - 2.0 * cr.m_unsprung * G) / (2.0 * cr.m_unsprung)
+    dx[X_Z] = x[X_VZ]
+    dx[X_TH] = x[X_VTH]
+    dx[X_ZU_F] = x[X_VZU_F]
+    dx[X_ZU_R] = x[X_VZU_R]
+    dx[X_VZ] = fz / ms
+    dx[X_VTH] = my / body.i_pitch
+    dx[X_VZU_F] = (ft_f - fs_f - 2.0 * cf.m_unsprung * G) / (2.0 * cf.m_unsprung)
+    dx[X_VZU_R] = (ft_r - fs_r - 2.0 * cr.m_unsprung * G) / (2.0 * cr.m_unsprung)
     rec[_R_FRH] = rh_f
     rec[_R_RRH] = rh_r
-    rec[_R_PITCH] = x[1]
+    rec[_R_PITCH] = x[X_TH]
     rec[_R_AERO_F] = af
     rec[_R_AERO_R] = ar
-    rec[_R_ACCEL] = dx[4] / G
+    rec[_R_ACCEL] = dx[X_VZ] / G
     rec[_R_W_F] = w_f
     rec[_R_W_R] = w_r
     rec[_R_DR_F] = dr_f
@@ -148,10 +145,10 @@ def rhs_half(car, b, x, u, dx, rec):
     rec[_R_TYRE_R] = ft_r
     rec[_R_PLANK] = pl_f + pl_r
     rec[_R_DRAG] = drag
-    rec[_R_Z] = x[0]
-    rec[_R_ZU_F] = x[2]
-    rec[_R_ZU_R] = x[3]
-    rec[_R_ACCEL_SEAT] = (dx[4] + body.seat * dx[5]) / G
+    rec[_R_Z] = x[X_Z]
+    rec[_R_ZU_F] = x[X_ZU_F]
+    rec[_R_ZU_R] = x[X_ZU_R]
+    rec[_R_ACCEL_SEAT] = (dx[X_VZ] + body.seat * dx[X_VTH]) / G
 
 
 @njit(cache=True)
@@ -162,35 +159,35 @@ def rhs_quarter(car, b, x, u, dx, rec):
     v = u[U_V]
     zr = u[U_ZF]
     vzr = u[U_VZF]
-    w = c.w_static + x[1] - x[0]
-    fs, ft, dr = _corner(c, car.dtab[b, FRONT], w, x[3] - x[2], zr, vzr, x[1], x[3], v)
+    w = c.w_static + x[Q_ZU] - x[Q_Z]
+    fs, ft, dr = _corner(c, car.dtab[b, FRONT], w, x[Q_VZU] - x[Q_VZ], zr, vzr, x[Q_ZU], x[Q_VZU], v)
     fs *= 0.5  # _corner returns two wheels
     ft *= 0.5
-    rh = c.rh_static + x[0] - zr
+    rh = c.rh_static + x[Q_Z] - zr
     q = 0.5 * body.rho * v * v
     cz, _ = eval_floor(car.floor_rh, car.floor_c, rh * 1e3)
     f_qs = q * cz
     tau = _lag_tau(body, v)
     if tau > 0.0:
-        ff = x[4]
-        dx[4] = (f_qs - ff) / tau
+        ff = x[Q_LAG]
+        dx[Q_LAG] = (f_qs - ff) / tau
     else:
         ff = f_qs
-        dx[4] = 0.0
-    pl = _plank(body, rh, x[2], vzr)
+        dx[Q_LAG] = 0.0
+    pl, _ = plank_force(rh, x[Q_VZ] - vzr, body.k_plank, body.c_plank)
     up = q * body.upper_czs
     ms = body.m_sprung
     mu = c.m_unsprung
-    dx[0] = x[2]
-    dx[1] = x[3]
-    dx[2] = (fs + pl - up - ff - ms * G) / ms
-    dx[3] = (ft - fs - mu * G) / mu
+    dx[Q_Z] = x[Q_VZ]
+    dx[Q_ZU] = x[Q_VZU]
+    dx[Q_VZ] = (fs + pl - up - ff - ms * G) / ms
+    dx[Q_VZU] = (ft - fs - mu * G) / mu
     rec[_R_FRH] = rh
     rec[_R_RRH] = rh
     rec[_R_PITCH] = 0.0
     rec[_R_AERO_F] = ff + up
     rec[_R_AERO_R] = 0.0
-    rec[_R_ACCEL] = dx[2] / G
+    rec[_R_ACCEL] = dx[Q_VZ] / G
     rec[_R_W_F] = w
     rec[_R_W_R] = w
     rec[_R_DR_F] = dr
@@ -199,10 +196,10 @@ def rhs_quarter(car, b, x, u, dx, rec):
     rec[_R_TYRE_R] = ft
     rec[_R_PLANK] = pl
     rec[_R_DRAG] = 0.0
-    rec[_R_Z] = x[0]
-    rec[_R_ZU_F] = x[1]
-    rec[_R_ZU_R] = x[1]
-    rec[_R_ACCEL_SEAT] = dx[2] / G
+    rec[_R_Z] = x[Q_Z]
+    rec[_R_ZU_F] = x[Q_ZU]
+    rec[_R_ZU_R] = x[Q_ZU]
+    rec[_R_ACCEL_SEAT] = dx[Q_VZ] / G
 
 
 @njit(cache=True)

@@ -130,6 +130,18 @@ def tyre_force(deflection, v, k0, t2, t3, t7, t8):
     return f if f > 0.0 else 0.0
 
 
+@njit(cache=True)
+def plank_force(rh, rate, k, c):
+    """Plank (skid block) contact force [N, up] at ride height ``rh`` [m] (below 0: pressed into
+    the road) closing at ``rate`` [m/s: the body point's vertical speed less the road's], and its
+    slope per metre of ride height; it pushes, never pulls."""
+    if rh < 0.0:
+        f = -k * rh - c * rate
+        if f > 0.0:
+            return f, -k
+    return 0.0, 0.0
+
+
 # --- parameter holders ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class BumpStop:

@@ -36,6 +36,14 @@ class Layout:
     def lag_states(self) -> list[int]:
         return list(range(self.n_mechanical, self.n_states))
 
+    @property
+    def states(self) -> tuple[str, ...]:
+        """Every state's name, in the state vector's order: positions, their rates, lags."""
+        return self.positions + tuple(p + " rate" for p in self.positions) + self.lags
+
+    def index(self, name: str) -> int:
+        return self.states.index(name)
+
 
 HALF = Layout(0, "half car", ("heave", "pitch", "front axle", "rear axle"), ("front downforce", "rear downforce"),
               ("heave", "pitch", "front hop", "rear hop"))
