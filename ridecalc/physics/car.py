@@ -1,4 +1,4 @@
-"""From a validated setup to model objects and the packed parameter arrays the solvers use.
+"""From a validated setup to model objects and the named parameter records the solvers read.
 
 Coordinate system (owned here, used by every model): heights and heave positive up; wheel travel
 ``W`` and spring deflection positive in compression from full extension; pitch positive nose up;
@@ -6,8 +6,9 @@ FRH and RRH are the floor's heights above the road at the front and rear axle li
 up. ``a`` and ``b`` are the distances from the sprung mass's centre of gravity to the front and
 rear axle. Loads are per wheel unless a name says ``axle``.
 
-A batch of B setups sharing one set of aero maps is a ``CarBatch``: one row of ``p`` per setup
-(named columns below), the motion-ratio tables, and the three fitted surfaces.
+A batch of B setups of one model is a ``CarBatch``: per setup a ``CORNER`` record per axle and a
+``BODY`` record (the dtypes below), the motion-ratio tables, and the model's aero (a half car's
+three fitted surfaces, a quarter car's floor curve); ``CarBatch.arrays`` is what kernels take.
 """
 
 from __future__ import annotations

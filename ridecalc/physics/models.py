@@ -1,9 +1,13 @@
 """The two models' layouts in one place: what their states are, which are positions and which
 aero lags, what their modes are called and how many there are.
 
-The compiled kernels take the model's ``code`` (0 half car, 1 quarter car) and switch on it; the
-layout here is what the integrator's start, the linearisation and the mode naming read, so a new
-model is a right-hand side in :mod:`ridecalc.physics.dynamics` and one ``Layout`` here.
+A batch of setups carries its model's layout (``CarBatch.model``). The compiled kernels take the
+layout's ``code`` (0 half car, 1 quarter car) and switch on it inside one kernel (so each kernel
+compiles once for both); the states' names here generate the state indices of
+:mod:`ridecalc.physics.dynamics`, and the integrator's start, the linearisation and the mode
+naming read the rest. A new model is a ``Layout`` here, its parameter records in
+:mod:`ridecalc.physics.car`, a right-hand side in :mod:`ridecalc.physics.dynamics` and its
+quasi-static solve in :mod:`ridecalc.analysis.quasistatic` (``solve_model``).
 """
 
 from __future__ import annotations
