@@ -60,7 +60,7 @@ C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", 
 C_SF, C_SR, C_SLF, C_SLR = C["spring_f"], C["spring_r"], C["slope_f"], C["slope_r"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tyre_and_height(c, fw, w, v):
     """Tyre rate [N/m], deflection [m] and ride height [m] of corner ``c`` carrying the wheel
     force ``fw`` at wheel travel ``w`` and speed ``v`` (Eqs. 15-16; RH from the static one)."""
@@ -70,7 +70,7 @@ def _tyre_and_height(c, fw, w, v):
     return kt, dr, c.rh_static - (w - c.w_static) - (dr - c.dr_static)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _state(car, b, w_f, w_r, v, aer, res):
     """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
     fw = np.empty(2)
@@ -125,7 +125,7 @@ def _state(car, b, w_f, w_r, v, aer, res):
     return g0, g1, j00, j01, j10, j11
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_point(car, b, v, w_f, w_r, out):
     """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels.
 
@@ -170,7 +170,7 @@ def solve_point(car, b, v, w_f, w_r, out):
     return w_f, w_r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve_setup(car, b, v, out):
     """Setup ``b`` at every speed, in increasing order, each from the previous solution."""
     w_f = car.corner[b, 0].w_static
@@ -179,14 +179,14 @@ def _solve_setup(car, b, v, out):
         w_f, w_r = solve_point(car, b, v[k], w_f, w_r, out[b, k])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_batch(car, v, out):
     """Every setup of the batch (one thread: a command's batch is small and starts at once)."""
     for b in range(out.shape[0]):
         _solve_setup(car, b, v, out)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def solve_batch_parallel(car, v, out):
     """The same on every core, for big batches (compiled the first time one comes)."""
     for b in prange(out.shape[0]):
@@ -306,7 +306,7 @@ def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quarter_residual(car, b, w, v):
     c = car.corner[b, 0]
     body = car.body[b]
@@ -324,7 +324,7 @@ def _quarter_residual(car, b, w, v):
     return g, dg, rh, dr, ft, load, kw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_quarter_batch(car, v, out):
     """Quarter car: Newton on the wheel travel, marching up the speeds; out[b, k] = (rh, w, dr,
     tyre load, aero load, converged, d(residual)/dw)."""

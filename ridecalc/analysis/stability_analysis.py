@@ -59,7 +59,7 @@ class StabilityResult:
         return (np.nan_to_num(self.min_zeta, nan=-1.0) > 0) & (self.max_real_eig <= 0)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def jacobians(car, x_eq, v, out):
     """Central-difference Jacobians of the right-hand side at every equilibrium x_eq[b, k] and
     speed v[k] (constant speed, flat road): out[b, k] is n x n."""

@@ -444,7 +444,7 @@ def static_problems(setup) -> list[tuple[tuple, str]]:
     for c, load, key, tkey in corners:
         k0, t2, t3, _, _ = c.tyre.si()
         v = np.linspace(0.0, v_top, 601)
-        soft = tyre_rate.py_func(v, k0, t2, t3) <= 0  # the compiled law's own source, on an array
+        soft = getattr(tyre_rate, "py_func", tyre_rate)(v, k0, t2, t3) <= 0  # the law's source, on an array
         if soft.any():
             bad = v[soft][0] * 3.6
             problems.append((tkey, f"the tyre's radial stiffness (Eq. 15) is not positive at {bad:.0f} kph: "

@@ -57,7 +57,7 @@ CH = {name: i for i, name in enumerate(OUT)}  # channel -> its row of ``rec`` an
  _R_PLANK, _R_DRAG, _R_Z, _R_ZU_F, _R_ZU_R, _R_ACCEL_SEAT) = range(NO)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lag_tau(body, v):
     """The aero lag's time constant at speed ``v`` (a time constant, or convective lengths); 0: no lag."""
     if body.lag_time > 0.0:
@@ -65,7 +65,7 @@ def _lag_tau(body, v):
     return body.lag_length / max(v, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels] of
     corner ``c`` (its record and motion-ratio table) at wheel travel ``w`` and its rate ``vw``,
@@ -82,7 +82,7 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     return 2.0 * (fw + fd), 2.0 * ft, dr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_half(car, b, x, u, dx, rec):
     """Right-hand side of the half car for setup ``b`` under inputs ``u``; ``rec`` receives the
     recorded channels."""
@@ -151,7 +151,7 @@ def rhs_half(car, b, x, u, dx, rec):
     rec[_R_ACCEL_SEAT] = (dx[X_VZ] + body.seat * dx[X_VTH]) / G
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_quarter(car, b, x, u, dx, rec):
     """Quarter car: sprung mass on one corner; upper downforce q*CzS_upper, floor q*CzS(RH) lagged."""
     body = car.body[b]
@@ -202,7 +202,7 @@ def rhs_quarter(car, b, x, u, dx, rec):
     rec[_R_ACCEL_SEAT] = dx[Q_VZ] / G
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rhs(car, b, x, u, dx, rec):
     if car.model == 0:
         rhs_half(car, b, x, u, dx, rec)
@@ -210,13 +210,13 @@ def _rhs(car, b, x, u, dx, rec):
         rhs_quarter(car, b, x, u, dx, rec)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _inputs_at(drv, r, i):
     """The inputs of drive ``r`` at half-step sample ``i`` (a tuple: values, not memory)."""
     return (drv.v[r, i], drv.acc[r, i], drv.z_front[r, i], drv.z_rear[r, i], drv.vz_front[r, i], drv.vz_rear[r, i])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def integrate(car, drv, x0, h, setup_of, road_of, every, out):
     """RK4 with step ``h`` over the drives ``drv`` (a DriveArrays, sampled at every half step).
     Run ``m`` is setup ``setup_of[m]`` on drive ``road_of[m]``, from state ``x0[m]``; records every
@@ -259,7 +259,7 @@ def integrate(car, drv, x0, h, setup_of, road_of, every, out):
                 x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_one(car, b, x, u):
     """One right-hand-side evaluation of setup ``b`` at state ``x`` under inputs ``u`` (``INPUTS``
     names them): for the settling of a start and for scipy cross-checks."""

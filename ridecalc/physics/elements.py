@@ -29,7 +29,7 @@ W_GRID_STEP_M = 0.00025
 W_GRID_N = 801
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bump_force(x, e1, e2, e3, e4):
     """Eq. 11 bump-stop force and stiffness at the spring for compression ``x`` past contact."""
     if x <= 0.0:
@@ -39,7 +39,7 @@ def bump_force(x, e1, e2, e3, e4):
     return f, k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def spring_unit_force(d, preload, k, d_bump, e1, e2, e3, e4, k_stop):
     """Eqs. 10-11: force and stiffness of a spring/gas unit at the spring, deflection ``d``.
 
@@ -57,7 +57,7 @@ def spring_unit_force(d, preload, k, d_bump, e1, e2, e3, e4, k_stop):
     return f + fb, kk + kb
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def motion_ratio_map(w, d_tab):
     """Spring deflection D(W), dD/dW (= 1/MR) and d2D/dW2 from the unit's tabulated grid (Eq. 12).
 
@@ -86,7 +86,7 @@ def motion_ratio_map(w, d_tab):
     return d, s0 + t * (2.0 * c2 + 3.0 * c3 * t), (2.0 * c2 + 6.0 * c3 * t) / h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def third_element_force(w, mr, preload, k, d_engage, d_bump, e1, e2, e3, e4, k_stop):
     """Force and rate at the wheel (whole axle) of a third (heave) element at axle travel ``w``.
 
@@ -99,7 +99,7 @@ def third_element_force(w, mr, preload, k, d_engage, d_bump, e1, e2, e3, e4, k_s
     return f / mr, kk / (mr * mr)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def damper_force(v, c_bump, c_rebound, knee, c_bump_high, c_rebound_high, mult):
     """Damper force at the spring for velocity ``v`` (bump > 0): two slopes each way, a knee."""
     if v >= 0.0:
@@ -111,26 +111,26 @@ def damper_force(v, c_bump, c_rebound, knee, c_bump_high, c_rebound_high, mult):
     return mult * (-c_rebound * knee + c_rebound_high * (v + knee))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tyre_rate(v, k0, t2, t3):
     """Eq. 15 radial stiffness [N/m] at speed ``v`` [m/s]; ``k0`` holds t1*IP + t4 + t5*|camber|."""
     return k0 + t2 * v * v + t3 * v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tyre_growth(v, t7, t8):
     """Eq. 15 speed-dependent part of the radial deflection [m] (negative = the tyre grows)."""
     return t7 * v * v + t8 * v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tyre_force(deflection, v, k0, t2, t3, t7, t8):
     """Tyre load [N] from its radial deflection; zero once the tyre leaves the ground."""
     f = tyre_rate(v, k0, t2, t3) * (deflection - tyre_growth(v, t7, t8))
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plank_force(rh, rate, k, c):
     """Plank (skid block) contact force [N, up] at ride height ``rh`` [m] (below 0: pressed into
     the road) closing at ``rate`` [m/s: the body point's vertical speed less the road's], and its

@@ -27,7 +27,7 @@ AO = {name: i for i, name in enumerate(AERO_OUT)}
 NAO = len(AERO_OUT)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wheel_force(c, dtab, w):
     """Suspension force at one wheel [N], its rate [N/m] at wheel travel ``w`` (Eq. 13), including
     that wheel's half of the axle's third element, and dD/dW = 1/MR there (for the damper): ``c``
@@ -46,7 +46,7 @@ def wheel_force(c, dtab, w):
     return fw, kw, s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def axle_loads(car, b, frh, rrh, v):
     """Front and rear axle downforce and drag [N] at ride heights ``frh``, ``rrh`` [m] and speed
     ``v`` [m/s]: the values of :func:`axle_aero` without its slopes (the time-domain kernel)."""
@@ -63,7 +63,7 @@ def axle_loads(car, b, frh, rrh, v):
     return q * cz * ab * dfac, q * cz * (1.0 - ab) * dfac_r, q * cd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def axle_aero(car, b, frh, rrh, v, out):
     """Quasi-static aero at ride heights ``frh``, ``rrh`` [m] and speed ``v`` [m/s] (Eqs. 4-8, 16-19).
 
