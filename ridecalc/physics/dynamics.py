@@ -65,7 +65,7 @@ def _lag_tau(body, v):
     return body.lag_length / max(v, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     """Axle suspension force on the body (up) and tyre force on the axle (up) [N, both wheels] of
     corner ``c`` (its record and motion-ratio table) at wheel travel ``w`` and its rate ``vw``,
@@ -82,7 +82,7 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     return 2.0 * (fw + fd), 2.0 * ft, dr
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def rhs_half(car, b, x, u, dx, rec):
     """Right-hand side of the half car for setup ``b`` under inputs ``u``; ``rec`` receives the
     recorded channels."""
@@ -151,7 +151,7 @@ def rhs_half(car, b, x, u, dx, rec):
     rec[_R_ACCEL_SEAT] = (dx[X_VZ] + body.seat * dx[X_VTH]) / G
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def rhs_quarter(car, b, x, u, dx, rec):
     """Quarter car: sprung mass on one corner; upper downforce q*CzS_upper, floor q*CzS(RH) lagged."""
     body = car.body[b]

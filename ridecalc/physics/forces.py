@@ -27,7 +27,7 @@ AO = {name: i for i, name in enumerate(AERO_OUT)}
 NAO = len(AERO_OUT)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def wheel_force(c, dtab, w):
     """Suspension force at one wheel [N], its rate [N/m] at wheel travel ``w`` (Eq. 13), including
     that wheel's half of the axle's third element, and dD/dW = 1/MR there (for the damper): ``c``
