@@ -68,21 +68,19 @@ def jacobians(car, x_eq, v, out):
     for job in prange(nb * nk):
         b = job // nk
         k = job % nk
-        fp = np.empty(n)
-        fm = np.empty(n)
+        f = np.empty((2, n))  # the right-hand side a step up and a step down
         rec = np.empty(NO)
         u = (v[k], 0.0, 0.0, 0.0, 0.0, 0.0)  # the inputs (INPUTS): constant speed, flat road
         x = x_eq[b, k].copy()
         for i in range(n):
             h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
             xi = x[i]
-            x[i] = xi + h
-            _rhs(car, b, x, u, fp, rec)
-            x[i] = xi - h
-            _rhs(car, b, x, u, fm, rec)
+            for side in range(2):  # one call site of the (inlined) right-hand side
+                x[i] = xi + h if side == 0 else xi - h
+                _rhs(car, b, x, u, f[side], rec)
             x[i] = xi
             for r in range(n):
-                out[b, k, r, i] = (fp[r] - fm[r]) / (2.0 * h)
+                out[b, k, r, i] = (f[0, r] - f[1, r]) / (2.0 * h)
 
 
 def _masses(batch: CarBatch) -> np.ndarray:

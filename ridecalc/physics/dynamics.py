@@ -228,35 +228,33 @@ def integrate(car, drv, x0, h, setup_of, road_of, every, out):
         b = setup_of[m_]
         r = road_of[m_]
         x = x0[m_].copy()
-        k1 = np.empty(nx)
-        k2 = np.empty(nx)
-        k3 = np.empty(nx)
-        k4 = np.empty(nx)
+        k = np.empty((4, nx))  # the four stages' slopes
         xt = np.empty(nx)
         rec = np.empty(out.shape[1])
         j = 0
         for n in range(nsteps + 1):
             i0 = 2 * n
-            u = _inputs_at(drv, r, i0)
-            _rhs(car, b, x, u, k1, rec)
-            if n % every == 0:
-                out[m_, :, j] = rec
-                j += 1
+            # one call site of the (inlined) right-hand side for the four stages keeps the
+            # compiled kernel small: stage s at x + c_s h k_(s-1), inputs at the half step (s+1)//2
+            for st in range(4):
+                if st == 0:
+                    for m in range(nx):
+                        xt[m] = x[m]
+                else:
+                    c = 0.5 if st < 3 else 1.0
+                    for m in range(nx):
+                        xt[m] = x[m] + c * h * k[st - 1, m]
+                _rhs(car, b, xt, _inputs_at(drv, r, i0 + (st + 1) // 2), k[st], rec)
+                if st == 0:
+                    if n % every == 0:
+                        out[m_, :, j] = rec
+                        j += 1
+                    if n == nsteps:
+                        break
             if n == nsteps:
                 break
-            u = _inputs_at(drv, r, i0 + 1)
             for m in range(nx):
-                xt[m] = x[m] + 0.5 * h * k1[m]
-            _rhs(car, b, xt, u, k2, rec)
-            for m in range(nx):
-                xt[m] = x[m] + 0.5 * h * k2[m]
-            _rhs(car, b, xt, u, k3, rec)
-            u = _inputs_at(drv, r, i0 + 2)
-            for m in range(nx):
-                xt[m] = x[m] + h * k3[m]
-            _rhs(car, b, xt, u, k4, rec)
-            for m in range(nx):
-                x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
+                x[m] += h / 6.0 * (k[0, m] + 2.0 * k[1, m] + 2.0 * k[2, m] + k[3, m])
 
 
 @njit(cache=True, error_model="numpy")
