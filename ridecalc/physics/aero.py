@@ -97,7 +97,7 @@ def eval_surface(xe, ye, c, x, y):
     return val, du / hx, dv / hy
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def eval_surface_value(xe, ye, c, x, y):
     """Value only of a patch surface at (x, y) [mm] (the time domain needs no slopes), by Horner."""
     nx = xe.shape[0] - 1
@@ -319,7 +319,7 @@ def wing_delta(b: list[float], c: float, angle_deg: float) -> float:
     return b[0] * angle_deg ** 2 + b[1] * angle_deg + b[2] + c
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def decay_factor(rh, rh_ref, inv_exponent):
     """Eqs. 16-19: (RH / RH_ref)^(1/a) below RH_ref, 1 above, 0 at RH <= 0; and d/dRH.
 
