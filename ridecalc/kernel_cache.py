@@ -80,10 +80,42 @@ def clear() -> tuple[Path, int]:
     return root, n
 
 
+_FOLDER: list[Path] = []  # this source's folder, once installed
+
+
+def remembered(key: str, compute):
+    """``compute()`` (a JSON-able value: lists of floats round-trip exactly), kept in this source's
+    folder under ``key`` so that a later process reads it instead (filter designs: the filter
+    design library costs half a second to import). Without a folder, or on a damaged file, it is
+    computed again."""
+    import json
+
+    if not _FOLDER:
+        return compute()
+    path = _FOLDER[0] / "designs.json"
+    try:
+        known = json.loads(path.read_text())
+    except (OSError, ValueError):
+        known = {}
+    if key in known:
+        return known[key]
+    value = compute()
+    known[key] = value
+    try:  # whole or not at all: another process may be writing the same file
+        tmp = tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=".designs-", suffix=".tmp", delete=False)
+        with tmp:
+            json.dump(known, tmp)
+        os.replace(tmp.name, path)
+    except OSError:
+        pass
+    return value
+
+
 def install(version: str) -> Path:
     """Point numba's cache at this source's folder (before any kernel is defined)."""
     root = cache_root()
     folder = kernel_dir(version)
+    _FOLDER[:] = [folder]
     os.environ[_INHERITED] = str(root)
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
     numba = sys.modules.get("numba")

@@ -38,6 +38,42 @@ def test_wk_digital_filter_at_the_output_rate():
     np.testing.assert_allclose(np.abs(h), [WK_TABLE[x] / 1000 for x in f], rtol=0.03)
 
 
+@pytest.mark.parametrize("fs", [50.0, 200.0, 1000.0])
+def test_our_sosfilt_is_scipys_bit_for_bit(fs):
+    """The compiled cascade replaces scipy.signal.sosfilt (whose import costs half a second):
+    the same operations in the same order give the same bits, on rows and on one signal."""
+    from scipy import signal
+
+    x = np.random.default_rng(int(fs)).standard_normal((5, 2001)) * 10.0
+    for sos in (porpoising._band_sos(fs), porpoising.wk_filter(fs)):
+        np.testing.assert_array_equal(porpoising.sosfilt(sos, x), signal.sosfilt(sos, x, axis=-1))
+        np.testing.assert_array_equal(porpoising.sosfilt(sos, x[0]), signal.sosfilt(sos, x[0]))
+
+
+def test_filter_designs_are_remembered_exactly(tmp_path, monkeypatch):
+    """A design kept in the kernel folder reads back as the same float64 bits, and a damaged file
+    is designed again rather than trusted."""
+    from ridecalc import kernel_cache
+    from scipy import signal
+
+    monkeypatch.setattr(kernel_cache, "_FOLDER", [tmp_path])
+    fresh = signal.butter(2, [1.0, 30.0], btype="band", fs=200.0, output="sos")
+    calls = []
+
+    def design():
+        calls.append(1)
+        return fresh.tolist()
+
+    first = np.asarray(kernel_cache.remembered("band", design))
+    again = np.asarray(kernel_cache.remembered("band", design))
+    np.testing.assert_array_equal(first, fresh)
+    np.testing.assert_array_equal(again, fresh)
+    assert len(calls) == 1 and (tmp_path / "designs.json").is_file()
+    (tmp_path / "designs.json").write_text("{not json")
+    np.testing.assert_array_equal(np.asarray(kernel_cache.remembered("band", design)), fresh)
+    assert len(calls) == 2
+
+
 def test_driver_metrics_of_a_pure_sine():
     fs, f, a = 200.0, 6.3, 2.0
     t = np.arange(0, 20, 1 / fs)

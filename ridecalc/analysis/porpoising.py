@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 G = 9.80665
 BAND_HZ = (1.0, 30.0)
@@ -66,12 +67,53 @@ def wk_analog(f_hz, include_lowpass: bool = True):
 def wk_filter(fs_hz: float):
     """Second-order sections of the Wk weighting for sampling rate ``fs_hz`` (bilinear transform);
     the 100 Hz low-pass is kept only when the sampling rate leaves room for it."""
-    from scipy import signal  # lazy: keeps `solve` and `check` quick to start
+    def design():
+        from scipy import signal  # lazy, and only once per installed source (see _designed)
 
-    num, den = _wk_polynomials(WK["f2"] < 0.45 * fs_hz)
-    z, p, k = signal.tf2zpk(num, den)
-    zd, pd, kd = signal.bilinear_zpk(z, p, k, fs_hz)
-    return signal.zpk2sos(zd, pd, kd)
+        num, den = _wk_polynomials(WK["f2"] < 0.45 * fs_hz)
+        z, p, k = signal.tf2zpk(num, den)
+        zd, pd, kd = signal.bilinear_zpk(z, p, k, fs_hz)
+        return signal.zpk2sos(zd, pd, kd)
+
+    return _designed(f"wk {fs_hz!r} {sorted(WK.items())}", design)
+
+
+def _designed(key: str, design) -> np.ndarray:
+    """A filter design (second-order sections) by scipy, kept with the compiled kernels: importing
+    scipy.signal costs about 0.5 s, more than the rest of a command's detection."""
+    from ridecalc import kernel_cache
+
+    return np.asarray(kernel_cache.remembered(key, lambda: design().tolist()), dtype=np.float64)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _sosfilt_rows(sos, x, out):
+    """Each row of ``x`` through the cascade ``sos`` from rest: scipy.signal.sosfilt's transposed
+    direct form II with its operations in its order (the same bits; tested). Without the GIL, so
+    that detect_batch's two threads filter at once."""
+    ns = sos.shape[0]
+    for i in range(x.shape[0]):
+        z = np.zeros((ns, 2))
+        for n in range(x.shape[1]):
+            xc = x[i, n]
+            for s in range(ns):
+                xn = sos[s, 0] * xc + z[s, 0]
+                z[s, 0] = sos[s, 1] * xc - sos[s, 4] * xn + z[s, 1]
+                z[s, 1] = sos[s, 2] * xc - sos[s, 5] * xn
+                xc = xn
+            out[i, n] = xc
+
+
+def sosfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfilt(sos, x, axis=-1)`` from rest for 1-d or 2-d float ``x`` (rows),
+    without importing scipy.signal."""
+    a = np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=np.float64)))
+    sos = np.ascontiguousarray(sos, dtype=np.float64)
+    if not np.all(sos[:, 3] == 1.0):
+        raise ValueError("second-order sections must have a0 = 1")
+    out = np.empty_like(a)
+    _sosfilt_rows(sos, a, out)
+    return out.reshape(np.shape(x))
 
 
 @dataclass
@@ -89,9 +131,7 @@ def driver_metrics(accel_m_s2: np.ndarray, fs_hz: float) -> DriverMetrics:
 
 def driver_metrics_batch(accel_m_s2: np.ndarray, fs_hz: float):
     """Wk-weighted RMS, VDV and MTVV of each row of ``accel_m_s2`` (B, samples)."""
-    from scipy import signal
-
-    aw = signal.sosfilt(wk_filter(float(fs_hz)), accel_m_s2, axis=-1)
+    aw = sosfilt(wk_filter(float(fs_hz)), accel_m_s2)
     dt = 1 / fs_hz
     a2 = aw ** 2
     rms = np.sqrt(a2.mean(axis=-1))
@@ -162,16 +202,19 @@ def _events(flag: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _band_sos(fs: float):
-    from scipy import signal
+    band = [BAND_HZ[0], min(BAND_HZ[1], 0.45 * fs)]
 
-    return signal.butter(2, [BAND_HZ[0], min(BAND_HZ[1], 0.45 * fs)], btype="band", fs=fs, output="sos")
+    def design():
+        from scipy import signal
+
+        return signal.butter(2, band, btype="band", fs=fs, output="sos")
+
+    return _designed(f"band {fs!r} {band!r}", design)
 
 
 def _band(x: np.ndarray, fs: float) -> np.ndarray:
-    from scipy import signal
-
     # causal on purpose: a zero-phase filter would smear a bump's response to before the bump
-    return signal.sosfilt(_band_sos(float(fs)), x, axis=-1)
+    return sosfilt(_band_sos(float(fs)), x)
 
 
 def _upward_crossings(x: np.ndarray, eps: float) -> np.ndarray:
