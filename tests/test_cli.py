@@ -149,7 +149,7 @@ def test_quarter_car_trace_has_its_own_columns(tmp_path):
     from ridecalc.input.config import load_setup
 
     b, res = runs.solve([load_setup(CONFIGS / "quarter_dynamic.yaml")], [100.0])
-    travel_mm = (res.raw[0, 0, 1] - b.col("w_static", 0)[0]) * 1e3
+    travel_mm = (res["w"][0, 0] - b.col("w_static", 0)[0]) * 1e3
     assert float(rows[0]["susp_travel_mm"]) == pytest.approx(travel_mm, abs=1e-6)
 
 

@@ -95,8 +95,8 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
     for k, v in enumerate(speeds_kph):
         tag = f"{v:g}kph"
         if quarter:
-            out[f"rh_{tag}_mm"] = qs.raw[0, k, 0] * 1e3
-            out[f"downforce_{tag}_n"] = qs.raw[0, k, 4]
+            out[f"rh_{tag}_mm"] = qs["rh"][0, k] * 1e3
+            out[f"downforce_{tag}_n"] = qs["aero"][0, k]
             continue
         fz = qs["aero_f"][0, k] + qs["aero_r"][0, k]
         out[f"frh_{tag}_mm"] = qs["frh"][0, k] * 1e3

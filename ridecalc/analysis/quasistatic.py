@@ -58,6 +58,10 @@ C_TF, C_TR, C_AF, C_AR, C_DRAG = (C[k] for k in ("tyre_f", "tyre_r", "aero_f", "
 C_CZS, C_CDS, C_AB, C_PF, C_PR = (C[k] for k in ("czs", "cds", "ab_map", "plank_f", "plank_r"))
 C_IT, C_RES, C_DET, C_CONV, C_KWF, C_KWR = (C[k] for k in ("iters", "residual", "det", "converged", "kw_f", "kw_r"))
 C_SF, C_SR, C_SLF, C_SLR = C["spring_f"], C["spring_r"], C["slope_f"], C["slope_r"]
+# the quarter car's kernel columns: ride height, wheel travel, tyre deflection [m], tyre and aero
+# load [N], converged, d(residual)/d(travel)
+QUARTER_COLS = ("rh", "w", "dr", "tyre", "aero", "converged", "slope")
+QC_RH, QC_W, QC_DR, QC_TYRE, QC_AERO, QC_CONV, QC_SLOPE = range(len(QUARTER_COLS))
 
 
 @njit(cache=True, error_model="numpy")
@@ -326,8 +330,8 @@ def _quarter_residual(car, b, w, v):
 
 @njit(cache=True, error_model="numpy")
 def solve_quarter_batch(car, v, out):
-    """Quarter car: Newton on the wheel travel, marching up the speeds; out[b, k] = (rh, w, dr,
-    tyre load, aero load, converged, d(residual)/dw)."""
+    """Quarter car: Newton on the wheel travel, marching up the speeds; ``out[b, k]`` holds the
+    ``QUARTER_COLS``."""
     for b in range(out.shape[0]):
         w = car.corner[b, 0].w_static
         for k in range(v.shape[0]):
@@ -349,43 +353,45 @@ def solve_quarter_batch(car, v, out):
                     conv = 1.0
                     break
             g, dg, rh, dr, ft, load, kw = _quarter_residual(car, b, w, v[k])
-            out[b, k, 0] = rh
-            out[b, k, 1] = w
-            out[b, k, 2] = dr
-            out[b, k, 3] = ft
-            out[b, k, 4] = load
-            out[b, k, 5] = conv if abs(g) / kw < TOL_M else 0.0
-            out[b, k, 6] = dg
+            out[b, k, QC_RH] = rh
+            out[b, k, QC_W] = w
+            out[b, k, QC_DR] = dr
+            out[b, k, QC_TYRE] = ft
+            out[b, k, QC_AERO] = load
+            out[b, k, QC_CONV] = conv if abs(g) / kw < TOL_M else 0.0
+            out[b, k, QC_SLOPE] = dg
 
 
 @dataclass
 class QuarterQS:
-    """Quasi-static solution of a batch of quarter cars: ``raw`` (B, K, 7) as
-    :func:`solve_quarter_batch` writes it (ride height, wheel travel, tyre deflection [m], tyre
-    and aero load [N], converged, residual slope)."""
+    """Quasi-static solution of a batch of quarter cars: ``raw`` (B, K, QUARTER_COLS) as
+    :func:`solve_quarter_batch` writes it; ``res["rh"]`` is one column by name."""
 
     speed_kph: np.ndarray
     raw: np.ndarray
 
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.raw[..., QUARTER_COLS.index(name)]
+
     @property
     def converged(self) -> np.ndarray:
-        return self.raw[..., 5] > 0
+        return self.raw[..., QC_CONV] > 0
 
     @property
     def fold(self) -> np.ndarray:
-        return ~self.converged | jumps(self.raw[..., 0])
+        return ~self.converged | jumps(self["rh"])
 
     @property
     def plank_contact(self) -> np.ndarray:
-        return self.raw[..., 0] <= 0
+        return self["rh"] <= 0
 
     def states(self, batch: CarBatch) -> np.ndarray:
         return quarter_states(batch, self.raw, self.speed_kph)
 
     def trend(self) -> list[np.ndarray]:
         """The same four channels as the half car's: its one ride height twice, no pitch."""
-        rh = self.raw[..., 0] / MM
-        return [rh, rh, np.zeros_like(rh), self.raw[..., 4]]
+        rh = self["rh"] / MM
+        return [rh, rh, np.zeros_like(rh), self["aero"]]
 
 
 def solve_model(batch: CarBatch, speed_kph):
@@ -397,7 +403,7 @@ def solve_model(batch: CarBatch, speed_kph):
 
 def solve_quarter(batch: CarBatch, speed_kph) -> np.ndarray:
     v = np.asarray(speed_kph, dtype=float) / 3.6
-    out = np.zeros((batch.size, v.size, 7))
+    out = np.zeros((batch.size, v.size, len(QUARTER_COLS)))
     solve_quarter_batch(batch.arrays, v, out)
     return out
 
@@ -405,9 +411,9 @@ def solve_quarter(batch: CarBatch, speed_kph) -> np.ndarray:
 def quarter_states(batch: CarBatch, out: np.ndarray, speed_kph) -> np.ndarray:
     """Quarter-car state vectors (B, K, 5) at the quasi-static equilibria."""
     x = np.zeros(out.shape[:2] + (QUARTER.n_states,))
-    x[..., Q_Z] = out[..., 0] - batch.col("rh_static", 0)[:, None]
-    x[..., Q_ZU] = x[..., Q_Z] + out[..., 1] - batch.col("w_static", 0)[:, None]
+    x[..., Q_Z] = out[..., QC_RH] - batch.col("rh_static", 0)[:, None]
+    x[..., Q_ZU] = x[..., Q_Z] + out[..., QC_W] - batch.col("w_static", 0)[:, None]
     # the lag state holds the floor share only; the upper-body load is not lagged
     q = 0.5 * batch.col("rho")[:, None] * (np.asarray(speed_kph, float)[None, :] / 3.6) ** 2
-    x[..., Q_LAG] = out[..., 4] - q * batch.col("upper_czs")[:, None]
+    x[..., Q_LAG] = out[..., QC_AERO] - q * batch.col("upper_czs")[:, None]
     return x

@@ -252,9 +252,11 @@ QUARTER_COLUMNS = ["speed_kph", "rh_mm", "susp_travel_mm", "tyre_defl_mm", "tyre
 
 
 def quarter_solve_report(name: str, batch, res, b: int = 0) -> Report:
-    r = res.raw[b]
-    rows = [[v, r[k, 0] / MM, (r[k, 1] - batch.col("w_static", 0)[b]) / MM, r[k, 2] / MM, r[k, 3], r[k, 4],
-             bool(r[k, 5] > 0)] for k, v in enumerate(res.speed_kph)]
+    rh, w, dr, tyre, aero = (res[c][b] for c in ("rh", "w", "dr", "tyre", "aero"))
+    ok = res.converged[b]
+    w0 = batch.col("w_static", 0)[b]
+    rows = [[v, rh[k] / MM, (w[k] - w0) / MM, dr[k] / MM, tyre[k], aero[k], bool(ok[k])]
+            for k, v in enumerate(res.speed_kph)]
     warnings = []
     for flag, text in ((res.plank_contact[b], "the plank touches the ground"),
                        (res.fold[b], "the equilibrium jumps to another branch (snap-down) or is lost")):
