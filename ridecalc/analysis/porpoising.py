@@ -138,11 +138,31 @@ def driver_metrics_batch(accel_m_s2: np.ndarray, fs_hz: float):
     vdv = (np.sum(a2 ** 2, axis=-1) * dt) ** 0.25
     n = max(1, int(round(fs_hz)))
     if aw.shape[-1] >= n:
-        c = np.cumsum(np.pad(a2, ((0, 0), (1, 0))), axis=-1)
-        mtvv = np.sqrt(np.maximum((c[:, n:] - c[:, :-n]) / n, 0.0).max(axis=-1))
+        mtvv = np.sqrt(_max_running_mean(np.ascontiguousarray(a2), n))
     else:
         mtvv = rms
     return rms, vdv, mtvv
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _max_running_mean(a2, n):
+    """Per row, the largest mean of ``n`` consecutive values (not below 0), from the running sum
+    (the cumulative sum's own order of additions, so numpy's bits)."""
+    out = np.empty(a2.shape[0])
+    c = np.empty(a2.shape[1] + 1)
+    for i in range(a2.shape[0]):
+        c[0] = 0.0
+        for k in range(a2.shape[1]):
+            c[k + 1] = c[k] + a2[i, k]
+        best = -np.inf
+        for k in range(a2.shape[1] + 1 - n):
+            m = (c[k + n] - c[k]) / n
+            if m < 0.0:
+                m = 0.0
+            if m > best:
+                best = m
+        out[i] = best
+    return out
 
 
 @dataclass(frozen=True)
@@ -217,22 +237,35 @@ def _band(x: np.ndarray, fs: float) -> np.ndarray:
     return sosfilt(_band_sos(float(fs)), x)
 
 
-def _upward_crossings(x: np.ndarray, eps: float) -> np.ndarray:
+@njit(cache=True, nogil=True, error_model="numpy")
+def _upward_crossings(x, eps):
     """Indices where ``x`` crosses zero upwards after having been below ``-eps`` since the last
-    such crossing (hysteresis)."""
-    cross = np.flatnonzero((x[1:] >= 0) & (x[:-1] < 0)) + 1
-    if cross.size < 2:
-        return cross
-    # was x below -eps somewhere between the previous accepted crossing and this one? Counting
-    # the samples below -eps up to each index answers it without a loop over the samples.
-    below = np.concatenate([[0], np.cumsum(x < -eps)])
-    out = []
-    last = 0
-    for i in cross:  # one pass over the crossings (tens to hundreds), not the samples
-        if below[i] > below[last]:
-            out.append(int(i))
-            last = i
-    return np.array(out, dtype=np.int64)
+    such crossing (hysteresis; fewer than two crossings are returned as they are). One compiled
+    pass over the samples."""
+    n = x.shape[0]
+    cross = np.empty(n, np.int64)
+    nc = 0
+    for i in range(1, n):
+        if x[i] >= 0.0 and x[i - 1] < 0.0:
+            cross[nc] = i
+            nc += 1
+    if nc < 2:
+        return cross[:nc].copy()
+    out = np.empty(nc, np.int64)
+    no = 0
+    below = False  # x below -eps somewhere since the last accepted crossing (from sample 0 at first)
+    p = 0
+    for c in range(nc):
+        i = cross[c]
+        while p < i:
+            if x[p] < -eps:
+                below = True
+            p += 1
+        if below:
+            out[no] = i
+            no += 1
+            below = False
+    return out[:no].copy()
 
 
 def _slopes(y: np.ndarray, w: int) -> np.ndarray:
