@@ -50,6 +50,33 @@ def test_our_sosfilt_is_scipys_bit_for_bit(fs):
         np.testing.assert_array_equal(porpoising.sosfilt(sos, x[0]), signal.sosfilt(sos, x[0]))
 
 
+def test_compiled_crossings_and_running_mean_against_plain_definitions():
+    """Upward zero crossings with hysteresis (accepted only after the signal went below -eps since
+    the last accepted one) and the largest 1 s running mean, against sample-by-sample Python."""
+    rng = np.random.default_rng(7)
+
+    def crossings(x, eps):
+        cross = [i for i in range(1, x.size) if x[i] >= 0 and x[i - 1] < 0]
+        if len(cross) < 2:
+            return cross
+        out, last = [], 0
+        for i in cross:
+            if any(v < -eps for v in x[last:i]):
+                out.append(i)
+                last = i
+        return out
+
+    for _ in range(200):
+        x = np.cumsum(rng.standard_normal(int(rng.integers(2, 400)))) * rng.uniform(0.01, 1.0)
+        x -= x.mean()
+        eps = float(rng.uniform(0.0, 1.0))
+        assert porpoising._upward_crossings(x, eps).tolist() == crossings(x, eps)
+    a2 = rng.standard_normal((3, 500)) ** 2
+    n = 50
+    plain = [max(max(sum(row[k:k + n].tolist()) / n for k in range(row.size - n + 1)), 0.0) for row in a2]
+    np.testing.assert_allclose(porpoising._max_running_mean(a2, n), plain, rtol=1e-12)
+
+
 def test_filter_designs_are_remembered_exactly(tmp_path, monkeypatch):
     """A design kept in the kernel folder reads back as the same float64 bits, and a damaged file
     is designed again rather than trusted."""
