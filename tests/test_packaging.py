@@ -101,3 +101,29 @@ def test_ci_recipe_runs_as_written(tmp_path):
                              capture_output=True, text=True, timeout=600)
         assert out.returncode == 0, out.stderr
     assert (tmp_path / recipe["artifacts"]["paths"][0]).read_text().startswith("figure")
+
+
+def test_the_compile_aside_process_compiles_the_signatures_a_run_uses():
+    """The zero-run calls of ridecalc.analysis.precompile must hit the signatures of a real run,
+    or the second process would compile kernels nobody loads: after both, one signature each."""
+    from ridecalc.analysis import porpoising, precompile, runs
+    from ridecalc.input.config import load_setup
+    from ridecalc.physics.dynamics import integrate, rhs_one
+
+    precompile.time_domain_kernels()
+    runs.simulate([load_setup(ROOT / "configs" / "setup2_porpoising.yaml")], seeds=1)
+    for kernel in (integrate, rhs_one, runs._lerp, porpoising._sosfilt_rows, porpoising._upward_crossings,
+                   porpoising._max_running_mean):
+        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+
+
+def test_a_cold_time_domain_command_compiles_aside(monkeypatch):
+    calls = []
+    monkeypatch.setattr(kernel_cache, "is_cold", lambda folder: True)
+    monkeypatch.setattr(cli, "_compile_aside", lambda: calls.append(1))
+    for argv, expected in ((["check", "nowhere.yaml"], 0), (["sweep", "nowhere.yaml", "--no-time-domain"], 0),
+                           (["simulate", "nowhere.yaml"], 1), (["sweep", "nowhere.yaml"], 1)):
+        calls.clear()
+        monkeypatch.setattr(sys, "argv", ["ridecalc", *argv])
+        assert cli.main(argv) == 2  # the file is not there: the command itself fails
+        assert len(calls) == expected, argv
