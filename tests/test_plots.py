@@ -34,3 +34,19 @@ def test_plot_files(tmp_path, args):
 def test_plot_needs_a_picture_format(tmp_path):
     r = runner.invoke(app, ["solve", str(CONFIGS / "setup1_baseline.yaml"), "--plot", str(tmp_path / "p.txt")])
     assert r.exit_code == 2 and ".png, .pdf or .svg" in r.stderr
+
+
+def test_the_trace_names_its_ride_heights_and_has_a_grid(tmp_path, monkeypatch):
+    """Each panel of a half car's trace has a grid, and the ride-height panel says which line is
+    the front and which the rear (the legend was once drawn only over a logged run)."""
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--duration", "3", "--seeds", "1",
+                            "--plot", str(tmp_path / "t.png")])
+    assert r.exit_code == 0, r.stderr
+    axes = [a for a in drawn[0].axes if a.get_ylabel() and "speed" not in a.get_ylabel()]
+    assert [t.get_text() for t in axes[0].get_legend().get_texts()] == ["front", "rear"]
+    assert all(any(line.get_visible() for line in a.get_xgridlines()) for a in axes)

@@ -115,15 +115,15 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0, log=None) 
         for y, lab in series:
             a.plot(s.t_s, y, lw=0.7, label=lab)
         a.set_ylabel(label)
+        a.grid(alpha=0.3)
+        if len(series) > 1:
+            a.legend(loc="upper left", fontsize=8)
     if log is not None and log.has_ride_heights:  # the logged ride heights over the model's, in black
         for y, lab, ls in ((log.frh_mm, "front logged" if not quarter else "RH logged", "-"),
                            (None if quarter else log.rrh_mm, "rear logged", "--")):
             if y is not None:
                 ax[0].plot(log.t_s, y, color="k", lw=0.6, ls=ls, alpha=0.7, label=lab)
         ax[0].legend(loc="upper left", fontsize=8)
-        a.grid(alpha=0.3)
-        if len(series) > 1:
-            a.legend(loc="upper left", fontsize=8)
     for lim in (thr.accel_g, -thr.accel_g):
         ax[-1].axhline(lim, color="0.5", lw=0.7, ls=":")
     ax[-1].text(0.995, 0.02, f"dotted: the {thr.accel_g:g} g threshold; porpoising also needs "
