@@ -122,24 +122,10 @@ def main_options(
             info("first run of this version: compiling the numerical kernels once (10-20 s); "
                  f"they are kept in {KERNEL_CACHE_DIR}")
             if sub in TIME_DOMAIN_COMMANDS and "--no-time-domain" not in sys.argv:
-                _compile_aside()
+                kernel_cache.compile_aside()
 
 
 TIME_DOMAIN_COMMANDS = ("sweep", "simulate", "lap", "compare")
-
-
-def _compile_aside() -> None:
-    """Compile the time-domain kernels in a second process meanwhile (see
-    ridecalc.analysis.precompile); it is stopped when this command ends."""
-    import atexit
-    import subprocess
-
-    try:
-        proc = subprocess.Popen([sys.executable, "-m", "ridecalc.analysis.precompile"], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except OSError:
-        return  # the command compiles them itself
-    atexit.register(lambda: proc.poll() is None and proc.terminate())
 
 
 FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")

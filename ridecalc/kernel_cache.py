@@ -124,6 +124,20 @@ def install(version: str) -> Path:
     return folder
 
 
+def compile_aside() -> None:
+    """Compile the time-domain kernels in a second process while this one compiles the rest (see
+    ridecalc.analysis.precompile); it is stopped when this process ends."""
+    import atexit
+    import subprocess
+
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "ridecalc.analysis.precompile"], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return  # the command compiles them itself
+    atexit.register(lambda: proc.poll() is None and proc.terminate())
+
+
 def is_cold(folder: Path) -> bool:
     """No compiled kernel in ``folder`` yet: the next numerical command compiles them."""
     return not folder.is_dir() or next(folder.rglob("*.nbi"), None) is None

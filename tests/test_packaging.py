@@ -120,7 +120,7 @@ def test_the_compile_aside_process_compiles_the_signatures_a_run_uses():
 def test_a_cold_time_domain_command_compiles_aside(monkeypatch):
     calls = []
     monkeypatch.setattr(kernel_cache, "is_cold", lambda folder: True)
-    monkeypatch.setattr(cli, "_compile_aside", lambda: calls.append(1))
+    monkeypatch.setattr(kernel_cache, "compile_aside", lambda: calls.append(1))
     for argv, expected in ((["check", "nowhere.yaml"], 0), (["sweep", "nowhere.yaml", "--no-time-domain"], 0),
                            (["simulate", "nowhere.yaml"], 1), (["sweep", "nowhere.yaml"], 1)):
         calls.clear()
