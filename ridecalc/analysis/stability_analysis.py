@@ -134,13 +134,13 @@ def _assign(share, osc, imag):
     and where two claim one coordinate, the assignment with the most energy in place (scipy's
     linear_sum_assignment) as long as a mode has MIN_SHARE of its energy where it is put; -1 for
     the others (real roots, the conjugates)."""
-    from scipy.optimize import linear_sum_assignment
-
     nm = share.shape[2]
     col = np.where(osc, np.argmax(share, axis=2), -1)               # (B, K, n)
     # clashes: more oscillatory eigenvalues on one coordinate than one
     counts = np.stack([(col == c).sum(axis=2) for c in range(nm)], axis=2)
     for b, k in zip(*np.nonzero((counts > 1).any(axis=2))):
+        from scipy.optimize import linear_sum_assignment  # only where modes clash (0.2 s to import)
+
         ev = np.flatnonzero(osc[b, k])
         ev = ev[np.argsort(imag[b, k, ev])][:nm]                     # at most one per coordinate
         rows, cols = linear_sum_assignment(-share[b, k][:, ev])
