@@ -1,1 +1,1 @@
-"""The car: element laws, aero surfaces, the packed parameters, the equations of motion, the drives."""
+"""The car: element laws, aero surfaces, the named parameter records, the equations of motion, the drives."""
