@@ -66,12 +66,13 @@ QC_RH, QC_W, QC_DR, QC_TYRE, QC_AERO, QC_CONV, QC_SLOPE = range(len(QUARTER_COLS
 
 @njit(cache=True, error_model="numpy")
 def _tyre_and_height(c, fw, w, v):
-    """Tyre rate [N/m], deflection [m] and ride height [m] of corner ``c`` carrying the wheel
-    force ``fw`` at wheel travel ``w`` and speed ``v`` (Eqs. 15-16; RH from the static one)."""
+    """Tyre rate [N/m], load [N], deflection [m] and ride height [m] of corner ``c`` carrying the
+    wheel force ``fw`` at wheel travel ``w`` and speed ``v`` (Eqs. 15-16; RH from the static one)."""
     t = c.tyre
     kt = tyre_rate(v, t.k0, t.t2, t.t3)
-    dr = (fw + c.m_unsprung * G) / kt + tyre_growth(v, t.t7, t.t8)
-    return kt, dr, c.rh_static - (w - c.w_static) - (dr - c.dr_static)
+    ft = fw + c.m_unsprung * G
+    dr = ft / kt + tyre_growth(v, t.t7, t.t8)
+    return kt, ft, dr, c.rh_static - (w - c.w_static) - (dr - c.dr_static)
 
 
 @njit(cache=True, error_model="numpy")
@@ -90,8 +91,7 @@ def _state(car, b, w_f, w_r, v, aer, res):
         c = car.corner[b, ax]
         w = w_f if ax == 0 else w_r
         fw[ax], kw[ax], _ = wheel_force(c, car.dtab[b, ax], w)
-        kt, dr[ax], rh[ax] = _tyre_and_height(c, fw[ax], w, v)
-        ft[ax] = fw[ax] + c.m_unsprung * G
+        kt, ft[ax], dr[ax], rh[ax] = _tyre_and_height(c, fw[ax], w, v)
         drdw[ax] = -1.0 - kw[ax] / kt
         pl[ax], dpl[ax] = plank_force(rh[ax], 0.0, body.k_plank, body.c_plank)  # at rest
     axle_aero(car, b, rh[0], rh[1], v, aer)
@@ -315,8 +315,7 @@ def _quarter_residual(car, b, w, v):
     c = car.corner[b, 0]
     body = car.body[b]
     fw, kw, _ = wheel_force(c, car.dtab[b, FRONT], w)
-    kt, dr, rh = _tyre_and_height(c, fw, w, v)
-    ft = fw + c.m_unsprung * G
+    kt, ft, dr, rh = _tyre_and_height(c, fw, w, v)
     drdw = -1.0 - kw / kt
     q = 0.5 * body.rho * v * v
     cz, dcz = eval_floor(car.floor_rh, car.floor_c, rh / MM)

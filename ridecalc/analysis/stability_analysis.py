@@ -28,7 +28,7 @@ OVERDAMPED = 0.99
 # coordinate only if at least this share of its energy is there (else it is not shown: an aero-lag
 # mode riding on the body, say).
 MIN_SHARE = 0.2
-_N_MECH_HALF, _N_MECH_QUARTER = HALF.n_mechanical, QUARTER.n_mechanical
+_N_MECH_HALF, _N_MECH_QUARTER, _HALF_CODE = HALF.n_mechanical, QUARTER.n_mechanical, HALF.code
 
 
 @dataclass
@@ -64,7 +64,7 @@ def jacobians(car, x_eq, v, out):
     """Central-difference Jacobians of the right-hand side at every equilibrium x_eq[b, k] and
     speed v[k] (constant speed, flat road): out[b, k] is n x n."""
     nb, nk, n = x_eq.shape
-    n_mech = _N_MECH_HALF if car.model == 0 else _N_MECH_QUARTER
+    n_mech = _N_MECH_HALF if car.model == _HALF_CODE else _N_MECH_QUARTER
     for job in prange(nb * nk):
         b = job // nk
         k = job % nk

@@ -25,6 +25,8 @@ from ridecalc.physics.elements import G, damper_force, plank_force, tyre_force
 from ridecalc.physics.forces import axle_loads, wheel_force
 from ridecalc.physics.models import HALF, QUARTER
 
+_HALF_CODE = HALF.code  # a module-level int: a constant in the compiled code
+
 # state indices by name (physics.models holds the layouts)
 (X_Z, X_TH, X_ZU_F, X_ZU_R, X_VZ, X_VTH, X_VZU_F, X_VZU_R, X_LAG_F, X_LAG_R) = (HALF.index(n) for n in HALF.states)
 (Q_Z, Q_ZU, Q_VZ, Q_VZU, Q_LAG) = (QUARTER.index(n) for n in QUARTER.states)
@@ -204,7 +206,7 @@ def rhs_quarter(car, b, x, u, dx, rec):
 
 @njit(cache=True, error_model="numpy")
 def _rhs(car, b, x, u, dx, rec):
-    if car.model == 0:
+    if car.model == _HALF_CODE:
         rhs_half(car, b, x, u, dx, rec)
     else:
         rhs_quarter(car, b, x, u, dx, rec)
