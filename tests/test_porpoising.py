@@ -41,10 +41,11 @@ def test_wk_digital_filter_at_the_output_rate():
 @pytest.mark.parametrize("fs", [50.0, 200.0, 1000.0])
 def test_our_sosfilt_is_scipys_bit_for_bit(fs):
     """The compiled cascade replaces scipy.signal.sosfilt (whose import costs half a second):
-    the same operations in the same order give the same bits, on rows and on one signal."""
+    the same operations in the same order give the same bits, on rows (more than one block of
+    rows filtered side by side, and a part-filled one) and on one signal."""
     from scipy import signal
 
-    x = np.random.default_rng(int(fs)).standard_normal((5, 2001)) * 10.0
+    x = np.random.default_rng(int(fs)).standard_normal((porpoising.SOS_ROWS + 3, 2001)) * 10.0
     for sos in (porpoising._band_sos(fs), porpoising.wk_filter(fs)):
         np.testing.assert_array_equal(porpoising.sosfilt(sos, x), signal.sosfilt(sos, x, axis=-1))
         np.testing.assert_array_equal(porpoising.sosfilt(sos, x[0]), signal.sosfilt(sos, x[0]))

@@ -86,22 +86,38 @@ def _designed(key: str, design) -> np.ndarray:
     return np.asarray(kernel_cache.remembered(key, lambda: design().tolist()), dtype=np.float64)
 
 
+SOS_ROWS = 8  # rows filtered side by side: independent recurrences overlap in the processor
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _sosfilt_rows(sos, x, out):
     """Each row of ``x`` through the cascade ``sos`` from rest: scipy.signal.sosfilt's transposed
-    direct form II with its operations in its order (the same bits; tested). Without the GIL, so
-    that detect_batch's two threads filter at once."""
+    direct form II with its operations in its order (the same bits; tested). SOS_ROWS rows advance
+    together, sample by sample: one row's recurrence waits on its previous sample, so a row alone
+    runs at the latency of its chain, several at once at the processor's throughput. Without the
+    GIL, so that detect_batch's two threads filter at once."""
     ns = sos.shape[0]
-    for i in range(x.shape[0]):
-        z = np.zeros((ns, 2))
+    nr = x.shape[0]
+    z0 = np.empty((ns, SOS_ROWS))
+    z1 = np.empty((ns, SOS_ROWS))
+    xc = np.empty(SOS_ROWS)
+    for i0 in range(0, nr, SOS_ROWS):
+        m = min(SOS_ROWS, nr - i0)
+        z0[:] = 0.0
+        z1[:] = 0.0
         for n in range(x.shape[1]):
-            xc = x[i, n]
+            for k in range(m):
+                xc[k] = x[i0 + k, n]
             for s in range(ns):
-                xn = sos[s, 0] * xc + z[s, 0]
-                z[s, 0] = sos[s, 1] * xc - sos[s, 4] * xn + z[s, 1]
-                z[s, 1] = sos[s, 2] * xc - sos[s, 5] * xn
-                xc = xn
-            out[i, n] = xc
+                b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
+                for k in range(m):
+                    xk = xc[k]
+                    xn = b0 * xk + z0[s, k]
+                    z0[s, k] = b1 * xk - a1 * xn + z1[s, k]
+                    z1[s, k] = b2 * xk - a2 * xn
+                    xc[k] = xn
+            for k in range(m):
+                out[i0 + k, n] = xc[k]
 
 
 def sosfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
