@@ -167,3 +167,37 @@ def test_an_accelerating_start_has_no_start_up_transient(setup2):
     x_qs = qs.equilibrium_states(b, qs.solve(b, [150.0]))[:, 0, :]
     kicked = simulation.run(b, drv, 0.005, x_qs)
     assert np.ptp(out["pitch"][0]) < np.ptp(kicked["pitch"][0]) / 5
+
+
+@pytest.mark.parametrize("config", ["setup2_porpoising", "quarter_dynamic", "setup1_baseline"])
+def test_the_start_at_rest_is_the_root_scipy_finds(config):
+    """The compiled Newton of the start (settle_runs) against scipy's hybr on the same equations:
+    the positions' accelerations and the lags' rates zero under an accelerating start on a road
+    that is not flat under the axles (setup 1 has no aero lag: its lag states do not lag)."""
+    from scipy.optimize import root
+
+    from ridecalc.analysis import runs
+
+    s = load_setup(CONFIGS / f"{config}.yaml")
+    b = runs.car_batch([s])
+    lay = b.model
+    road = inputs.RoadSpec(rough_gd_m3=64e-6, rough_scale=0.02, seed=3)
+    drv = inputs.drive(inputs.ramp(150, 300, 20), road, 0.0 if lay is not HALF else s.wheelbase_m, 0.001, 1.0)
+    assert drv.a[0] > 2.0 and abs(drv.z_front[0]) > 1e-4
+    x0 = simulation.initial_state(b, 150.0, drv.z_front[0], drv.z_rear[0])
+    ours = simulation.settle(b, drv, x0)
+    free = list(range(lay.n_positions)) + lay.lag_states
+    u = rhs_inputs(drv.v[0], drv.a[0], drv.z_front[0], drv.z_rear[0], drv.vz_front[0], drv.vz_rear[0])
+
+    def resid(w):
+        x = x0[0].copy()
+        x[free] = w
+        dx, _ = rhs_one(b.arrays, 0, x, u)
+        return np.concatenate([dx[lay.n_positions:2 * lay.n_positions], dx[lay.lag_states] / 1e3])
+
+    ref = root(resid, x0[0][free], method="hybr", options={"xtol": 1e-14})
+    assert np.abs(resid(ours[0][free])).max() < 1e-8               # m/s^2: at rest
+    if lay is HALF:  # the inertial pitch moves it from the quasi-static guess (a quarter car has none)
+        assert np.abs(ours[0][free] - x0[0][free]).max() > 1e-7
+    np.testing.assert_allclose(ours[0][:lay.n_positions], ref.x[:lay.n_positions], rtol=0, atol=1e-12)  # m
+    np.testing.assert_allclose(ours[0][lay.lag_states], ref.x[lay.n_positions:], rtol=1e-10)

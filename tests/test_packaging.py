@@ -106,13 +106,13 @@ def test_ci_recipe_runs_as_written(tmp_path):
 def test_the_compile_aside_process_compiles_the_signatures_a_run_uses():
     """The zero-run calls of ridecalc.analysis.precompile must hit the signatures of a real run,
     or the second process would compile kernels nobody loads: after both, one signature each."""
-    from ridecalc.analysis import porpoising, precompile, runs
+    from ridecalc.analysis import porpoising, precompile, runs, simulation
     from ridecalc.input.config import load_setup
-    from ridecalc.physics.dynamics import integrate, rhs_one
+    from ridecalc.physics.dynamics import integrate
 
     precompile.time_domain_kernels()
     runs.simulate([load_setup(ROOT / "configs" / "setup2_porpoising.yaml")], seeds=1)
-    for kernel in (integrate, rhs_one, runs._lerp, porpoising._sosfilt_rows, porpoising._upward_crossings,
+    for kernel in (integrate, simulation.settle_runs, runs._lerp, porpoising._sosfilt_rows, porpoising._upward_crossings,
                    porpoising._max_running_mean):
         assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
 

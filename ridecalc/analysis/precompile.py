@@ -2,8 +2,8 @@
 
 On an empty kernel cache a time-domain command compiles, one after the other, the quasi-static
 solver, the linearisation and then the integrator and the detection kernels; numba compiles on
-one core. ``python -m ridecalc.analysis.precompile`` calls the integrator and the detection
-kernels with zero runs (the signatures a real run uses, nothing computed), so that numba compiles
+one core. ``python -m ridecalc.analysis.precompile`` calls the integrator, the start's settling and
+the detection kernels with zero runs (the signatures a real run uses, nothing computed), so that numba compiles
 and caches them on the other core; the command finds them in the cache when it gets there (the
 cache files are written whole, so the command never reads a half-written one; if it gets there
 first it compiles them itself, as it would without this).
@@ -17,10 +17,10 @@ import numpy as np
 def time_domain_kernels() -> None:
     """Compile (or load) every kernel a half-car time-domain run calls, with zero runs."""
     from ridecalc import examples
-    from ridecalc.analysis import porpoising, runs
+    from ridecalc.analysis import porpoising, runs, simulation
     from ridecalc.input.config import load_setup
     from ridecalc.physics import car as carmod
-    from ridecalc.physics.dynamics import NO, DriveArrays, inputs, integrate, rhs_one
+    from ridecalc.physics.dynamics import NO, DriveArrays, integrate
     from ridecalc.physics.models import HALF
 
     setup = load_setup(examples.source()["configs"] / "setup2_porpoising.yaml")
@@ -28,7 +28,8 @@ def time_domain_kernels() -> None:
     none = np.zeros(0, np.int64)
     drive = DriveArrays(*(np.zeros((1, 3)) for _ in DriveArrays._fields))
     integrate(batch.arrays, drive, np.zeros((0, HALF.n_states)), 1e-3, none, none, 1, np.zeros((0, NO, 1)))
-    rhs_one(batch.arrays, 0, np.zeros(HALF.n_states), inputs(v=50.0))
+    simulation.settle_runs(batch.arrays, none, np.zeros((0, 6)), none, HALF.n_positions, 1e-9,
+                           np.zeros((0, HALF.n_states)))
     runs._lerp(np.zeros((0, 4, 2)), none, none, np.zeros(0))
     porpoising._sosfilt_rows(np.zeros((1, 6)), np.zeros((0, 0)), np.zeros((0, 0)))
     porpoising._upward_crossings(np.zeros(0), 0.0)

@@ -10,10 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.physics.car import CarBatch
-from ridecalc.physics.dynamics import CH, NO, Q_Z, Q_ZU, X_TH, X_Z, X_ZU_F, X_ZU_R, DriveArrays, inputs, integrate
+from ridecalc.physics.dynamics import CH, NO, Q_Z, Q_ZU, X_TH, X_Z, X_ZU_F, X_ZU_R, DriveArrays, _rhs, integrate
 from ridecalc.physics.models import HALF, Layout
 from ridecalc.errors import ConvergenceError
 
@@ -38,6 +39,8 @@ class SimResult:
 
 
 SETTLE_TOL = 1e-9  # scaled residual of a start at rest: accelerations [0.1 m/s^2], lag rates
+SETTLE_ITER = 30   # Newton iterations at most
+LINE_SEARCH = 20   # halvings of a step that would raise the residual
 
 
 def initial_state(batch: CarBatch, speed_kph: float, zf0, zr0, setup_of=None) -> np.ndarray:
@@ -69,34 +72,128 @@ def settle(batch: CarBatch, drv, x0: np.ndarray, runs=None) -> np.ndarray:
     It differs from the quasi-static equilibrium only by what the quasi-static model leaves out
     (the inertial pitch of an accelerating start); starting here avoids a start-up transient.
     ``drv`` is one :class:`Drive` or a list of them; ``runs`` (see :func:`run`) pairs setups and roads.
+    A run whose rest state is not found to SETTLE_TOL starts from its guess.
     """
-    from scipy.optimize import root
-
-    from ridecalc.physics.dynamics import rhs_one
-
     drives, setup_of, road_of = _runs(drv, runs, batch.size)
-    car = batch.arrays
-    npos, lags = batch.model.n_positions, batch.model.lag_states
-    free = list(range(npos)) + lags
-    out = x0.copy()
-    for m in range(setup_of.size):
-        b = int(setup_of[m])
-        d = drives[road_of[m]]
-        u = inputs(d.v[0], d.a[0], d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0])
-        x = x0[m].copy()
-        scale = np.where(np.arange(x.size) < npos, 1e-3, np.maximum(1.0, np.abs(x)))[free]
-
-        def resid(w, b=b, x=x, scale=scale, u=u):
-            x[free] = w * scale
-            dx, _ = rhs_one(car, b, x, u)
-            return np.concatenate([dx[npos:2 * npos] * 1e-1, dx[lags] / scale[npos:] * 1e-2])
-
-        sol = root(resid, x0[m][free] / scale, method="hybr", options={"xtol": 1e-13})
-        # judged by its residual: hybr may stop short of its (strict) step tolerance at a point
-        # that is already at rest to round-off, and that must not depend on round-off
-        if np.all(np.isfinite(sol.x)) and np.abs(resid(sol.x)).max() < SETTLE_TOL:
-            out[m, free] = sol.x * scale
+    u0 = np.array([[d.v[0], d.a[0], d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0]] for d in drives])
+    lay = batch.model
+    free = np.array(list(range(lay.n_positions)) + lay.lag_states, np.int64)
+    out = np.ascontiguousarray(x0, dtype=np.float64).copy()
+    settle_runs(batch.arrays, setup_of, np.ascontiguousarray(u0[road_of]), free, lay.n_positions, SETTLE_TOL, out)
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _settle_residual(car, b, x, u, free, scale, npos, w, r, dx, rec):
+    """The scaled rest residual at scaled free states ``w`` (into ``r``): the accelerations of the
+    positions [0.1 m/s^2] and the lag states' rates, relative to their size."""
+    for i in range(free.shape[0]):
+        x[free[i]] = w[i] * scale[i]
+    _rhs(car, b, x, u, dx, rec)
+    for i in range(free.shape[0]):
+        if i < npos:
+            r[i] = dx[npos + i] * 1e-1
+        else:
+            r[i] = dx[free[i]] / scale[i] * 1e-2
+    worst = 0.0
+    for i in range(free.shape[0]):
+        worst = max(worst, abs(r[i]))
+    return worst
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_in_place(a, y):
+    """``y`` becomes the solution of ``a z = y`` (Gaussian elimination, partial pivoting; ``a`` is
+    overwritten); an equation whose row is all zero is taken as ``z_i = 0`` when its right-hand side is
+    zero too (a lag state that does not lag). False if the system has no unique finite solution."""
+    n = y.shape[0]
+    for i in range(n):
+        empty = True
+        for j in range(n):
+            if a[i, j] != 0.0:
+                empty = False
+        if empty and y[i] == 0.0:
+            a[i, i] = 1.0
+    for c in range(n):
+        p = c
+        for i in range(c + 1, n):
+            if abs(a[i, c]) > abs(a[p, c]):
+                p = i
+        if not (abs(a[p, c]) > 0.0 and np.isfinite(a[p, c])):
+            return False
+        if p != c:
+            for j in range(n):
+                a[c, j], a[p, j] = a[p, j], a[c, j]
+            y[c], y[p] = y[p], y[c]
+        for i in range(c + 1, n):
+            f = a[i, c] / a[c, c]
+            for j in range(c, n):
+                a[i, j] -= f * a[c, j]
+            y[i] -= f * y[c]
+    for c in range(n - 1, -1, -1):
+        acc = y[c]
+        for j in range(c + 1, n):
+            acc -= a[c, j] * y[j]
+        y[c] = acc / a[c, c]
+    return np.all(np.isfinite(y))
+
+
+@njit(cache=True, error_model="numpy")
+def settle_runs(car, setup_of, u0, free, npos, tol, x):
+    """Newton (central-difference Jacobian, steps halved while they raise the residual) on the
+    free states (positions and lags) of every run ``m`` (setup ``setup_of[m]``, inputs ``u0[m]``)
+    from ``x[m]``, to zero accelerations and lag rates; a run that does not get below ``tol`` keeps
+    its ``x[m]``."""
+    nm, nx = x.shape
+    nf = free.shape[0]
+    dx = np.empty(nx)
+    rec = np.empty(NO)
+    r = np.empty(nf)
+    rp = np.empty(nf)
+    jac = np.empty((nf, nf))
+    for m in range(nm):
+        b = setup_of[m]
+        u = (u0[m, 0], u0[m, 1], u0[m, 2], u0[m, 3], u0[m, 4], u0[m, 5])
+        xm = x[m].copy()
+        scale = np.empty(nf)
+        w = np.empty(nf)
+        for i in range(nf):
+            scale[i] = 1e-3 if i < npos else max(1.0, abs(xm[free[i]]))
+            w[i] = xm[free[i]] / scale[i]
+        worst = _settle_residual(car, b, xm, u, free, scale, npos, w, r, dx, rec)
+        for _ in range(SETTLE_ITER):
+            if worst < tol * 1e-3:
+                break
+            for j in range(nf):
+                wj = w[j]
+                h = 1e-4 * max(1.0, abs(wj))
+                w[j] = wj + h
+                _settle_residual(car, b, xm, u, free, scale, npos, w, rp, dx, rec)
+                for i in range(nf):
+                    jac[i, j] = rp[i]
+                w[j] = wj - h
+                _settle_residual(car, b, xm, u, free, scale, npos, w, rp, dx, rec)
+                for i in range(nf):
+                    jac[i, j] = (jac[i, j] - rp[i]) / (2.0 * h)
+                w[j] = wj
+            _settle_residual(car, b, xm, u, free, scale, npos, w, r, dx, rec)
+            step = -r
+            if not _solve_in_place(jac, step):
+                break
+            trial = worst
+            lam = 1.0
+            for _ in range(LINE_SEARCH):
+                trial = _settle_residual(car, b, xm, u, free, scale, npos, w + lam * step, rp, dx, rec)
+                if trial < worst:
+                    break
+                lam *= 0.5
+            if not trial < worst:
+                break
+            w += lam * step
+            worst = _settle_residual(car, b, xm, u, free, scale, npos, w, r, dx, rec)
+        if worst < tol:
+            for i in range(nf):
+                x[m, free[i]] = w[i] * scale[i]
 
 
 def _runs(drv, runs, n):

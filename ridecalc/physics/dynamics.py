@@ -262,7 +262,7 @@ def integrate(car, drv, x0, h, setup_of, road_of, every, out):
 @njit(cache=True, error_model="numpy")
 def rhs_one(car, b, x, u):
     """One right-hand-side evaluation of setup ``b`` at state ``x`` under inputs ``u`` (``INPUTS``
-    names them): for the settling of a start and for scipy cross-checks."""
+    names them): for scipy cross-checks and the tests."""
     dx = np.empty(x.shape[0])
     rec = np.empty(NO)
     _rhs(car, b, x, (u[U_V], u[U_ACC], u[U_ZF], u[U_ZR], u[U_VZF], u[U_VZR]), dx, rec)
