@@ -104,7 +104,7 @@ def test_third_element_engaged_at_static(simple_car):
     from ridecalc.physics.forces import wheel_force
 
     # at static the wheel carries its static load, the third element 60 N/mm x 1 mm of it
-    fw, _, _ = wheel_force(b.corner[0, 0], b.dtab[0, 0], b.col("w_static", 0)[0])
+    fw, _, _, _ = wheel_force(b.corner[0, 0], b.dtab[0, 0], b.col("w_static", 0)[0])
     assert fw == pytest.approx(b.col("f_static", 0)[0], rel=1e-12)
     f_static = 600 * G * 0.45 / 2 - 15 * G
     assert b.col("w_static", 0)[0] == pytest.approx((f_static - 0.5 * 60.0) / 100e3, rel=1e-9)

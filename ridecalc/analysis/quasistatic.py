@@ -22,7 +22,7 @@ from ridecalc.physics.aero import eval_floor
 from ridecalc.physics.car import FRONT, CarBatch
 from ridecalc.physics.dynamics import Q_LAG, Q_Z, Q_ZU, X_LAG_F, X_LAG_R, X_TH, X_Z, X_ZU_F, X_ZU_R
 from ridecalc.physics.models import HALF, QUARTER
-from ridecalc.physics.elements import MM, G, motion_ratio_map, plank_force, tyre_growth, tyre_rate
+from ridecalc.physics.elements import MM, G, plank_force, tyre_growth, tyre_rate
 from ridecalc.physics.forces import (
     A_BAL,
     A_CDS,
@@ -86,11 +86,12 @@ def _state(car, b, w_f, w_r, v, aer, res):
     ft = np.empty(2)
     pl = np.empty(2)
     dpl = np.empty(2)
+    dsp = np.empty(2)  # spring deflections
     body = car.body[b]
     for ax in range(2):
         c = car.corner[b, ax]
         w = w_f if ax == 0 else w_r
-        fw[ax], kw[ax], _ = wheel_force(c, car.dtab[b, ax], w)
+        fw[ax], kw[ax], _, dsp[ax] = wheel_force(c, car.dtab[b, ax], w)
         kt, ft[ax], dr[ax], rh[ax] = _tyre_and_height(c, fw[ax], w, v)
         drdw[ax] = -1.0 - kw[ax] / kt
         pl[ax], dpl[ax] = plank_force(rh[ax], 0.0, body.k_plank, body.c_plank)  # at rest
@@ -124,8 +125,8 @@ def _state(car, b, w_f, w_r, v, aer, res):
     res[C_KWR] = kw[1]
     res[C_SLF] = aer[A_DFZF_DFRH]
     res[C_SLR] = aer[A_DFZR_DRRH]
-    res[C_SF] = motion_ratio_map(w_f, car.dtab[b, 0])[0]
-    res[C_SR] = motion_ratio_map(w_r, car.dtab[b, 1])[0]
+    res[C_SF] = dsp[0]
+    res[C_SR] = dsp[1]
     return g0, g1, j00, j01, j10, j11
 
 
@@ -140,6 +141,7 @@ def solve_point(car, b, v, w_f, w_r, out):
     aer = np.empty(NAO)
     conv = 0.0
     it = 0
+    at_trial = False
     g0, g1, j00, j01, j10, j11 = _state(car, b, w_f, w_r, v, aer, out)
     for it in range(1, MAX_ITER + 1):  # noqa: B007 (it is reported after the loop)
         det = j00 * j11 - j01 * j10
@@ -153,9 +155,11 @@ def solve_point(car, b, v, w_f, w_r, out):
             d1 *= MAX_STEP_M / big
         res_m = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
         merit = g0 * g0 + g1 * g1
+        at_trial = False  # ``out`` holds the point the step goes to (not if every halving failed)
         for _ in range(LINE_SEARCH):
             n0, n1, k00, k01, k10, k11 = _state(car, b, w_f + d0, w_r + d1, v, aer, out)
             if n0 * n0 + n1 * n1 <= merit:
+                at_trial = True
                 break
             d0 *= 0.5
             d1 *= 0.5
@@ -166,7 +170,8 @@ def solve_point(car, b, v, w_f, w_r, out):
         if step < TOL_M and res_m < TOL_M:
             conv = 1.0
             break
-    g0, g1, j00, j01, j10, j11 = _state(car, b, w_f, w_r, v, aer, out)
+    if not (conv == 1.0 and at_trial):  # else the last trial was (w_f, w_r): ``out`` holds it
+        g0, g1, j00, j01, j10, j11 = _state(car, b, w_f, w_r, v, aer, out)
     out[C_IT] = it
     out[C_RES] = max(abs(g0) / out[C_KWF], abs(g1) / out[C_KWR])
     out[C_DET] = j00 * j11 - j01 * j10
@@ -314,7 +319,7 @@ def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
 def _quarter_residual(car, b, w, v):
     c = car.corner[b, 0]
     body = car.body[b]
-    fw, kw, _ = wheel_force(c, car.dtab[b, FRONT], w)
+    fw, kw, _, _ = wheel_force(c, car.dtab[b, FRONT], w)
     kt, ft, dr, rh = _tyre_and_height(c, fw, w, v)
     drdw = -1.0 - kw / kt
     q = 0.5 * body.rho * v * v

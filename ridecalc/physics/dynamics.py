@@ -73,7 +73,7 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     corner ``c`` (its record and motion-ratio table) at wheel travel ``w`` and its rate ``vw``,
     road height ``zr`` and rate ``vzr``, axle height ``zu`` and rate ``vu``, speed ``v``; and the
     tyre's deflection."""
-    fw, _, s = wheel_force(c, dtab, w)
+    fw, _, s, _ = wheel_force(c, dtab, w)
     d = c.damper
     fd = damper_force(s * vw, d.c_bump, d.c_rebound, d.knee, d.c_bump_high, d.c_rebound_high, d.mult) * s
     dr = c.dr_static + zr - zu

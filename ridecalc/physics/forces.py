@@ -30,8 +30,8 @@ NAO = len(AERO_OUT)
 @njit(cache=True, inline="always", error_model="numpy")
 def wheel_force(c, dtab, w):
     """Suspension force at one wheel [N], its rate [N/m] at wheel travel ``w`` (Eq. 13), including
-    that wheel's half of the axle's third element, and dD/dW = 1/MR there (for the damper): ``c``
-    is the corner's CORNER record, ``dtab`` its motion-ratio table."""
+    that wheel's half of the axle's third element, dD/dW = 1/MR there (for the damper) and the
+    spring's deflection D [m]: ``c`` is the corner's CORNER record, ``dtab`` its motion-ratio table."""
     sp = c.spring
     d, s, ds = motion_ratio_map(w, dtab)
     f, k = spring_unit_force(d, sp.preload, sp.k, sp.d_bump, sp.e1, sp.e2, sp.e3, sp.e4, sp.k_stop)
@@ -43,7 +43,7 @@ def wheel_force(c, dtab, w):
                                      sp.k_stop)
         fw += 0.5 * f3
         kw += 0.5 * k3
-    return fw, kw, s
+    return fw, kw, s, d
 
 
 @njit(cache=True, inline="always", error_model="numpy")
