@@ -138,6 +138,21 @@ def test_detection_finds_a_growing_oscillation_and_its_onset():
     assert v.sustained
 
 
+def test_a_big_batch_on_two_threads_gives_each_run_its_own_verdict():
+    """From 2 x PARALLEL_MIN_RUNS runs the per-sample stage runs on two threads, each on its
+    half of the rows: every run's verdict is the one it gets alone (mixed runs, some porpoising)."""
+    n = 2 * porpoising.PARALLEL_MIN_RUNS + 3
+    rows = [_synthetic(3.0 + 0.05 * k, grow=k % 3 != 0) for k in range(n)]
+    t, speed = rows[0][0], rows[0][1]
+    stack = [np.stack([r[j] for r in rows]) for j in range(2, 10)]
+    seat = stack[3] * 1.1
+    batch = porpoising.detect_batch(t, speed, *stack, porpoising.Thresholds(), seat_accel_g=seat)
+    alone = [porpoising.detect(*r, porpoising.Thresholds(), seat_accel_g=seat[k]) for k, r in enumerate(rows)]
+    assert n // 2 < sum(v.porpoising for v in batch) < n
+    for b, a in zip(batch, alone):
+        assert repr(b) == repr(a)  # every field, NaN in the same places
+
+
 def test_small_steady_oscillation_is_not_porpoising():
     v = porpoising.detect(*_synthetic(5.0, grow=False), porpoising.Thresholds())
     assert not v.porpoising and v.rrh_pp_mm == pytest.approx(0.4, rel=0.1)

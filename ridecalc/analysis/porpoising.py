@@ -35,7 +35,7 @@ from numba import njit
 
 G = 9.80665
 BAND_HZ = (1.0, 30.0)
-PARALLEL_MIN_RUNS = 64  # batches of at least twice this are split over two threads
+PARALLEL_MIN_RUNS = 64  # batches of at least twice this filter on two threads
 
 # ISO 2631-1 Wk parameters (Annex A): f1, f2, f3, f4, Q4, f5, Q5, f6, Q6
 WK = dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91)
@@ -120,16 +120,16 @@ def _sosfilt_rows(sos, x, out):
                 out[i0 + k, n] = xc[k]
 
 
-def sosfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
+def sosfilt(sos: np.ndarray, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``scipy.signal.sosfilt(sos, x, axis=-1)`` from rest for 1-d or 2-d float ``x`` (rows),
-    without importing scipy.signal."""
+    without importing scipy.signal; into ``out`` (C-contiguous, the shape of ``x``) if given."""
     a = np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=np.float64)))
     sos = np.ascontiguousarray(sos, dtype=np.float64)
     if not np.all(sos[:, 3] == 1.0):
         raise ValueError("second-order sections must have a0 = 1")
-    out = np.empty_like(a)
-    _sosfilt_rows(sos, a, out)
-    return out.reshape(np.shape(x))
+    res = np.empty_like(a) if out is None else out.reshape(a.shape)
+    _sosfilt_rows(sos, a, res)
+    return res.reshape(np.shape(x))
 
 
 @dataclass
@@ -248,9 +248,9 @@ def _band_sos(fs: float):
     return _designed(f"band {fs!r} {band!r}", design)
 
 
-def _band(x: np.ndarray, fs: float) -> np.ndarray:
+def _band(x: np.ndarray, fs: float, out=None) -> np.ndarray:
     # causal on purpose: a zero-phase filter would smear a bump's response to before the bump
-    return sosfilt(_band_sos(float(fs)), x)
+    return sosfilt(_band_sos(float(fs)), x, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -308,44 +308,53 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
     ``accel_g`` is the body's vertical acceleration at its CG (detection, peak g); the driver
     metrics use ``seat_accel_g`` (the driver's seat) when given.
     """
-    nb = frh_mm.shape[0]
+    nb, ns = frh_mm.shape
     thrs = list(thr) if isinstance(thr, (list, tuple)) else [thr] * nb
-    if nb >= 2 * PARALLEL_MIN_RUNS:
-        # two halves on two threads: the filters and array reductions release the GIL
+    fs = 1.0 / float(np.median(np.diff(t_s)))
+    f, r, p, a = (np.empty((nb, ns)) for _ in range(4))  # band-passed frh, rrh, pitch; |accel|
+    rms, vdv, mtvv, peak = (np.empty(nb) for _ in range(4))
+    strikes, lift = np.empty(nb, np.int64), np.empty(nb, np.int64)
+    rear_ref = np.empty(nb, bool)  # the rear ride height moves most: it times the cycles
+
+    def signals(sl):
+        """The per-sample stage of rows ``sl`` (compiled filters and numpy reductions: no GIL)."""
+        _band(frh_mm[sl] - trend[sl, 0], fs, f[sl])
+        _band(rrh_mm[sl] - trend[sl, 1], fs, r[sl])
+        if quarter:
+            p[sl] = 0.0
+        else:
+            _band(pitch_deg[sl] - trend[sl, 2], fs, p[sl])
+        np.abs(_band(accel_g[sl], fs, a[sl]), out=a[sl])
+        seat = accel_g if seat_accel_g is None else seat_accel_g
+        rms[sl], vdv[sl], mtvv[sl] = driver_metrics_batch(seat[sl] * G, fs)
+        peak[sl] = np.abs(accel_g[sl]).max(axis=1)
+        strikes[sl] = _events(plank_n[sl] > 0)
+        lift[sl] = _events((tyre_f_n[sl] <= 0) | (tyre_r_n[sl] <= 0))
+        rear_ref[sl] = np.std(r[sl], axis=1) >= np.std(f[sl], axis=1)
+
+    if nb >= 2 * PARALLEL_MIN_RUNS:  # two halves on two threads
         from concurrent.futures import ThreadPoolExecutor
 
-        def part(sl):
-            row = lambda x: None if x is None else x[sl]  # noqa: E731
-            spd = speed_kph[sl] if np.ndim(speed_kph) == 2 else speed_kph
-            return detect_batch(t_s, spd, frh_mm[sl], rrh_mm[sl], pitch_deg[sl], accel_g[sl], trend[sl],
-                                plank_n[sl], tyre_f_n[sl], tyre_r_n[sl], thrs[sl], quarter, row(seat_accel_g))
-
-        half = nb // 2
         with ThreadPoolExecutor(2) as pool:
-            a, b = pool.map(part, (slice(0, half), slice(half, nb)))
-        return a + b
-    fs = 1.0 / float(np.median(np.diff(t_s)))
-    f = _band(frh_mm - trend[:, 0], fs)
-    r = _band(rrh_mm - trend[:, 1], fs)
-    p = np.zeros_like(f) if quarter else _band(pitch_deg - trend[:, 2], fs)
-    a = np.abs(_band(accel_g, fs))
-    rms, vdv, mtvv = driver_metrics_batch((accel_g if seat_accel_g is None else seat_accel_g) * G, fs)
-    peak = np.abs(accel_g).max(axis=1)
-    strikes = _events(plank_n > 0)
-    lift = _events((tyre_f_n <= 0) | (tyre_r_n <= 0))
+            list(pool.map(signals, (slice(0, nb // 2), slice(nb // 2, nb))))
+    else:
+        signals(slice(0, nb))
     out = []
     for i in range(nb):
         common = dict(peak_g=float(peak[i]), plank_strikes=int(strikes[i]), tyre_liftoffs=int(lift[i]),
                       wk_rms_m_s2=float(rms[i]), vdv_m_s175=float(vdv[i]), mtvv_m_s2=float(mtvv[i]))
         spd = speed_kph[i] if np.ndim(speed_kph) == 2 else speed_kph
-        out.append(_verdict(t_s, spd, f[i], r[i], p[i], a[i], thrs[i], quarter, common))
+        out.append(_verdict(t_s, spd, f[i], r[i], p[i], a[i], thrs[i], quarter, common, bool(rear_ref[i])))
     return out
 
 
-def _cycle_table(t_s, f, r, p, a, thr: Thresholds, quarter: bool):
-    """Cycles between upward crossings of the ride height that moves most: their bounds and
-    peak-to-peaks, which are over the thresholds, and the log of the envelope; None if < 1 cycle."""
-    ref = r if np.std(r) >= np.std(f) else f
+def _cycle_table(t_s, f, r, p, a, thr: Thresholds, quarter: bool, rear_ref: bool | None = None):
+    """Cycles between upward crossings of the ride height that moves most (the rear if
+    ``rear_ref``; None: found here): their bounds and peak-to-peaks, which are over the
+    thresholds, and the log of the envelope; None if < 1 cycle."""
+    if rear_ref is None:
+        rear_ref = np.std(r) >= np.std(f)
+    ref = r if rear_ref else f
     ups = _upward_crossings(ref, 0.05 * thr.rh_pp_mm / 2)
     if ups.size < 2:
         return None
@@ -393,8 +402,8 @@ def episodes(t_s, f, r, p, a, thr: Thresholds, quarter: bool = False) -> list[tu
     return out
 
 
-def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common: dict) -> Verdict:
-    table = _cycle_table(t_s, f, r, p, a, thr, quarter)
+def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common: dict, rear_ref=None) -> Verdict:
+    table = _cycle_table(t_s, f, r, p, a, thr, quarter, rear_ref)
     if table is None:
         return Verdict(False, np.nan, np.nan, np.nan, float(np.ptp(f)), float(np.ptp(r)), float(np.ptp(p)),
                        cycles=0, **common)
