@@ -1,5 +1,6 @@
-"""Whole-process wall time of the commands an engineer types, median of 5 warm runs, and the first
-sweep on an empty kernel cache (what a fresh install waits for once).
+"""Whole-process wall time of the commands an engineer types, median of 5 warm runs, each in its
+own process and handed to a running `ridecalc serve` (alternating, so that the machine's noise
+hits both alike), and the first sweep on an empty kernel cache (what a fresh install waits for once).
 
 Run: python benchmarks/bench_commands.py
 """
@@ -28,14 +29,31 @@ def wall(args, env) -> float:
     return time.perf_counter() - t0
 
 
+def start_server(env) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "serve", "--idle-minutes", "10"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc.stderr.readline()  # "ridecalc server ready ..."
+    return proc
+
+
 def main() -> None:
-    env = dict(os.environ)
+    alone = dict(os.environ, RIDECALC_NO_SERVER="1")
+    served = {k: v for k, v in os.environ.items() if k != "RIDECALC_NO_SERVER"}
     for args in COMMANDS:  # warm the cache
-        wall(args, env)
-    for args in COMMANDS:
-        times = [wall(args, env) for _ in range(RUNS)]
-        label = "ridecalc " + " ".join(a if a != SETUP else "configs/setup2_porpoising.yaml" for a in args)
-        print(f"{label:62s} median {statistics.median(times):5.2f} s  (min {min(times):.2f}, max {max(times):.2f})")
+        wall(args, alone)
+    server = start_server(served)
+    try:
+        print(f"{'(s, median of 5; min-max)':46s} {'own process':>18s} {'with ridecalc serve':>22s}")
+        for args in COMMANDS:
+            times = [(wall(args, alone), wall(args, served)) for _ in range(RUNS)]
+            a, b = ([t[k] for t in times] for k in (0, 1))
+            label = "ridecalc " + " ".join(x if x != SETUP else "configs/setup2_porpoising.yaml" for x in args)
+            print(f"{label:46s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
+                  f"     {statistics.median(b):5.2f} ({min(b):.2f}-{max(b):.2f})")
+    finally:
+        server.terminate()
+        server.wait()
+    env = alone
     with tempfile.TemporaryDirectory() as cold:
         env_cold = dict(env, RIDECALC_CACHE_DIR=cold)
         env_cold.pop("NUMBA_CACHE_DIR", None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -10,6 +11,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
+
+# a `ridecalc serve` the developer left running must not serve the suite's subprocesses
+# (tests/test_server.py starts its own and lifts this for its clients)
+os.environ["RIDECALC_NO_SERVER"] = "1"
 
 
 def write_grid(path: Path, frh, rrh, values) -> Path:
