@@ -43,12 +43,12 @@ def main() -> None:
         wall(args, alone)
     server = start_server(served)
     try:
-        print(f"{'(s, median of 5; min-max)':46s} {'own process':>18s} {'with ridecalc serve':>22s}")
+        print(f"{'(s, median of 5; min-max)':64s} {'own process':>18s} {'with ridecalc serve':>22s}")
         for args in COMMANDS:
             times = [(wall(args, alone), wall(args, served)) for _ in range(RUNS)]
             a, b = ([t[k] for t in times] for k in (0, 1))
             label = "ridecalc " + " ".join(x if x != SETUP else "configs/setup2_porpoising.yaml" for x in args)
-            print(f"{label:46s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
+            print(f"{label:64s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
                   f"     {statistics.median(b):5.2f} ({min(b):.2f}-{max(b):.2f})")
     finally:
         server.terminate()
