@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ridecalc.physics import car as carmod
 from ridecalc.physics import inputs
@@ -166,14 +166,14 @@ def _trend(b, sim):
     return _lerp(np.ascontiguousarray(np.stack(chans, axis=1), dtype=np.float64), i, j, w)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _lerp(c, i, j, w):
     """``c[b, k, i] (1 - w) + c[b, k, j] w`` for every run b and channel k: the trend at each sample
-    (the same arithmetic as numpy's, in one pass without temporaries; serial: it is memory-bound,
-    and a parallel loop would cost more to compile than it saves)."""
+    (the same arithmetic as numpy's, in one pass without temporaries; the runs on every core: a
+    big batch's output is 16 M values per 1,000 runs)."""
     nb, nk, ns = c.shape[0], c.shape[1], i.shape[0]
     out = np.empty((nb, nk, ns))
-    for b in range(nb):
+    for b in prange(nb):
         for k in range(nk):
             for n in range(ns):
                 out[b, k, n] = c[b, k, i[n]] * (1.0 - w[n]) + c[b, k, j[n]] * w[n]
