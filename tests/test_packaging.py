@@ -113,7 +113,7 @@ def test_the_compile_aside_process_compiles_the_signatures_a_run_uses():
     precompile.time_domain_kernels()
     runs.simulate([load_setup(ROOT / "configs" / "setup2_porpoising.yaml")], seeds=1)
     for kernel in (integrate, simulation.settle_runs, runs._lerp, porpoising._sosfilt_rows, porpoising._upward_crossings,
-                   porpoising._max_running_mean):
+                   porpoising._cycle_extremes, porpoising._max_running_mean):
         assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
 
 

@@ -78,6 +78,27 @@ def test_compiled_crossings_and_running_mean_against_plain_definitions():
     np.testing.assert_allclose(porpoising._max_running_mean(a2, n), plain, rtol=1e-12)
 
 
+def test_compiled_cycle_extremes_are_numpys_segment_reductions():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(5, 300))
+        f, r, p, a = (rng.standard_normal(n) for _ in range(4))
+        if rng.random() < 0.2:
+            r[int(rng.integers(n))] = np.nan  # NaN propagates as in np.maximum.reduceat
+        ups = np.unique(rng.integers(0, n, int(rng.integers(2, 12))))
+        if ups.size < 2:
+            continue
+        starts, end = ups[:-1], ups[-1]
+
+        def pp(x):
+            return np.maximum.reduceat(x[:end], starts) - np.minimum.reduceat(x[:end], starts)
+
+        got = porpoising._cycle_extremes(f, r, p, a, ups)
+        want = (pp(f), pp(r), pp(p), np.maximum.reduceat(a[:end], starts))
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g, w)
+
+
 def test_filter_designs_are_remembered_exactly(tmp_path, monkeypatch):
     """A design kept in the kernel folder reads back as the same float64 bits, and a damaged file
     is designed again rather than trusted."""

@@ -284,6 +284,30 @@ def _upward_crossings(x, eps):
     return out[:no].copy()
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _cycle_extremes(f, r, p, a, ups):
+    """Per cycle ``[ups[k], ups[k + 1])``: the peak-to-peaks of ``f``, ``r``, ``p`` and the largest
+    ``a`` (np.maximum/np.minimum, so numpy's reductions to the bit, NaN included). One pass."""
+    n = ups.shape[0] - 1
+    out = np.empty((4, n))
+    for k in range(n):
+        i0 = ups[k]
+        fh, fl, rh, rl, ph, pl, ah = f[i0], f[i0], r[i0], r[i0], p[i0], p[i0], a[i0]
+        for i in range(i0 + 1, ups[k + 1]):
+            fh = np.maximum(fh, f[i])
+            fl = np.minimum(fl, f[i])
+            rh = np.maximum(rh, r[i])
+            rl = np.minimum(rl, r[i])
+            ph = np.maximum(ph, p[i])
+            pl = np.minimum(pl, p[i])
+            ah = np.maximum(ah, a[i])
+        out[0, k] = fh - fl
+        out[1, k] = rh - rl
+        out[2, k] = ph - pl
+        out[3, k] = ah
+    return out[0], out[1], out[2], out[3]
+
+
 def _slopes(y: np.ndarray, w: int) -> np.ndarray:
     """Least-squares slope of every window of ``w`` consecutive values of ``y``."""
     k = np.arange(w) - (w - 1) / 2.0
@@ -359,12 +383,7 @@ def _cycle_table(t_s, f, r, p, a, thr: Thresholds, quarter: bool, rear_ref: bool
     if ups.size < 2:
         return None
     starts, ends = ups[:-1], ups[1:]
-
-    def pp(x):  # per cycle, by segment reductions over the whole signal at once
-        return np.maximum.reduceat(x, starts)[: starts.size] - np.minimum.reduceat(x, starts)[: starts.size]
-
-    seg_f, seg_r, seg_p = pp(f[: ends[-1]]), pp(r[: ends[-1]]), pp(p[: ends[-1]])
-    acc = np.maximum.reduceat(a[: ends[-1]], starts)[: starts.size]
+    seg_f, seg_r, seg_p, acc = _cycle_extremes(f, r, p, a, ups)
     rh_pp = np.maximum(seg_f, seg_r)
     second = acc >= thr.accel_g if quarter else (seg_p >= thr.pitch_pp_deg) | (acc >= thr.accel_g)
     # a "cycle" longer than the band's longest period is a quiet stretch, not an oscillation

@@ -33,6 +33,7 @@ def time_domain_kernels() -> None:
     runs._lerp(np.zeros((0, 4, 2)), none, none, np.zeros(0))
     porpoising._sosfilt_rows(np.zeros((1, 6)), np.zeros((0, 0)), np.zeros((0, 0)))
     porpoising._upward_crossings(np.zeros(0), 0.0)
+    porpoising._cycle_extremes(*(np.zeros(1) for _ in range(4)), np.zeros(1, np.int64))
     porpoising._max_running_mean(np.zeros((0, 1)), 1)
 
 
