@@ -149,14 +149,14 @@ def driver_metrics_batch(accel_m_s2: np.ndarray, fs_hz: float):
     """Wk-weighted RMS, VDV and MTVV of each row of ``accel_m_s2`` (B, samples)."""
     aw = sosfilt(wk_filter(float(fs_hz)), accel_m_s2)
     dt = 1 / fs_hz
-    a2 = aw ** 2
+    a2 = np.square(aw, out=aw)  # in place: the batch's size once
     rms = np.sqrt(a2.mean(axis=-1))
-    vdv = (np.sum(a2 ** 2, axis=-1) * dt) ** 0.25
     n = max(1, int(round(fs_hz)))
-    if aw.shape[-1] >= n:
+    if a2.shape[-1] >= n:
         mtvv = np.sqrt(_max_running_mean(np.ascontiguousarray(a2), n))
     else:
         mtvv = rms
+    vdv = (np.sum(np.square(a2, out=a2), axis=-1) * dt) ** 0.25
     return rms, vdv, mtvv
 
 
@@ -342,12 +342,13 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
 
     def signals(sl):
         """The per-sample stage of rows ``sl`` (compiled filters and numpy reductions: no GIL)."""
-        _band(frh_mm[sl] - trend[sl, 0], fs, f[sl])
-        _band(rrh_mm[sl] - trend[sl, 1], fs, r[sl])
+        # each signal less its trend, then filtered, in its own rows (the filter reads a sample
+        # before it writes it): no temporaries of the batch's size
+        for x, k, y in ((frh_mm, 0, f), (rrh_mm, 1, r)) + (() if quarter else ((pitch_deg, 2, p),)):
+            np.subtract(x[sl], trend[sl, k], out=y[sl])
+            _band(y[sl], fs, y[sl])
         if quarter:
             p[sl] = 0.0
-        else:
-            _band(pitch_deg[sl] - trend[sl, 2], fs, p[sl])
         np.abs(_band(accel_g[sl], fs, a[sl]), out=a[sl])
         seat = accel_g if seat_accel_g is None else seat_accel_g
         rms[sl], vdv[sl], mtvv[sl] = driver_metrics_batch(seat[sl] * G, fs)

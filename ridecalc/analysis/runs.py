@@ -298,4 +298,8 @@ def _divergence(sim, half, step_s: float) -> str:
 def rake_deg(sim: simulation.SimResult, i, wheelbase_m) -> np.ndarray:
     """Pitch as rake angle [deg] of run(s) ``i`` (an index or a slice; ``wheelbase_m`` broadcast
     against them), as in the quasi-static output: atan((RRH - FRH) / L)."""
-    return np.degrees(np.arctan((sim["rrh"][i] - sim["frh"][i]) / wheelbase_m))
+    d = sim["rrh"][i] - sim["frh"][i]
+    if np.ndim(d) == 0:
+        return np.degrees(np.arctan(d / wheelbase_m))
+    np.divide(d, wheelbase_m, out=d)  # in place (a batch's rake is 4 M values per 1,000 runs)
+    return np.degrees(np.arctan(d, out=d), out=d)
