@@ -75,70 +75,69 @@ def _tyre_and_height(c, fw, w, v):
     return kt, ft, dr, c.rh_static - (w - c.w_static) - (dr - c.dr_static)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _axle(car, b, ax, w, v):
+    """One axle's wheel at travel ``w``: force and rate, spring deflection, tyre load and
+    deflection, ride height and its slope per travel, the plank's force and slope at rest
+    (a tuple: no arrays to allocate at every evaluation)."""
+    c = car.corner[b, ax]
+    body = car.body[b]
+    fw, kw, _, dsp = wheel_force(c, car.dtab[b, ax], w)
+    kt, ft, dr, rh = _tyre_and_height(c, fw, w, v)
+    pl, dpl = plank_force(rh, 0.0, body.k_plank, body.c_plank)
+    return fw, kw, dsp, ft, dr, rh, -1.0 - kw / kt, pl, dpl
+
+
 @njit(cache=True, error_model="numpy")
 def _state(car, b, w_f, w_r, v, aer, res):
     """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
-    fw = np.empty(2)
-    kw = np.empty(2)
-    rh = np.empty(2)
-    drdw = np.empty(2)
-    dr = np.empty(2)
-    ft = np.empty(2)
-    pl = np.empty(2)
-    dpl = np.empty(2)
-    dsp = np.empty(2)  # spring deflections
     body = car.body[b]
-    for ax in range(2):
-        c = car.corner[b, ax]
-        w = w_f if ax == 0 else w_r
-        fw[ax], kw[ax], _, dsp[ax] = wheel_force(c, car.dtab[b, ax], w)
-        kt, ft[ax], dr[ax], rh[ax] = _tyre_and_height(c, fw[ax], w, v)
-        drdw[ax] = -1.0 - kw[ax] / kt
-        pl[ax], dpl[ax] = plank_force(rh[ax], 0.0, body.k_plank, body.c_plank)  # at rest
-    axle_aero(car, b, rh[0], rh[1], v, aer)
+    fw0, kw0, dsp0, ft0, dr0, rh0, drdw0, pl0, dpl0 = _axle(car, b, 0, w_f, v)
+    fw1, kw1, dsp1, ft1, dr1, rh1, drdw1, pl1, dpl1 = _axle(car, b, 1, w_r, v)
+    axle_aero(car, b, rh0, rh1, v, aer)
     hl = body.h_drag / body.wheelbase
     tr = aer[A_DRAG] * hl
-    g0 = fw[0] - car.corner[b, 0].f_static - 0.5 * (aer[A_FZF] - pl[0] - tr)
-    g1 = fw[1] - car.corner[b, 1].f_static - 0.5 * (aer[A_FZR] - pl[1] + tr)
+    g0 = fw0 - car.corner[b, 0].f_static - 0.5 * (aer[A_FZF] - pl0 - tr)
+    g1 = fw1 - car.corner[b, 1].f_static - 0.5 * (aer[A_FZR] - pl1 + tr)
     # d(load)/d(rh_j)
-    j00 = kw[0] - 0.5 * (aer[A_DFZF_DFRH] - dpl[0] - aer[A_DDRAG_DFRH] * hl) * drdw[0]
-    j01 = -0.5 * (aer[A_DFZF_DRRH] - aer[A_DDRAG_DRRH] * hl) * drdw[1]
-    j10 = -0.5 * (aer[A_DFZR_DFRH] + aer[A_DDRAG_DFRH] * hl) * drdw[0]
-    j11 = kw[1] - 0.5 * (aer[A_DFZR_DRRH] - dpl[1] + aer[A_DDRAG_DRRH] * hl) * drdw[1]
-    res[C_FRH] = rh[0]
-    res[C_RRH] = rh[1]
+    j00 = kw0 - 0.5 * (aer[A_DFZF_DFRH] - dpl0 - aer[A_DDRAG_DFRH] * hl) * drdw0
+    j01 = -0.5 * (aer[A_DFZF_DRRH] - aer[A_DDRAG_DRRH] * hl) * drdw1
+    j10 = -0.5 * (aer[A_DFZR_DFRH] + aer[A_DDRAG_DFRH] * hl) * drdw0
+    j11 = kw1 - 0.5 * (aer[A_DFZR_DRRH] - dpl1 + aer[A_DDRAG_DRRH] * hl) * drdw1
+    res[C_FRH] = rh0
+    res[C_RRH] = rh1
     res[C_WF] = w_f
     res[C_WR] = w_r
-    res[C_DRF] = dr[0]
-    res[C_DRR] = dr[1]
-    res[C_TF] = ft[0]
-    res[C_TR] = ft[1]
+    res[C_DRF] = dr0
+    res[C_DRR] = dr1
+    res[C_TF] = ft0
+    res[C_TR] = ft1
     res[C_AF] = aer[A_FZF]
     res[C_AR] = aer[A_FZR]
     res[C_DRAG] = aer[A_DRAG]
     res[C_CZS] = aer[A_CZS]
     res[C_CDS] = aer[A_CDS]
     res[C_AB] = aer[A_BAL]
-    res[C_PF] = pl[0]
-    res[C_PR] = pl[1]
-    res[C_KWF] = kw[0]
-    res[C_KWR] = kw[1]
+    res[C_PF] = pl0
+    res[C_PR] = pl1
+    res[C_KWF] = kw0
+    res[C_KWR] = kw1
     res[C_SLF] = aer[A_DFZF_DFRH]
     res[C_SLR] = aer[A_DFZR_DRRH]
-    res[C_SF] = dsp[0]
-    res[C_SR] = dsp[1]
+    res[C_SF] = dsp0
+    res[C_SR] = dsp1
     return g0, g1, j00, j01, j10, j11
 
 
 @njit(cache=True, error_model="numpy")
-def solve_point(car, b, v, w_f, w_r, out):
-    """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels.
+def solve_point(car, b, v, w_f, w_r, out, aer):
+    """Newton on the two wheel travels from (w_f, w_r) at speed ``v``; fills ``out``; returns travels
+    (``aer``: room for the aero, see axle_aero).
 
     Safeguarded: a step is at most MAX_STEP_M, and one that would raise the force residual is
     halved (up to LINE_SEARCH times), so kinks (a bump stop touching, the droop stop) cannot make
     the iteration cycle.
     """
-    aer = np.empty(NAO)
     conv = 0.0
     it = 0
     at_trial = False
@@ -184,8 +183,9 @@ def _solve_setup(car, b, v, out):
     """Setup ``b`` at every speed, in increasing order, each from the previous solution."""
     w_f = car.corner[b, 0].w_static
     w_r = car.corner[b, 1].w_static
+    aer = np.empty(NAO)
     for k in range(v.shape[0]):
-        w_f, w_r = solve_point(car, b, v[k], w_f, w_r, out[b, k])
+        w_f, w_r = solve_point(car, b, v[k], w_f, w_r, out[b, k], aer)
 
 
 @njit(cache=True, error_model="numpy")
