@@ -697,14 +697,15 @@ def cache_path():
 @app.command("serve")
 @guarded
 def serve(idle_minutes: float = typer.Option(60.0, "--idle-minutes", min=0.1,
-                                             help="Stop after this long without a command.")):
+                                             help="Stop after this long without a command."),
+          verbose: bool = typer.Option(False, "--verbose", help="Log every command it is handed (stderr).")):
     """Keep ridecalc loaded so that this user's commands start warm (about 0.7 s sooner each); they
     run as before, each in a fresh worker. Stop with Ctrl-C. RIDECALC_NO_SERVER=1 bypasses it."""
     from ridecalc import server
 
     if not server.SUPPORTED:
         raise InputError("serve: needs Unix sockets that pass file descriptors (Linux, macOS)")
-    return server.serve(idle_minutes, log=_err)
+    return server.serve(idle_minutes, log=info, log_requests=verbose)
 
 
 GLOBAL_FLAGS = ("--quiet", "-q", "--debug")

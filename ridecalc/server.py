@@ -135,16 +135,19 @@ def warm() -> None:
     assert not parallel._is_initialized, "the server started numba's thread pool"
 
 
-def serve(idle_minutes: float = 60.0, log=None) -> int:
-    """Serve this user's ridecalc commands until stopped (Ctrl-C, SIGTERM) or idle that long."""
+def serve(idle_minutes: float = 60.0, log=None, log_requests: bool = False) -> int:
+    """Serve this user's ridecalc commands until stopped (Ctrl-C, SIGTERM) or idle that long;
+    ``log`` tells when it is ready and when it stops (and, with ``log_requests``, each command)."""
     log = log or (lambda msg: sys.stderr.write(msg + "\n"))
+    log_one = log if log_requests else (lambda msg: None)
     path = address()
     if len(str(path)) > 100:  # the limit of a Unix socket's address is 104-108 bytes
-        log(f"error: the server's socket path {path} is too long; set XDG_RUNTIME_DIR to a shorter folder")
+        sys.stderr.write(f"error: the server's socket path {path} is too long; set XDG_RUNTIME_DIR to a "
+                         "shorter folder\n")
         return 2
     path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
     if not _private(path.parent):
-        log(f"error: {path.parent} is not private to this user; no server started")
+        sys.stderr.write(f"error: {path.parent} is not private to this user; no server started\n")
         return 2
     probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     try:
@@ -180,7 +183,7 @@ def serve(idle_minutes: float = 60.0, log=None) -> int:
                     return 0
                 continue
             last = time.monotonic()
-            _serve_one(conn, listener, log)
+            _serve_one(conn, listener, log_one)
     except KeyboardInterrupt:
         log("ridecalc server: stopped")
         return 0

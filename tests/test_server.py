@@ -35,7 +35,7 @@ def served(tmp_path_factory):
     env = _env(runtime)
     log = runtime / "server.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "serve", "--idle-minutes", "5"], env=env,
+        proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "serve", "--idle-minutes", "5", "--verbose"], env=env,
                                 cwd=runtime, stdout=fh, stderr=fh)
     sock = None
     for _ in range(600):
@@ -113,3 +113,17 @@ def test_the_address_follows_the_installation_and_numba_settings(monkeypatch):
     monkeypatch.setattr(server, "_settings", lambda: [])
     monkeypatch.setattr("ridecalc.kernel_cache.source_hash", lambda: "0" * 16)
     assert server.address() not in (a, b)  # an edited or upgraded source
+
+
+def test_a_socket_in_a_folder_others_can_enter_is_not_used(tmp_path, monkeypatch):
+    folder = tmp_path / "shared"
+    folder.mkdir(mode=0o755)
+    folder.chmod(0o755)
+    assert not server._private(folder)
+    folder.chmod(0o700)
+    assert server._private(folder)
+    monkeypatch.delenv("RIDECALC_NO_SERVER", raising=False)
+    monkeypatch.setattr(server, "address", lambda: folder / "server-x.sock")
+    folder.chmod(0o755)
+    (folder / "server-x.sock").write_text("")
+    assert server.forward(["--version"]) is None  # the command runs in its own process
