@@ -1,6 +1,6 @@
 """ridecalc: trackside ride-height, aero-balance and porpoising tool for ground-effect cars."""
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 
 from ridecalc import kernel_cache as _kernel_cache  # noqa: E402 - before any kernel is defined
 
