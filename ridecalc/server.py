@@ -74,9 +74,10 @@ def forward(argv: list[str]) -> int | None:
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     try:
         conn.connect(str(path))
-        request = json.dumps({"argv": list(argv), "cwd": os.getcwd(), "env": dict(os.environ),
-                              "encoding": [getattr(s, "encoding", None) or "utf-8" for s in (sys.stdin, sys.stdout, sys.stderr)]})
-        data = request.encode()
+        streams = (sys.stdin, sys.stdout, sys.stderr)
+        request = {"argv": list(argv), "cwd": os.getcwd(), "env": dict(os.environ),
+                   "encoding": [getattr(s, "encoding", None) or "utf-8" for s in streams]}
+        data = json.dumps(request).encode()
         socket.send_fds(conn, [_HEADER.pack(len(data)) + data], [0, 1, 2])
     except OSError:  # no server behind the socket (a stale file), or a standard stream is closed
         conn.close()
@@ -234,8 +235,10 @@ def _serve_one(conn: socket.socket, listener: socket.socket, log) -> None:
 
 
 def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request: dict) -> int:
+    import atexit
     import io
 
+    atexit._clear()  # the server's own; the command's (a helper process to stop) run at the end
     listener.close()
     signal.signal(signal.SIGCHLD, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -280,6 +283,7 @@ def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request:
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     done.set()
+    atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
