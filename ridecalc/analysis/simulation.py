@@ -14,7 +14,7 @@ from numba import njit
 
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.physics.car import CarBatch
-from ridecalc.physics.dynamics import CH, NO, Q_Z, Q_ZU, X_TH, X_Z, X_ZU_F, X_ZU_R, DriveArrays, _rhs, integrate
+from ridecalc.physics.dynamics import CH, NO, Q_Z, Q_ZU, X_TH, X_Z, X_ZU_F, X_ZU_R, DriveArrays, integrate, rhs
 from ridecalc.physics.models import HALF, Layout
 from ridecalc.errors import ConvergenceError
 
@@ -89,7 +89,7 @@ def _settle_residual(car, b, x, u, free, scale, npos, w, r, dx, rec):
     positions [0.1 m/s^2] and the lag states' rates, relative to their size."""
     for i in range(free.shape[0]):
         x[free[i]] = w[i] * scale[i]
-    _rhs(car, b, x, u, dx, rec)
+    rhs(car, b, x, u, dx, rec)
     for i in range(free.shape[0]):
         if i < npos:
             r[i] = dx[npos + i] * 1e-1

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from ridecalc.physics.car import CarBatch
-from ridecalc.physics.dynamics import NO, _rhs
+from ridecalc.physics.dynamics import NO, rhs
 from ridecalc.physics.models import HALF, QUARTER
 
 # A complex pair this close to critical damping is two nearly equal real roots split by
@@ -77,7 +77,7 @@ def jacobians(car, x_eq, v, out):
             xi = x[i]
             for side in range(2):  # one call site of the (inlined) right-hand side
                 x[i] = xi + h if side == 0 else xi - h
-                _rhs(car, b, x, u, f[side], rec)
+                rhs(car, b, x, u, f[side], rec)
             x[i] = xi
             for r in range(n):
                 out[b, k, r, i] = (f[0, r] - f[1, r]) / (2.0 * h)

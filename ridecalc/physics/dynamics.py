@@ -205,7 +205,10 @@ def rhs_quarter(car, b, x, u, dx, rec):
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs(car, b, x, u, dx, rec):
+def rhs(car, b, x, u, dx, rec):
+    """The batch's model's right-hand side for setup ``b`` at state ``x`` under the inputs ``u`` (a
+    tuple in the order of INPUTS) into ``dx``, its recorded channels into ``rec``: what every
+    kernel that evaluates the dynamics calls (the integrator, the linearisation, the start)."""
     if car.model == _HALF_CODE:
         rhs_half(car, b, x, u, dx, rec)
     else:
@@ -246,7 +249,7 @@ def integrate(car, drv, x0, h, setup_of, road_of, every, out):
                     c = 0.5 if st < 3 else 1.0
                     for m in range(nx):
                         xt[m] = x[m] + c * h * k[st - 1, m]
-                _rhs(car, b, xt, _inputs_at(drv, r, i0 + (st + 1) // 2), k[st], rec)
+                rhs(car, b, xt, _inputs_at(drv, r, i0 + (st + 1) // 2), k[st], rec)
                 if st == 0:
                     if n % every == 0:
                         out[m_, :, j] = rec
@@ -265,7 +268,7 @@ def rhs_one(car, b, x, u):
     names them): for scipy cross-checks and the tests."""
     dx = np.empty(x.shape[0])
     rec = np.empty(NO)
-    _rhs(car, b, x, (u[U_V], u[U_ACC], u[U_ZF], u[U_ZR], u[U_VZF], u[U_VZR]), dx, rec)
+    rhs(car, b, x, (u[U_V], u[U_ACC], u[U_ZF], u[U_ZR], u[U_VZF], u[U_VZR]), dx, rec)
     return dx, rec
 
 
