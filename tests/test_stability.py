@@ -146,3 +146,20 @@ def test_each_column_is_one_mode_across_speeds():
         assert np.isfinite(f).all() and (np.diff(f) > -0.05).all(), name
     front, rear = (st.freq_hz[0, :, st.names.index(n)] for n in ("front hop", "rear hop"))
     assert (front[0] > rear[0]) and (front[-1] > rear[-1]) and (front < rear).any()  # they do cross
+
+
+def test_eigenvalues_of_a_big_batch_on_two_threads_are_numpys():
+    """Split over two threads from EIG_THREADS_FROM matrices: the same values and vectors, and
+    the same dtype, also where one half has only real eigenvalues and the other complex ones."""
+    from ridecalc.analysis import stability_analysis as sa
+
+    rng = np.random.default_rng(5)
+    k = sa.EIG_THREADS_FROM // 2 + 1  # two rows of k matrices are enough to be split
+    sym = rng.standard_normal((2, k, 6, 6))
+    jac = np.concatenate([sym + np.swapaxes(sym, 2, 3), rng.standard_normal((2, k, 6, 6))])  # real, then mixed
+    for batch in (jac, jac[:2]):
+        lam, vec = sa._eig(batch)
+        ref_lam, ref_vec = np.linalg.eig(batch)
+        assert lam.dtype == ref_lam.dtype and vec.dtype == ref_vec.dtype
+        np.testing.assert_array_equal(lam, ref_lam)
+        np.testing.assert_array_equal(vec, ref_vec)

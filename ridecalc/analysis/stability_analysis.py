@@ -91,6 +91,22 @@ def _masses(batch: CarBatch) -> np.ndarray:
     return np.stack([batch.col("m_sprung"), batch.col("m_unsprung", 0)], axis=1)
 
 
+EIG_THREADS_FROM = 2000  # matrices from which the eigenvalues are split over two threads
+
+
+def _eig(jac: np.ndarray):
+    """np.linalg.eig of every matrix of ``jac`` (B, K, n, n); big batches in two halves on two
+    threads (numpy's LAPACK loop releases the GIL, and each matrix's result is the same alone)."""
+    nb = jac.shape[0]
+    if nb < 2 or nb * jac.shape[1] < EIG_THREADS_FROM:
+        return np.linalg.eig(jac)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:
+        (la, va), (lb, vb) = pool.map(np.linalg.eig, (jac[: nb // 2], jac[nb // 2:]))
+    return np.concatenate([la, lb]), np.concatenate([va, vb])
+
+
 def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> StabilityResult:
     """Modes of every setup (axis 0 of ``x_eq``) at every speed (axis 1), all at once."""
     nb, nk, nx = x_eq.shape
@@ -100,7 +116,7 @@ def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> Stabili
     jacobians(batch.arrays, np.ascontiguousarray(x_eq), np.asarray(speed_kph, float) / 3.6, jac)
     ok = np.isfinite(jac).all(axis=(2, 3))
     jac[~ok] = 0.0
-    lam, vec = np.linalg.eig(jac)                                    # (B, K, n), (B, K, n, n)
+    lam, vec = _eig(jac)                                             # (B, K, n), (B, K, n, n)
     mag = np.abs(lam)
     with np.errstate(invalid="ignore", divide="ignore"):
         zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 1.0)
