@@ -698,13 +698,27 @@ def cache_path():
 @guarded
 def serve(idle_minutes: float = typer.Option(60.0, "--idle-minutes", min=0.1,
                                              help="Stop after this long without a command."),
-          verbose: bool = typer.Option(False, "--verbose", help="Log every command it is handed (stderr).")):
+          verbose: bool = typer.Option(False, "--verbose", help="Log every command it is handed (stderr)."),
+          stop: bool = typer.Option(False, "--stop", help="Stop the server of this installation."),
+          status: bool = typer.Option(False, "--status", help="Say whether one runs (exit 1 if not).")):
     """Keep ridecalc loaded so that this user's commands start warm (about 0.7 s sooner each); they
-    run as before, each in a fresh worker. Stop with Ctrl-C. RIDECALC_NO_SERVER=1 bypasses it."""
+    run as before, each in a fresh worker. Stop with Ctrl-C or --stop. RIDECALC_NO_SERVER=1
+    bypasses it."""
     from ridecalc import server
 
     if not server.SUPPORTED:
         raise InputError("serve: needs Unix sockets that pass file descriptors (Linux, macOS)")
+    if stop or status:
+        pid = server.control("pid")
+        if pid is None:
+            info("no ridecalc server runs for this installation")
+            return 1 if status else 0
+        if stop:
+            server.control("stop")
+            info(f"stopped the ridecalc server (pid {pid})")
+        else:
+            typer.echo(f"a ridecalc server runs for this installation: pid {pid}, {server.address()}")
+        return 0
     return server.serve(idle_minutes, log=info, log_requests=verbose)
 
 

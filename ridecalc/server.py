@@ -95,6 +95,27 @@ def forward(argv: list[str]) -> int | None:
     return _REPLY.unpack(reply)[0]
 
 
+def control(what: str) -> int | None:
+    """Ask this installation's server to ``"stop"`` (0 when it was told), or for its ``"pid"``;
+    None when none runs."""
+    if not SUPPORTED:
+        return None
+    path = address()
+    if not path.exists() or not _private(path.parent):
+        return None
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        conn.connect(str(path))
+        data = json.dumps({"control": what}).encode()
+        socket.send_fds(conn, [_HEADER.pack(len(data)) + data], [0, 1, 2])
+        reply = _recv_exact(conn, _REPLY.size)
+    except OSError:
+        return None
+    finally:
+        conn.close()
+    return None if reply is None else _REPLY.unpack(reply)[0]
+
+
 def _send(conn: socket.socket, what: bytes) -> None:
     try:
         conn.sendall(what)
@@ -184,7 +205,9 @@ def serve(idle_minutes: float = 60.0, log=None, log_requests: bool = False) -> i
                     return 0
                 continue
             last = time.monotonic()
-            _serve_one(conn, listener, log_one)
+            if _serve_one(conn, listener, log_one) == "stop":
+                log("ridecalc server: stopped (ridecalc serve --stop)")
+                return 0
     except KeyboardInterrupt:
         log("ridecalc server: stopped")
         return 0
@@ -197,7 +220,8 @@ def serve(idle_minutes: float = 60.0, log=None, log_requests: bool = False) -> i
             pass
 
 
-def _serve_one(conn: socket.socket, listener: socket.socket, log) -> None:
+def _serve_one(conn: socket.socket, listener: socket.socket, log) -> str | None:
+    """One request: a command for a worker, or a control request (returns ``"stop"`` when told to)."""
     conn.settimeout(10.0)
     fds: list[int] = []
     try:
@@ -218,7 +242,13 @@ def _serve_one(conn: socket.socket, listener: socket.socket, log) -> None:
         for fd in fds:
             os.close(fd)
         conn.close()
-        return
+        return None
+    if "control" in request:
+        for fd in fds:
+            os.close(fd)
+        _send(conn, _REPLY.pack(os.getpid() if request["control"] == "pid" else 0))
+        conn.close()
+        return "stop" if request["control"] == "stop" else None
     sys.stdout.flush()
     sys.stderr.flush()
     child = os.fork()
@@ -232,6 +262,7 @@ def _serve_one(conn: socket.socket, listener: socket.socket, log) -> None:
         os.close(fd)
     conn.close()
     log(f"ridecalc server: {' '.join(request['argv'][:2])} (client {pid}) -> worker {child}")
+    return None
 
 
 def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request: dict) -> int:

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from conftest import CONFIGS, ROOT
@@ -27,29 +28,46 @@ def _ridecalc(args, env, cwd=ROOT, **kw):
                           text=True, timeout=300, **kw)
 
 
+def _start(runtime):
+    """A server in the runtime folder ``runtime``: (process, environment, socket, log file)."""
+    env = _env(runtime)
+    log = runtime / "server.log"
+    with open(log, "w") as fh:
+        proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "serve", "--idle-minutes", "5", "--verbose"],
+                                env=env, cwd=runtime, stdout=fh, stderr=fh)
+    for _ in range(600):
+        found = list(runtime.glob("ridecalc-*/server-*.sock"))
+        if found:
+            return proc, env, found[0], log
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.1)
+    raise AssertionError(log.read_text())
+
+
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     """A server in its own runtime folder: (its environment, its socket, its log file)."""
     runtime = tmp_path_factory.mktemp("run")
     runtime.chmod(0o700)
-    env = _env(runtime)
-    log = runtime / "server.log"
-    with open(log, "w") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "serve", "--idle-minutes", "5", "--verbose"], env=env,
-                                cwd=runtime, stdout=fh, stderr=fh)
-    sock = None
-    for _ in range(600):
-        found = list(runtime.glob("ridecalc-*/server-*.sock"))
-        if found:
-            sock = found[0]
-            break
-        assert proc.poll() is None, log.read_text()
-        time.sleep(0.1)
-    assert sock is not None, log.read_text()
+    proc, env, sock, log = _start(runtime)
     yield env, sock, log
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=30)
     assert not sock.exists()  # it takes its socket with it
+
+
+def test_status_and_stop():
+    import tempfile
+
+    runtime = Path(tempfile.mkdtemp(prefix="rc-"))
+    proc, env, sock, _ = _start(runtime)
+    status = _ridecalc(["serve", "--status"], env)
+    assert status.returncode == 0 and f"pid {proc.pid}" in status.stdout
+    stop = _ridecalc(["serve", "--stop"], env)
+    assert stop.returncode == 0 and f"pid {proc.pid}" in stop.stderr
+    assert proc.wait(timeout=30) == 0 and not sock.exists()
+    none = _ridecalc(["serve", "--status"], env)
+    assert none.returncode == 1 and "no ridecalc server" in none.stderr
 
 
 def test_a_served_command_is_the_command(served, tmp_path):
