@@ -274,7 +274,12 @@ def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request:
     signal.signal(signal.SIGCHLD, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    for target, fd in enumerate(fds):
+    import fcntl
+
+    high = [fcntl.fcntl(fd, fcntl.F_DUPFD, 10) for fd in fds]  # out of 0-2's way first: a
+    for fd in fds:                                              # received one may be numbered 0-2
+        os.close(fd)
+    for target, fd in enumerate(high):
         os.dup2(fd, target)
         os.close(fd)
     enc = request.get("encoding") or ["utf-8"] * 3
@@ -282,7 +287,13 @@ def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request:
     sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), encoding=enc[1], line_buffering=os.isatty(1))
     sys.stderr = io.TextIOWrapper(io.FileIO(2, "w", closefd=False), encoding=enc[2], line_buffering=True,
                                   errors="backslashreplace")
-    os.chdir(request["cwd"])
+    try:
+        os.chdir(request["cwd"])
+    except OSError as exc:
+        sys.stderr.write(f"error: cannot work in {request['cwd']}: {exc.strerror}\n")
+        sys.stderr.flush()
+        _send(conn, _REPLY.pack(2))
+        return 2
     os.environ.clear()
     os.environ.update(request["env"])
     sys.argv = ["ridecalc", *request["argv"]]
