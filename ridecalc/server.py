@@ -63,10 +63,10 @@ def _private(folder: Path) -> bool:
 
 
 # --- the client: the ``ridecalc`` command when a server runs ---------------------------------------
-def forward(argv: list[str]) -> int | None:
-    """Run the command in a running server and return its exit code; None when there is no server
-    for this installation and environment (the caller then runs the command itself)."""
-    if not SUPPORTED or os.environ.get("RIDECALC_NO_SERVER"):
+def _request(request: dict) -> tuple[socket.socket, Path] | None:
+    """Send ``request`` and this process's standard streams to this installation's server: the
+    open connection and the server's address, or None when no server takes it."""
+    if not SUPPORTED:
         return None
     path = address()
     if not path.exists() or not _private(path.parent):
@@ -74,14 +74,28 @@ def forward(argv: list[str]) -> int | None:
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     try:
         conn.connect(str(path))
-        streams = (sys.stdin, sys.stdout, sys.stderr)
-        request = {"argv": list(argv), "cwd": os.getcwd(), "env": dict(os.environ),
-                   "encoding": [getattr(s, "encoding", None) or "utf-8" for s in streams]}
         data = json.dumps(request).encode()
         socket.send_fds(conn, [_HEADER.pack(len(data)) + data], [0, 1, 2])
     except OSError:  # no server behind the socket (a stale file), or a standard stream is closed
         conn.close()
         return None
+    return conn, path
+
+
+def forward(argv: list[str]) -> int | None:
+    """Run the command in a running server and return its exit code; None when there is no server
+    for this installation and environment (the caller then runs the command itself)."""
+    if os.environ.get("RIDECALC_NO_SERVER"):
+        return None
+    try:
+        streams = (sys.stdin, sys.stdout, sys.stderr)
+        sent = _request({"argv": list(argv), "cwd": os.getcwd(), "env": dict(os.environ),
+                         "encoding": [getattr(s, "encoding", None) or "utf-8" for s in streams]})
+    except OSError:  # the working folder is gone: the command says so itself
+        return None
+    if sent is None:
+        return None
+    conn, path = sent
     previous = signal.signal(signal.SIGINT, lambda *_: _send(conn, _INTERRUPT))
     try:
         reply = _recv_exact(conn, _REPLY.size)
@@ -98,16 +112,11 @@ def forward(argv: list[str]) -> int | None:
 def control(what: str) -> int | None:
     """Ask this installation's server to ``"stop"`` (0 when it was told), or for its ``"pid"``;
     None when none runs."""
-    if not SUPPORTED:
+    sent = _request({"control": what})
+    if sent is None:
         return None
-    path = address()
-    if not path.exists() or not _private(path.parent):
-        return None
-    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    conn, _ = sent
     try:
-        conn.connect(str(path))
-        data = json.dumps({"control": what}).encode()
-        socket.send_fds(conn, [_HEADER.pack(len(data)) + data], [0, 1, 2])
         reply = _recv_exact(conn, _REPLY.size)
     except OSError:
         return None
