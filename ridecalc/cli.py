@@ -707,7 +707,7 @@ def serve(idle_minutes: float = typer.Option(60.0, "--idle-minutes", min=0.1,
     from ridecalc import server
 
     if not server.SUPPORTED:
-        raise InputError("serve: needs Unix sockets that pass file descriptors (Linux, macOS)")
+        raise InputError("serve: needs Unix sockets that pass file descriptors and tell the peer's user (Linux)")
     if stop or status:
         pid = server.control("pid")
         if pid is None:

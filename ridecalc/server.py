@@ -35,7 +35,7 @@ from pathlib import Path
 _HEADER = struct.Struct(">I")     # the request's length, then the request (JSON)
 _REPLY = struct.Struct(">i")      # the worker's exit code
 _INTERRUPT, _HANGUP = b"i", b""   # client -> worker: Ctrl-C; the client went away
-SUPPORTED = hasattr(socket, "AF_UNIX") and hasattr(socket, "send_fds")
+SUPPORTED = all(hasattr(socket, n) for n in ("AF_UNIX", "send_fds", "SO_PEERCRED"))  # Linux
 
 
 def _settings() -> list[str]:
