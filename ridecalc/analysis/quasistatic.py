@@ -293,8 +293,11 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
     out = np.zeros((batch.size, v.size, NC))
     kernel = solve_batch_parallel if batch.size * v.size >= PARALLEL_POINTS and batch.size > 1 else solve_batch
     kernel(batch.arrays, v, out)
-    raw = np.empty_like(out)
-    raw[:, order] = out
+    if np.array_equal(order, np.arange(order.size)):  # given in order (a trend's grid: no copy)
+        raw = out
+    else:
+        raw = np.empty_like(out)
+        raw[:, order] = out
     m = batch.maps.czs
     return QSResult(v_kph, raw, batch.col("wheelbase"),
                     np.stack([batch.col("spring.d_bump", 0), batch.col("spring.d_bump", 1)], 1), m.domain)
