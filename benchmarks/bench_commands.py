@@ -43,13 +43,14 @@ def main() -> None:
         wall(args, alone)
     server = start_server(served)
     try:
-        print(f"{'(s, median of 5; min-max)':64s} {'own process':>18s} {'with ridecalc serve':>22s}")
+        print(f"{'ridecalc ... (#2: configs/setup2_porpoising.yaml)':34s} {'own process':>16s}  {'with serve':>16s}")
         for args in COMMANDS:
             times = [(wall(args, alone), wall(args, served)) for _ in range(RUNS)]
             a, b = ([t[k] for t in times] for k in (0, 1))
-            label = "ridecalc " + " ".join(x if x != SETUP else "configs/setup2_porpoising.yaml" for x in args)
-            print(f"{label:64s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
-                  f"     {statistics.median(b):5.2f} ({min(b):.2f}-{max(b):.2f})")
+            label = " ".join(x if x != SETUP else "#2" for x in args)
+            print(f"{label:34s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
+                  f"  {statistics.median(b):5.2f} ({min(b):.2f}-{max(b):.2f})")
+        print("(s: median of 5 runs, in brackets the fastest and the slowest)")
     finally:
         server.terminate()
         server.wait()
@@ -57,7 +58,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cold:
         env_cold = dict(env, RIDECALC_CACHE_DIR=cold)
         env_cold.pop("NUMBA_CACHE_DIR", None)
-        print(f"{'first sweep on an empty kernel cache':62s} {wall(['sweep', SETUP], env_cold):5.2f} s")
+        print(f"{'first sweep on an empty kernel cache':34s} {wall(['sweep', SETUP], env_cold):5.2f} s")
 
 
 if __name__ == "__main__":
