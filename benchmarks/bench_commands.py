@@ -43,14 +43,14 @@ def main() -> None:
         wall(args, alone)
     server = start_server(served)
     try:
-        print(f"{'ridecalc ... (#2: configs/setup2_porpoising.yaml)':34s} {'own process':>16s}  {'with serve':>16s}")
+        print(f"{'ridecalc ...':34s} {'own process':>16s}  {'with serve':>16s}")
         for args in COMMANDS:
             times = [(wall(args, alone), wall(args, served)) for _ in range(RUNS)]
             a, b = ([t[k] for t in times] for k in (0, 1))
             label = " ".join(x if x != SETUP else "#2" for x in args)
             print(f"{label:34s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
                   f"  {statistics.median(b):5.2f} ({min(b):.2f}-{max(b):.2f})")
-        print("(s: median of 5 runs, in brackets the fastest and the slowest)")
+        print("(s: median of 5 runs, in brackets the fastest and the slowest; #2: configs/setup2_porpoising.yaml)")
     finally:
         server.terminate()
         server.wait()
