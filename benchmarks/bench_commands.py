@@ -50,7 +50,7 @@ def main() -> None:
             label = " ".join(x if x != SETUP else "#2" for x in args)
             print(f"{label:34s} {statistics.median(a):5.2f} ({min(a):.2f}-{max(a):.2f})"
                   f"  {statistics.median(b):5.2f} ({min(b):.2f}-{max(b):.2f})")
-        print("(s: median of 5 runs, in brackets the fastest and the slowest; #2: configs/setup2_porpoising.yaml)")
+        print("(s: median of 5, fastest-slowest; #2 = configs/setup2_porpoising.yaml)")
     finally:
         server.terminate()
         server.wait()
