@@ -3,10 +3,10 @@
 On an empty kernel cache a time-domain command compiles, one after the other, the quasi-static
 solver, the linearisation and then the integrator and the detection kernels; numba compiles on
 one core. ``python -m ridecalc.analysis.precompile`` calls the integrator, the start's settling and
-the detection kernels with zero runs (the signatures a real run uses, nothing computed), so that numba compiles
-and caches them on the other core; the command finds them in the cache when it gets there (the
-cache files are written whole, so the command never reads a half-written one; if it gets there
-first it compiles them itself, as it would without this).
+the detection kernels with zero runs (the signatures a real run uses, nothing computed), so that
+numba compiles and caches them on the other core; the command finds them in the cache when it gets
+there (the cache files are written whole, so the command never reads a half-written one; if it
+gets there first it compiles them itself, as it would without this).
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
-from ridecalc.physics.car import FRONT, CarBatch
+from ridecalc.physics.car import FRONT, REAR, CarBatch
 from ridecalc.physics.dynamics import Q_LAG, Q_Z, Q_ZU, X_LAG_F, X_LAG_R, X_TH, X_Z, X_ZU_F, X_ZU_R
 from ridecalc.physics.models import HALF, QUARTER
 from ridecalc.physics.elements import MM, G, plank_force, tyre_growth, tyre_rate
@@ -92,8 +92,8 @@ def _axle(car, b, ax, w, v):
 def _state(car, b, w_f, w_r, v, aer, res):
     """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
     body = car.body[b]
-    fw0, kw0, dsp0, ft0, dr0, rh0, drdw0, pl0, dpl0 = _axle(car, b, 0, w_f, v)
-    fw1, kw1, dsp1, ft1, dr1, rh1, drdw1, pl1, dpl1 = _axle(car, b, 1, w_r, v)
+    fw0, kw0, dsp0, ft0, dr0, rh0, drdw0, pl0, dpl0 = _axle(car, b, FRONT, w_f, v)
+    fw1, kw1, dsp1, ft1, dr1, rh1, drdw1, pl1, dpl1 = _axle(car, b, REAR, w_r, v)
     axle_aero(car, b, rh0, rh1, v, aer)
     hl = body.h_drag / body.wheelbase
     tr = aer[A_DRAG] * hl

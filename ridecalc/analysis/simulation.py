@@ -38,6 +38,8 @@ class SimResult:
         return self.v_m_s * 3.6
 
 
+# a Drive's channels in the order of the kernels' inputs (dynamics.INPUTS, DriveArrays)
+DRIVE_CHANNELS = ("v", "a", "z_front", "z_rear", "vz_front", "vz_rear")
 SETTLE_TOL = 1e-9  # scaled residual of a start at rest: accelerations [0.1 m/s^2], lag rates
 SETTLE_ITER = 30   # Newton iterations at most
 LINE_SEARCH = 20   # halvings of a step that would raise the residual
@@ -75,7 +77,7 @@ def settle(batch: CarBatch, drv, x0: np.ndarray, runs=None) -> np.ndarray:
     A run whose rest state is not found to SETTLE_TOL starts from its guess.
     """
     drives, setup_of, road_of = _runs(drv, runs, batch.size)
-    u0 = np.array([[d.v[0], d.a[0], d.z_front[0], d.z_rear[0], d.vz_front[0], d.vz_rear[0]] for d in drives])
+    u0 = np.array([[getattr(d, k)[0] for k in DRIVE_CHANNELS] for d in drives])
     lay = batch.model
     free = np.array(list(range(lay.n_positions)) + lay.lag_states, np.int64)
     out = np.ascontiguousarray(x0, dtype=np.float64).copy()
@@ -227,7 +229,7 @@ def run(batch: CarBatch, drv, output_step_s: float, x0: np.ndarray | None = None
     assert x0.shape == (nm, batch.model.n_states)
     out = np.zeros((nm, NO, nrec))
     arrays = DriveArrays(*(np.ascontiguousarray(np.stack([getattr(d, k) for d in drives]))
-                           for k in ("v", "a", "z_front", "z_rear", "vz_front", "vz_rear")))
+                           for k in DRIVE_CHANNELS))
     integrate(batch.arrays, arrays, np.ascontiguousarray(x0), d0.h, setup_of, road_of, every, out)
     idx = 2 * every * np.arange(nrec)
     return SimResult(d0.t[idx], d0.v[idx], d0.a[idx], out, batch.model)
