@@ -128,10 +128,22 @@ def main_options(
 TIME_DOMAIN_COMMANDS = ("sweep", "simulate", "lap", "compare")
 
 
+def out_path(text: str) -> Path:
+    """An output option's path; one ending in ``/`` names a folder, and an output is a file."""
+    if text.endswith(("/", os.sep)) or text in ("", ".", ".."):
+        where = "an existing folder" if os.path.isdir(text or ".") else "a folder that does not exist"
+        raise typer.BadParameter(f"{text!r} names {where}; expected a file name (e.g. {text.rstrip('/') or '.'}"
+                                 "/results.csv)")
+    return Path(text)
+
+
 FormatOpt = typer.Option(None, "--format", "-f", help="table | csv | json (default: table, or from -o's extension)")
-OutOpt = typer.Option(None, "--output", "-o", help="Write the results to this file (whole or not at all).")
+OutOpt = typer.Option(None, "--output", "-o", parser=out_path, metavar="FILE",
+                      help="Write the results to this file (whole or not at all).")
 SpeedsOpt = typer.Option(None, "--speeds", metavar="A:B:S|LIST", help="START:STOP:STEP or a list, kph.")
-PlotOpt = typer.Option(None, "--plot", help="Also draw a picture to this .png/.pdf/.svg (needs the plot extra).")
+PlotOpt = typer.Option(None, "--plot", parser=out_path, metavar="FILE",
+                       help="Also draw a picture to this .png/.pdf/.svg (needs the plot extra).")
+TABLE_SUFFIXES = ("", ".txt", ".csv", ".json")  # what -o of a command's results can be
 
 
 def _fmt(fmt: Optional[Format], out: Optional[Path]) -> str:
@@ -142,12 +154,16 @@ def _fmt(fmt: Optional[Format], out: Optional[Path]) -> str:
     return "table"
 
 
-def outputs(fmt: Optional[Format], out: Optional[Path] = None, plot: Optional[Path] = None) -> None:
+def outputs(fmt: Optional[Format], out: Optional[Path] = None, plot: Optional[Path] = None,
+            suffixes: tuple[str, ...] = TABLE_SUFFIXES) -> None:
     """Check, before any work, that the output file and the picture can be written (and that
     matplotlib is there for the picture); refuse a format that contradicts the file's extension."""
     from ridecalc.output import outfile
 
     if out is not None:
+        if out.suffix.lower() not in suffixes and not outfile.streamed(out):
+            kinds = ", ".join(x for x in suffixes if x not in ("", ".txt"))
+            raise InputError(f"{out}: this command writes a table (.txt or no extension), {kinds}; not {out.suffix}")
         outfile.check_target(out)
         ext = out.suffix.lower().lstrip(".")
         if fmt is not None and ext in ("csv", "json", "txt") and ext != ("txt" if fmt.value == "table" else fmt.value):
@@ -241,10 +257,15 @@ def parse_speeds(text: Optional[str], setup) -> list[float]:
     return vals
 
 
-def _load(path: Path):
-    from ridecalc.input.config import load_setup
+def _load(path: Path, *targets: Optional[Path], also: tuple = ()):
+    """The setup at ``path``; then, before any work, no output among ``targets`` may be one of its
+    inputs (the setup, its car: chain, every file it names, and the files in ``also``)."""
+    from ridecalc.input.config import input_paths, load_setup
+    from ridecalc.output import outfile
 
-    return load_setup(path)
+    setup = load_setup(path)
+    outfile.refuse_inputs(targets, [path, *input_paths(setup), *(a for a in also if a is not None)])
+    return setup
 
 
 SeedOpt = typer.Option(None, "--seed", help="Road roughness seed (default: the setup's).")
@@ -281,7 +302,7 @@ def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
     from ridecalc.physics import car as carmod
 
     outputs(fmt, output, plot)
-    s = _load(setup)
+    s = _load(setup, output, plot)
     sp = parse_speeds(speeds, s)
     if plot is not None:
         carmod.require_half(s, "solve --plot")
@@ -313,7 +334,7 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
     from ridecalc import api
 
     outputs(fmt, output, plot)
-    s = _load(setup)
+    s = _load(setup, output, plot)
     r = api.stability(s, parse_speeds(speeds, s), kerb=kerb)
     emit(r.report, fmt, output)
     if plot is not None:
@@ -323,7 +344,8 @@ def stability(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
 @app.command(short_help="Time-domain run: porpoising or bump response.")
 @guarded
 def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
-             output: Optional[Path] = typer.Option(None, "--output", "-o", help="Write the time histories (CSV)."),
+             output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="FILE",
+                                                   help="Write the time histories (CSV)."),
              fmt: Optional[Format] = typer.Option(None, "--format", "-f", help="Verdict as table | csv | json."),
              fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
                                                      help="Exit 1 when the run porpoises."),
@@ -341,7 +363,7 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
         outfile.check_target(output, (".csv", ".json"), "the trace")
     bounded(duration, "--duration", 0.0, MAX_DURATION_S, lo_open=True)
     _road_options(seed, roughness, seeds)
-    r = api.simulate(_load(setup), duration_s=duration, seed=seed, seeds=seeds, roughness=roughness)
+    r = api.simulate(_load(setup, output, plot), duration_s=duration, seed=seed, seeds=seeds, roughness=roughness)
     kind = fmt.value if fmt else "table"
     sys.stdout.write(report.render(r.report, kind, color=_color()))
     _log_table(r.extra.get("vs_log"), kind, None)
@@ -384,7 +406,8 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
                                             help="Quasi-static aero only: no porpoising cost (fast)."),
         seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
         fmt: Optional[Format] = FormatOpt,
-        output: Optional[Path] = typer.Option(None, "--output", "-o", help="Write the trace vs distance (CSV/JSON)."),
+        output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="FILE",
+                                              help="Write the trace vs distance (CSV/JSON)."),
         plot: Optional[Path] = PlotOpt):
     """Lap time on a track: point-mass lap on the setup's aero, porpoising's cost from the time domain."""
     from ridecalc import api
@@ -394,7 +417,7 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
     if output is not None:
         outfile.check_target(output, (".csv", ".json"), "the lap trace")
     _road_options(seed, roughness, seeds)
-    r = api.lap(_load(setup), track=track, time_domain=not no_time_domain, seed=seed, seeds=seeds,
+    r = api.lap(_load(setup, output, plot, also=(track,)), track=track, time_domain=not no_time_domain, seed=seed, seeds=seeds,
                 roughness=roughness)
     emit(r.report, fmt, None)
     if plot is not None:
@@ -443,7 +466,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     from ridecalc.output import report
     from ridecalc.physics import car as carmod
 
-    outputs(fmt, output, plot)
+    outputs(fmt, output, plot, TABLE_SUFFIXES + (".parquet",))
     for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
         bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
     bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
@@ -451,7 +474,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     _road_options(seed, roughness, seeds)
-    s = carmod.require_half(_load(setup), "sweep")
+    s = carmod.require_half(_load(setup, output, plot), "sweep")
     cfg = s.sweep
     fa = _triple(front, "--front") if front else None
     ra = _triple(rear, "--rear") if rear else None
@@ -561,7 +584,7 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
     conditions = list(fail_if or [])
     for c in conditions:
         comparemod.parse_condition(c)  # bad conditions are bad usage, before any work
-    sa, sb = _load(a), _load(b)
+    sa, sb = _load(a, output), _load(b, output)
     if speeds is None:
         sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
     else:
@@ -603,10 +626,10 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
                                                                          "| cubic | quintic | linear."),
             smoothing: Optional[float] = typer.Option(None, "--smoothing", help="The rbf fit's smoothing "
                                                                                  "(0 interpolates every point)."),
-            export: Optional[Path] = typer.Option(None, "--export", metavar="GRID.csv",
+            export: Optional[Path] = typer.Option(None, "--export", metavar="GRID.csv", parser=out_path,
                                                   help="A setup's fitted maps on a 1 mm grid, as a CSV ridecalc "
                                                        "reads back."),
-            plot: Optional[Path] = typer.Option(None, "--plot", metavar="PNG", help="The fitted maps with "
+            plot: Optional[Path] = typer.Option(None, "--plot", metavar="PNG", parser=out_path, help="The fitted maps with "
                                                                                    "their points."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """What an aero map holds: domain, missing cells, fit residuals, held-out errors of the
@@ -627,7 +650,7 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
         points.append(tuple(vals))
     override = _fit_override(fit, kernel, smoothing)
     if source.suffix.lower() in (".yaml", ".yml"):
-        s = mapinfo.with_fit(_load(source), override)
+        s = mapinfo.with_fit(_load(source, output, plot, export), override)
         rep = mapinfo.setup_maps_report(s, points)
         if export is not None:
             grid = mapinfo.export_grid(s)
@@ -635,6 +658,7 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
             info(f"wrote {export} ({len(grid.rows)} points)")
         fits, title = (lambda: mapinfo.fitted_setup(s)), s.name
     else:
+        outfile.refuse_inputs([output, plot], [source])
         rep = mapinfo.file_report(source, mapinfo.file_fit(override), points)
         fits, title = (lambda: mapinfo.fitted_file(source, mapinfo.file_fit(override))), str(source)
     if plot is not None and rep.title.endswith("floor map"):
@@ -652,7 +676,7 @@ def check(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
     from ridecalc.analysis import mapinfo
 
     outputs(fmt, output)
-    s = _load(setup)
+    s = _load(setup, output)
     rep, warnings = mapinfo.check_report(s)
     for w in warnings:
         info(f"warning: {w}")

@@ -60,9 +60,25 @@ def kernel_dir(version: str) -> Path:
     name = f"{version}-{source_hash()}"
     folder = cache_root() / name
     if not _writable(folder):
-        folder = Path(tempfile.gettempdir()) / f"ridecalc-{os.getuid() if hasattr(os, 'getuid') else 0}" / name
+        folder = _private_temp() / name
         folder.mkdir(parents=True, exist_ok=True)
     return folder
+
+
+def _private_temp() -> Path:
+    """This user's private folder in the temporary folder (``ridecalc-<uid>``, checked without
+    following a link: a kernel cache is code, and another user may have made that name first); a
+    fresh private folder when that one is not this user's alone."""
+    shared = Path(tempfile.gettempdir()) / f"ridecalc-{os.getuid() if hasattr(os, 'getuid') else 0}"
+    if hasattr(os, "O_NOFOLLOW"):
+        from ridecalc.privatedir import open_private
+
+        try:
+            os.close(open_private(shared, create=True))
+            return shared
+        except OSError:
+            pass
+    return Path(tempfile.mkdtemp(prefix="ridecalc-kernels-"))
 
 
 def clear() -> tuple[Path, int]:

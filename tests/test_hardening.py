@@ -422,3 +422,101 @@ def test_an_interrupt_a_library_wrapped_is_still_an_interrupt(monkeypatch, capsy
     assert cli.main(["solve", str(SETUP2)]) == 130
     err = capsys.readouterr().err
     assert "interrupted" in err and "internal error" not in err
+
+
+# --- outputs never destroy inputs, inputs are regular files (#22) ---------------------------------
+def _copy_bundle(tmp_path):
+    """The bundled car, setups and maps in a folder of the test's own (they get overwritten there if
+    the protection fails, never in the repository)."""
+    import shutil
+
+    for name in ("configs", "aero_maps"):
+        shutil.copytree(ROOT / name, tmp_path / name)
+    return tmp_path / "configs", tmp_path / "aero_maps"
+
+
+def test_an_output_that_is_an_input_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    configs, maps = _copy_bundle(tmp_path)
+    setup, car, czs = configs / "setup1_baseline.yaml", configs / "gp2_car.yaml", maps / "gp2_czs.csv"
+    link = tmp_path / "link.csv"
+    link.symlink_to(czs)  # an input reached through a link is still that input
+    before = {p: p.read_bytes() for p in (setup, car, czs)}
+    monkeypatch.setattr(runs, "solve", lambda *a, **k: pytest.fail("computed before the output was checked"))
+    cases = [(["solve", setup, "-o", setup], "setup1_baseline.yaml"),
+             (["check", setup, "-o", car], "gp2_car.yaml"),
+             (["solve", setup, "-o", czs], "is an input"),
+             (["solve", setup, "-o", link], "is an input"),
+             (["map", czs, "-o", czs], "is an input"),
+             (["map", setup, "--export", maps / "gp2_cds.csv"], "is an input"),
+             (["solve", configs / "setup3_raised_5_10.yaml", "-o", configs / "setup2_porpoising.yaml"],
+              "setup2_porpoising.yaml")]  # #3 names #2 in its car: chain
+    for argv, culprit in cases:
+        code, out, err = run_cli(argv, capsys)
+        assert_one_line(code, out, err, culprit)
+    assert {p: p.read_bytes() for p in before} == before
+
+
+def test_a_link_is_written_through_and_a_pipe_is_fed(tmp_path, capsys):
+    real = tmp_path / "real.csv"
+    real.write_text("old\n")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    assert run_cli(["solve", S1, "--speeds", "100", "-o", link], capsys)[0] == 0
+    assert link.is_symlink() and real.read_text().startswith("speed_kph")
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE, text=True)
+    assert run_cli(["solve", S1, "--speeds", "100", "-o", fifo], capsys)[0] == 0
+    assert reader.communicate(timeout=30)[0].startswith("speed_kph")
+    assert fifo.is_fifo()  # still the pipe, not a file put in its place
+
+
+def test_dev_stdout_is_written_to_not_replaced(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "ridecalc", "solve", str(S1), "--speeds", "100", "-f", "csv",
+                          "-o", "/dev/stdout"], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "RIDECALC_NO_SERVER": "1"})
+    assert res.returncode == 0 and res.stdout.startswith("speed_kph"), res.stderr
+    assert os.path.islink("/dev/stdout")
+
+
+@pytest.mark.parametrize("target, culprit", [("results/", "expected a file name"),
+                                             ("out.parquet", ".parquet"),
+                                             ("a" * 300 + ".csv", "too long")])
+def test_output_names_that_cannot_be_written(tmp_path, capsys, target, culprit):
+    code, out, err = run_cli(["solve", S1, "-o", tmp_path / target if target != "results/" else
+                              str(tmp_path) + "/results/"], capsys)
+    assert_one_line(code, out, err, culprit)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_inputs_must_be_regular_files(tmp_path, capsys):
+    fifo = tmp_path / "map.csv"
+    os.mkfifo(fifo)  # nobody writes to it: a read would wait forever
+    (tmp_path / "s.yaml").write_text(BASE + f"aero: {{czs: {{file: {fifo}}}}}\n")
+    (tmp_path / "z.yaml").write_text(BASE + "aero: {czs: {file: /dev/zero}}\n")
+    os.mkfifo(tmp_path / "setup.yaml")
+    cases = [(["solve", "/dev/zero"], "character device"),
+             (["solve", tmp_path / "setup.yaml"], "FIFO"),
+             (["solve", tmp_path / "s.yaml"], "aero.czs.file"),
+             (["solve", tmp_path / "z.yaml"], "aero.czs.file"),
+             (["map", fifo], "FIFO"),
+             (["lap", S1, "--track", "/dev/zero", "--no-time-domain"], "character device")]
+    for argv, culprit in cases:
+        t0 = time.monotonic()
+        code, out, err = run_cli(argv, capsys)
+        assert_one_line(code, out, err, culprit)
+        assert time.monotonic() - t0 < 60  # refused, not read until memory or patience runs out
+
+
+def test_a_map_too_large_is_refused_by_its_size(tmp_path, capsys, monkeypatch):
+    from ridecalc.input import mapfile, safefile
+
+    big = tmp_path / "big.csv"
+    big.write_text("frh\\rrh," + ",".join(str(r) for r in range(3000)) + "\n" +
+                   "".join(f"{f}," + ",".join(["100"] * 3000) + "\n" for f in range(700)))
+    code, out, err = run_cli(["map", big], capsys)
+    assert_one_line(code, out, err, "cells")
+    assert mapfile.MAX_CELLS < 3001 * 701
+    monkeypatch.setattr(safefile, "MAX_DATA_BYTES", 1000)
+    code, out, err = run_cli(["map", big], capsys)
+    assert_one_line(code, out, err, "MB")

@@ -141,7 +141,187 @@ def test_a_socket_in_a_folder_others_can_enter_is_not_used(tmp_path, monkeypatch
     folder.chmod(0o700)
     assert server._private(folder)
     monkeypatch.delenv("RIDECALC_NO_SERVER", raising=False)
-    monkeypatch.setattr(server, "address", lambda: folder / "server-x.sock")
+    monkeypatch.setattr(server, "_where", lambda: (folder, "server-x.sock"))
     folder.chmod(0o755)
     (folder / "server-x.sock").write_text("")
     assert server.forward(["--version"]) is None  # the command runs in its own process
+
+
+# --- no door left open (#22) ----------------------------------------------------------------------
+def _second_user():
+    """runuser's prefix to act as another user (nobody), or a skip saying why it cannot."""
+    import shutil
+
+    if os.geteuid() != 0 or shutil.which("runuser") is None or not os.path.exists("/usr/bin/python3"):
+        pytest.skip("needs root, runuser and /usr/bin/python3 to act as a second user (nobody)")
+    return ["runuser", "-u", "nobody", "--"]
+
+
+def _shared_tmp():
+    """A folder like /tmp (anyone may create names in it, sticky), with a short path."""
+    import tempfile
+
+    shared = Path(tempfile.mkdtemp(prefix="rc-"))
+    shared.chmod(0o1777)
+    return shared
+
+
+def test_a_planted_link_is_refused_by_the_server_and_passed_over_by_the_client(tmp_path):
+    shared = _shared_tmp()
+    victim = tmp_path / "dot-ssh"  # a private folder of the victim's that a link points at
+    victim.mkdir(mode=0o700)
+    planted = shared / f"ridecalc-{os.getuid()}"
+    try:
+        as_other = _second_user()
+        subprocess.run([*as_other, "ln", "-s", str(victim), str(planted)], check=True)
+        assert planted.lstat().st_uid != os.getuid()
+    except pytest.skip.Exception:
+        planted.symlink_to(victim)  # the same refusal, planted by this user
+    env = _env(shared)
+    started = _ridecalc(["serve", "--idle-minutes", "1"], env)
+    assert started.returncode == 2, started.stderr
+    assert "XDG_RUNTIME_DIR" in started.stderr and str(planted) in started.stderr
+    assert list(victim.iterdir()) == []  # no socket landed in the victim's folder
+    res = _ridecalc(["--debug", "solve", "configs/setup1_baseline.yaml", "-f", "csv", "--speeds", "100"], env)
+    assert res.returncode == 0 and res.stdout.startswith("speed_kph")
+    assert "this command runs in its own process" in res.stderr
+
+
+def test_a_folder_made_by_another_user_is_refused_with_what_to_do():
+    as_other = _second_user()
+    shared = _shared_tmp()
+    planted = shared / f"ridecalc-{os.getuid()}"
+    subprocess.run([*as_other, "mkdir", "-m", "700", str(planted)], check=True)
+    started = _ridecalc(["serve", "--idle-minutes", "1"], _env(shared))
+    assert started.returncode == 2
+    assert "belongs to uid 65534" in started.stderr and "XDG_RUNTIME_DIR" in started.stderr
+
+
+_FAKE = """
+import socket, sys, time
+s = socket.socket(socket.AF_UNIX)
+s.bind(sys.argv[1]); s.listen(4); s.settimeout(60)
+open(sys.argv[2], "w").write("listening")
+got = b""
+conn, _ = s.accept()
+conn.settimeout(3)
+try:
+    while True:
+        part = conn.recv(65536)
+        if not part:
+            break
+        got += part
+except OSError:
+    pass
+open(sys.argv[2], "w").write(f"received {len(got)} bytes")
+"""
+
+
+def test_a_listener_of_another_user_is_sent_nothing(tmp_path):
+    as_other = _second_user()
+    shared = _shared_tmp()
+    env = _env(shared)
+    folder, name = (Path(x) for x in subprocess.run(
+        [sys.executable, "-c", "from ridecalc import server; f, n = server._where(); print(f); print(n)"],
+        env=env, capture_output=True, text=True, check=True).stdout.split())
+    folder.mkdir(mode=0o700)  # the victim's own private folder
+    theirs = Path(subprocess.run([*as_other, "mktemp", "-d", "-p", str(shared)], capture_output=True, text=True,
+                                 check=True).stdout.strip())
+    report = theirs / "report"
+    fake = subprocess.Popen([*as_other, "/usr/bin/python3", "-c", _FAKE, str(theirs / "s.sock"), str(report)])
+    try:
+        for _ in range(200):
+            if report.exists():
+                break
+            time.sleep(0.05)
+        os.rename(theirs / "s.sock", folder / name)  # the other user's listener, at this user's address
+        res = _ridecalc(["check", "configs/setup1_baseline.yaml", "-f", "csv", "--debug"], env)
+        assert res.returncode == 0 and "mass.total_kg" in res.stdout  # the command ran, in its own process
+        assert "held by uid 65534" in res.stderr
+        fake.wait(timeout=30)
+        assert report.read_text() == "received 0 bytes"  # argv, environment and streams never reached it
+    finally:
+        fake.kill()
+
+
+def test_bad_requests_are_answered_and_an_idle_client_stalls_nobody(served):
+    import socket
+    import struct
+
+    env, sock, log = served
+    for payload in (b'{"cwd": "/"}', b"[1, 2]", b'{"argv": [1], "cwd": "/", "env": {}, "encoding": [], '
+                    b'"umask": 18, "limits": {}}', b"not json", b"[" * 100_000, b'{"control": "reboot"}'):
+        c = socket.socket(socket.AF_UNIX)
+        c.connect(str(sock))
+        socket.send_fds(c, [struct.pack(">I", len(payload)) + payload], [0, 1, 2])
+        assert c.recv(4) == struct.pack(">i", 2)  # refused, with an answer
+        c.close()
+    c = socket.socket(socket.AF_UNIX)
+    c.connect(str(sock))
+    c.sendall(struct.pack(">I", 1 << 30))  # longer than any request may be
+    assert c.recv(4) == struct.pack(">i", 2)
+    c.close()
+    idle = socket.socket(socket.AF_UNIX)
+    idle.connect(str(sock))  # says nothing
+    try:
+        res = _ridecalc(["solve", "configs/setup1_baseline.yaml", "-f", "csv", "--speeds", "100"], env)
+        assert res.returncode == 0 and res.stdout.startswith("speed_kph")
+        idle.setblocking(False)
+        with pytest.raises(BlockingIOError):  # still waiting: the command was served meanwhile
+            idle.recv(1)
+    finally:
+        idle.close()
+    assert log.read_text().count("solve configs/setup1_baseline.yaml") >= 1
+    assert _ridecalc(["serve", "--status"], env).returncode == 0  # alive after all of it
+
+
+def test_the_worker_takes_the_client_umask(served, tmp_path):
+    env, _, log = served
+    out = tmp_path / "private.csv"
+    before = log.read_text().count("-o")
+    res = subprocess.run([sys.executable, "-m", "ridecalc", "solve", str(CONFIGS / "setup1_baseline.yaml"),
+                          "--speeds", "100", "-o", str(out)], env=env, capture_output=True, text=True, timeout=300,
+                         preexec_fn=lambda: os.umask(0o077))
+    assert res.returncode == 0, res.stderr
+    assert log.read_text().count("solve") > before  # served
+    assert out.stat().st_mode & 0o777 == 0o600
+
+
+def test_the_worker_takes_the_client_limits_or_says_it_cannot():
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    wanted = 1000 if soft == resource.RLIM_INFINITY else min(soft, 1000)
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # as a worker would, in a child
+        ok = server._take_process_state({"umask": 0o027, "limits": {"RLIMIT_CPU": [wanted, hard]}})
+        bad = server._take_process_state({"umask": 0o027, "limits": {"RLIMIT_NOSUCH": [1, 1]}})
+        os.write(w, f"{ok} {bad} {resource.getrlimit(resource.RLIMIT_CPU)[0]} {os.umask(0)}".encode())
+        os._exit(0)
+    os.close(w)
+    got = os.read(r, 200).decode().split()
+    os.waitpid(pid, 0)
+    assert got == ["True", "False", str(wanted), str(0o027)]
+
+
+def test_a_descriptor_argument_runs_alone(served):
+    env, _, log = served
+    with open(ROOT / "aero_maps" / "gp2_czs.csv") as fh:
+        res = subprocess.run([sys.executable, "-m", "ridecalc", "--debug", "map", f"/dev/fd/{fh.fileno()}", "-f",
+                              "csv"], env=env, cwd=ROOT, capture_output=True, text=True, timeout=300,
+                             pass_fds=(fh.fileno(),))
+    assert res.returncode == 0 and "rrh" in res.stdout.lower(), res.stderr
+    assert "file descriptor" in res.stderr and "map /dev/fd" not in log.read_text()
+
+
+def test_the_address_follows_the_installed_dependencies(tmp_path, monkeypatch):
+    pkg = tmp_path / "fakedep"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("x = 1\n")
+    (pkg / "constructor.py").write_text("y = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(server, "DEPENDENCIES", ("fakedep",))
+    a = server.address()
+    (pkg / "constructor.py").write_text("y = 22\n")  # an edited dependency
+    assert server.address() != a

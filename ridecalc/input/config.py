@@ -575,6 +575,9 @@ def load_setup(path: str | Path) -> Setup:
     path = Path(path)
     file = str(path)
     data, locs = _load_chain(path, ())
+    problems = _check_files(data, locs, file)
+    if problems:
+        raise InputError(f"{file}: {len(problems)} problem(s)", problems)
     quarter = data.get("model") == "quarter_car"
     cls = QuarterCarSetup if quarter else HalfCarSetup
     try:
@@ -643,6 +646,46 @@ def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
                             "when values are coefficient")
     if problems:
         raise InputError(f"{file}: {len(problems)} problem(s)", problems)
+
+
+def input_paths(setup: Setup) -> list[str]:
+    """Every file a setup names (``file:`` keys: maps, run lists, ``.aer``, track, log, road)."""
+    found: list[str] = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                if k == "file" and isinstance(v, str):
+                    found.append(v)
+                else:
+                    walk(v)
+        elif isinstance(node, (list, tuple)):
+            for v in node:
+                walk(v)
+
+    walk(setup.model_dump())
+    return found
+
+
+def _check_files(data: Any, locs: Locations, file: str, path: tuple = ()) -> list[str]:
+    """Each ``file:`` a setup names is a regular file of bounded size (a FIFO or a device is named
+    with its key before anything is read from it)."""
+    from ridecalc.input import safefile
+
+    problems = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if k == "file" and isinstance(v, str):
+                why = safefile.problem(v)
+                if why is not None:
+                    key = path + (k,)
+                    problems.append(f"{_where(locs, key, file)}: {'.'.join(map(str, key))}: {v} {why}")
+            else:
+                problems += _check_files(v, locs, file, path + (k,))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            problems += _check_files(v, locs, file, path + (i,))
+    return problems
 
 
 def speed_range(start: float, stop: float, step: float) -> list[float]:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ridecalc.errors import InputError
+from ridecalc.input import safefile
 
 TIDY_QUANTITIES = ("czs_m2", "cds_m2", "balance_front")
 MAX_ABS_VALUE = 1e5  # no ride height [mm], coefficient [m^2], percentage or point count comes near it
@@ -47,22 +48,32 @@ class MapData:
     quantity: str | None = None
 
 
+MAX_CELLS = 2_000_000  # a 1 mm grid of 1,000 x 1,000 mm is half of it
+
+
 def _text(path: Path, what: str) -> str:
     """A data file's text (UTF-8, a byte-order mark allowed), or an error naming it."""
     try:
-        return path.read_text(encoding="utf-8-sig")
+        return safefile.read_bytes(path, f"{what} file").decode("utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"{path}: {what} file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: the {what} file is a folder, expected a file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot be read ({exc})") from None
 
 
-def _rows(path: Path, what: str = "aero map") -> list[tuple[int, list[str]]]:
-    text = _text(path, what)
-    out = []
+def _rows(path: Path, what: str = "aero map", text: str | None = None) -> list[tuple[int, list[str]]]:
+    """The data rows of a CSV (line number, stripped cells): blank and ``#`` comment rows skipped."""
+    text = _text(path, what) if text is None else text
+    out, cells = [], 0
     for n, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
             continue
+        cells += len(row)
+        if cells > MAX_CELLS:
+            raise InputError(f"{path}:{n}: the {what} file holds more than {MAX_CELLS:,} cells; ridecalc reads "
+                             "maps, tracks and profiles of at most that size (resample it)")
         out.append((n, [c.strip() for c in row]))
     if not out:
         raise InputError(f"{path}: the file holds no data")
@@ -235,8 +246,9 @@ def read_track(path: str | Path) -> tuple[str, np.ndarray, np.ndarray]:
     ``distance_m, curvature_1_per_m`` (curvature positive to the left). Returns the kind
     (``"xy"`` or ``"curvature"``) and the two columns."""
     path = Path(path)
-    rows = _rows(path, "track")
-    first = path.read_text(encoding="utf-8-sig").splitlines()[0].strip()
+    text = _text(path, "track")
+    rows = _rows(path, "track", text)
+    first = text.splitlines()[0].strip()
     if first.startswith("#"):  # the header is a comment; every row is data
         header, data = [h.strip().lower() for h in first.lstrip("#").split(",")], rows
     else:

@@ -14,6 +14,7 @@ from typing import Any
 import yaml
 
 from ridecalc.errors import InputError
+from ridecalc.input import safefile
 
 Location = tuple[str, int]
 Locations = dict[tuple, Location]
@@ -104,7 +105,7 @@ def load_yaml(path: Path) -> tuple[Any, Locations]:
     """Read one YAML file; return its data and the location of every key path."""
     file = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = safefile.read_bytes(path, "YAML file", safefile.MAX_YAML_BYTES).decode("utf-8")
     except FileNotFoundError:
         raise InputError(f"{file}: file not found") from None
     except IsADirectoryError:
