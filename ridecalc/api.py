@@ -181,12 +181,25 @@ def stability(setup, speeds_kph=None, kerb: bool = False) -> Result:
     from ridecalc.output import report
 
     s = _setup(setup)
-    st, qsres = runs.stability_of([s], _speeds(s, speeds_kph))
+    sp = _speeds(s, speeds_kph)
+    st, qsres = runs.stability_of([s], sp)
     kerb_mm = runs.kerb_column(s, st) if kerb else None
     first = {} if runs.is_quarter(s) else qsres.first_bump_contact(0)
     bumps = {axle: float(qsres.speed_kph[i]) for axle, i in first.items()}
-    return _result(report.stability_report(s.name, st, kerb_mm=kerb_mm), "stability",
-                   ("stability_plot", (s.name, st), {"bump_kph": bumps}), data=st)
+    rep = report.stability_report(s.name, st, kerb_mm=kerb_mm)
+    _cover(rep, min(sp), max(sp), s.top_speed_kph, "the stability analysis", "linear stability",
+           f"extend speeds_kph or --speeds to {s.top_speed_kph:g} kph")
+    return _result(rep, "stability", ("stability_plot", (s.name, st), {"bump_kph": bumps}), data=st)
+
+
+def _cover(rep, lo_kph: float, hi_kph: float, need_kph: float, what: str, how: str, fix: str) -> None:
+    """The speeds a verdict covers, in its notes; a warning where they stop short of ``need_kph``."""
+    from ridecalc.analysis import coverage
+
+    rep.notes.append(coverage.analysed(lo_kph, hi_kph, how))
+    short = coverage.short_of(hi_kph, need_kph, what, fix)
+    if short:
+        rep.warnings.append(short)
 
 
 def simulate(setup, duration_s: float | None = None, seed: int | None = None, seeds: int | None = None,
@@ -205,6 +218,10 @@ def simulate(setup, duration_s: float | None = None, seed: int | None = None, se
         a: np.interp(run.t_s, sim.t_s, sim[a][0] / 1e-3, left=np.nan, right=np.nan) for a in _axles(s)}),
         "time-domain")
     verdict = report.simulate_report(s.name, outcome)
+    _cover(verdict, float(sim.speed_kph.min()), float(sim.speed_kph.max()), s.top_speed_kph,
+           f"the {s.manoeuvre.type} manoeuvre", f"time domain, {s.manoeuvre.type}",
+           "a ramp to the top speed: manoeuvre.to_kph, or no manoeuvre for the default ramp"
+           if duration_s is None else "the run was cut short by --duration")
     if vs is not None:
         verdict.summary["vs_log"] = report.to_document(vs)
     trace = report.trace_report(s.name, outcome, pitch)
@@ -231,12 +248,17 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     from ridecalc.physics import car as carmod
 
     s = with_road(carmod.require_half(_setup(setup), "sweep"), seed, roughness, seeds)
+    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
+    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < top + margin_kph:
+        from ridecalc.input.config import MAX_KPH, default_manoeuvre
+
+        # the default ramp reaches what the rule needs, whatever --top-speed or --margin-kph say
+        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(top + margin_kph, MAX_KPH))})
     if objective == "laptime" and s.lap.track is None:
         raise InputError(f"{s.name}: objective laptime (--objective laptime) needs a track (lap.track.file in the "
                          "car or setup)")
     cfg = s.sweep
     refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
-    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
     tol = cfg.balance_tolerance_pct if balance_tolerance_pct is None else balance_tolerance_pct
     common = dict(decision_kph=decision_kph, time_domain=time_domain, progress=progress, margin_kph=margin_kph,
                   rh_tolerance_mm=rh_tolerance_mm, objective=objective, chunk_size=chunk_size)

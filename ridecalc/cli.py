@@ -365,6 +365,8 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     _road_options(seed, roughness, seeds)
     r = api.simulate(_load(setup, output, plot), duration_s=duration, seed=seed, seeds=seeds, roughness=roughness)
     kind = fmt.value if fmt else "table"
+    for w in r.report.warnings:
+        info(f"warning: {w}")
     sys.stdout.write(report.render(r.report, kind, color=_color()))
     _log_table(r.extra.get("vs_log"), kind, None)
     if plot is not None:
@@ -504,9 +506,11 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     if output is not None and (kind == "csv" or output.suffix.lower() == ".parquet"):
         rep = report.sweep_report(r.data, rows=False)  # the notes; the rows are streamed to the file
         n = report.write_sweep_rows(output, r.data)
+        for w in rep.warnings:
+            info(f"warning: {w}")
         info(f"wrote {output} ({n} rows, {output.suffix.lower().lstrip('.')})")
         for line in rep.notes:
-            if line.startswith(("recommended", "sensitivity")):
+            if line.startswith(("recommended", "sensitivity", "analysed")):
                 info(line)
     else:
         emit(r.report, fmt, output)

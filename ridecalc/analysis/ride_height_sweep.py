@@ -84,6 +84,7 @@ class SweepResult:
     varied_keys: list = field(default_factory=list)   # a study's keys (ridecalc.analysis.study), else none
     varied: np.ndarray | None = None                  # (P, keys) their values at each point
     sensitivity: list = field(default_factory=list)   # (figure, key, standardised coefficient)
+    coverage_warning: str | None = None  # the time domain stopped short of what the rule needs
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
@@ -203,6 +204,14 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     res.objective = objective
     # porpoising, for the rule, is an onset short of the top speed plus the margin
     ok, _ = recommend(score, _short_of(res.onset_kph, top_kph + margin_kph), np.abs(res.balance_shift_pct).max(axis=1), tolerance_pct)
+    if time_domain:  # "no onset found" clears a point only where the run reached the speed the rule needs
+        from ridecalc.analysis import coverage
+
+        res.coverage_warning = coverage.short_of(
+            res.td_max_kph, top_kph + margin_kph, "the time domain's manoeuvre",
+            f"a ramp to {top_kph + margin_kph:g} kph or more: manoeuvre.to_kph, or no manoeuvre for the default ramp")
+        if res.coverage_warning:
+            ok = np.zeros_like(ok)
     res.eligible = ok
     order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
     tick("candidates", 0.7)

@@ -363,12 +363,31 @@ class _Common(_Model):
     conditions: Conditions = Conditions()
     top_speed_kph: PosKph = 290.0
     speeds_kph: list[Kph] | None = None
-    manoeuvre: Manoeuvre = Manoeuvre(type="ramp", from_kph=150, to_kph=300, duration_s=20)
+    manoeuvre: Manoeuvre = Manoeuvre(type="ramp", from_kph=150, to_kph=300, duration_s=20)  # see _reach
     road: Road = Road(roughness=Roughness())
     porpoising: Porpoising = Porpoising()
     sweep: SweepCfg = SweepCfg()
     integration: Integration = Integration()
     description: str = ""
+
+    @model_validator(mode="after")
+    def _reach(self):
+        """Without a manoeuvre of its own, a setup's straight-line ramp reaches its top speed plus the
+        sweep's default margin, so that every verdict covers the car's whole speed range."""
+        if "manoeuvre" not in self.model_fields_set:
+            to_kph = min(self.top_speed_kph + DEFAULT_MARGIN_KPH, MAX_KPH)
+            object.__setattr__(self, "manoeuvre", default_manoeuvre(to_kph))
+        return self
+
+
+DEFAULT_MARGIN_KPH = 10.0   # the sweep's onset margin over the top speed, unless told otherwise
+RAMP_KPH_PER_S = 7.5        # the default ramp's rate: 150 to 300 kph in 20 s, as the paper's straight
+
+
+def default_manoeuvre(to_kph: float) -> Manoeuvre:
+    """The default straight-line ramp up to ``to_kph``: from 150 kph (or half of ``to_kph``) at 7.5 kph/s."""
+    start = min(150.0, 0.5 * to_kph)
+    return Manoeuvre(type="ramp", from_kph=start, to_kph=to_kph, duration_s=(to_kph - start) / RAMP_KPH_PER_S)
 
 
 class TrackRef(_Model):

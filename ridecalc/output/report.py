@@ -494,6 +494,9 @@ def sweep_report(res, rows: bool = True) -> Report:
         notes.append(f"recommended: point {b}: {what}: {gain}; onset margin {held} over "
                      f"{res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
                      f"{res.rh_tolerance_mm:g} mm either way{roads}")
+    elif res.coverage_warning:
+        notes.append(f"recommended: none: the time domain was not run up to {clear:g} kph, so no point is known "
+                     "to clear it")
     else:
         notes.append(f"recommended: none: no point clears {clear:g} kph in both analyses with its balance within "
                      "the tolerance" + (" and holds it within the height tolerance" if res.checked else ""))
@@ -508,6 +511,10 @@ def sweep_report(res, rows: bool = True) -> Report:
                  + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "")
                  + f"; {int(res.eligible.sum())} of {res.frh_mm.size} qualify on the grid, {len(res.checked)} checked"
                  + (f" ({res.extra_runs} extra time-domain runs)" if res.extra_runs else ""))
+    from ridecalc.analysis import coverage
+
+    notes.append(coverage.analysed(0, res.stab_max_kph, "linear stability")
+                 + (f"; time domain up to {res.td_max_kph:.0f} kph" if np.isfinite(res.td_max_kph) else ""))
     if res.sensitivity:
         for figure in ("onset_kph", "downforce_n"):
             part = sorted((c for c in res.sensitivity if c[0] == figure), key=lambda c: -abs(c[2]))
@@ -532,7 +539,7 @@ def sweep_report(res, rows: bool = True) -> Report:
     title = (f"{res.base.name}: study of {res.frh_mm.size} points over {', '.join(keys)}" if keys else
              f"{res.base.name}: static ride-height sweep ({res.frh_mm.size} points)")
     return Report(title, cols, rows, notes, summary,
-                  marks, digits, table)
+                  marks, digits, table, warnings=[res.coverage_warning] if res.coverage_warning else [])
 
 
 def _grid_view(res) -> str:
