@@ -157,8 +157,9 @@ def solve(setup, speeds_kph=None, partial: bool = False) -> Result:
     s = _setup(setup)
     sp = _speeds(s, speeds_kph)
     batch, res = runs.solve([s], sp)
-    ok = res.converged[0]
-    failure = None if ok.all() else runs.convergence_message(s, res)
+    ok = runs.usable(res)[0]
+    failure = (None if ok.all() else runs.convergence_message(s, res) if not res.converged[0].all()
+               else runs.implausible_message(s, res))
     if failure and not partial:
         raise ConvergenceError(failure)
     rep = report.quarter_solve_report(s.name, batch, res) if runs.is_quarter(s) else report.solve_report(

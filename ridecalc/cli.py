@@ -129,7 +129,9 @@ TIME_DOMAIN_COMMANDS = ("sweep", "simulate", "lap", "compare")
 
 
 def out_path(text: str) -> Path:
-    """An output option's path; one ending in ``/`` names a folder, and an output is a file."""
+    """An output option's path (``-`` is stdout); one ending in ``/`` names a folder, and an output is a file."""
+    if text == "-":
+        return Path("/dev/stdout")
     if text.endswith(("/", os.sep)) or text in ("", ".", ".."):
         where = "an existing folder" if os.path.isdir(text or ".") else "a folder that does not exist"
         raise typer.BadParameter(f"{text!r} names {where}; expected a file name (e.g. {text.rstrip('/') or '.'}"

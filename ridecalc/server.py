@@ -49,7 +49,20 @@ SUPPORTED = (all(hasattr(socket, n) for n in ("AF_UNIX", "send_fds", "SO_PEERCRE
 DEPENDENCIES = ("numpy", "scipy", "numba", "llvmlite", "typer", "click", "rich", "yaml", "pydantic", "pydantic_core")
 # an argument naming a descriptor of the client's beyond 0-2 (``<(...)`` gives /dev/fd/63): the worker
 # does not have it, so such a command runs in its own process
-_DESCRIPTOR_ARG = re.compile(r"/dev/fd/|/proc/(self|thread-self|\d+)/fd/")
+_DESCRIPTOR_ARG = re.compile(r"/dev/fd(/|$)|/proc/(self|thread-self|\d+)(/task/\d+)?/fd(/|$)")
+
+
+def _names_descriptor(arg: str) -> bool:
+    """Whether an argument (or the value of ``--opt=value``) names a descriptor of this process,
+    however the path is spelt (``/dev//fd/3``, ``/dev/./fd/3``, relative to the working folder)."""
+    for part in {arg, arg.partition("=")[2]} - {""}:
+        try:
+            norm = os.path.normpath(os.path.abspath(part))
+        except (OSError, ValueError):
+            return True  # not a path this process can even spell: let the command say so itself
+        if _DESCRIPTOR_ARG.match(norm) or _DESCRIPTOR_ARG.search(part):
+            return True
+    return False
 
 
 def _settings() -> list[str]:
@@ -183,7 +196,7 @@ def forward(argv: list[str]) -> int | None:
     if os.environ.get("RIDECALC_NO_SERVER"):
         return None
     verbose = "--debug" in argv
-    if any(_DESCRIPTOR_ARG.search(a) for a in argv):
+    if any(_names_descriptor(a) for a in argv):
         _note("an argument names a file descriptor the server cannot have", verbose)
         return None
     try:
@@ -329,13 +342,22 @@ def _serve_in(fd: int, folder: Path, name: str, idle_minutes: float, log, log_on
                     _accept(listener, sel, pending, log_one)
                     continue
                 conn = key.fileobj
-                request = pending[conn].read(conn)
+                try:
+                    request = pending[conn].read(conn)
+                except Exception:  # noqa: BLE001 - no request may harm the server
+                    request = False
                 if request is None:
                     continue  # more to come
                 p = pending.pop(conn)
                 sel.unregister(conn)
                 last = time.monotonic()
-                if _dispatch(conn, listener, p, request, log_one) == "stop":
+                try:
+                    told = _dispatch(conn, listener, p, request, log_one, fd)
+                except Exception as exc:  # noqa: BLE001 - no request may harm the server
+                    log(f"ridecalc server: a request was refused ({type(exc).__name__})")
+                    p.close(conn)
+                    told = None
+                if told == "stop":
                     log("ridecalc server: stopped (ridecalc serve --stop)")
                     return 0
             now = time.monotonic()
@@ -452,20 +474,28 @@ def validate(request) -> str | None:
     import codecs
 
     try:
-        for e in request["encoding"]:
-            codecs.lookup(e)
-    except LookupError as exc:
+        if not all(codecs.lookup(e)._is_text_encoding for e in request["encoding"]):
+            return "encoding: expected text encodings"
+    except (LookupError, ValueError, UnicodeError) as exc:
         return f"encoding: {exc}"
+    texts = [request["cwd"], *request["argv"], *request["env"], *request["env"].values()]
+    if any("\0" in t for t in texts):
+        return "a NUL character in argv, cwd or env"
+    try:
+        for t in texts:
+            os.fsencode(t)
+    except UnicodeError:
+        return "argv, cwd or env: not a file-system string"
     if not 0 <= request["umask"] <= 0o777:
         return "umask: expected 0 to 0o777"
     for k, v in request["limits"].items():
         if not (isinstance(k, str) and k.startswith("RLIMIT_") and isinstance(v, list) and len(v) == 2
-                and all(isinstance(x, int) and not isinstance(x, bool) for x in v)):
+                and all(isinstance(x, int) and not isinstance(x, bool) and -1 <= x < 2**64 for x in v)):
             return f"limits: {k!r} expected two whole numbers"
     return None
 
 
-def _dispatch(conn: socket.socket, listener: socket.socket, p: _Pending, request, log) -> str | None:
+def _dispatch(conn: socket.socket, listener: socket.socket, p: _Pending, request, log, folder_fd: int) -> str | None:
     """One whole request: a command for a worker, or a control request (``"stop"`` when told to)."""
     conn.setblocking(True)
     problem = "not a whole request" if request is False else validate(request)
@@ -486,6 +516,7 @@ def _dispatch(conn: socket.socket, listener: socket.socket, p: _Pending, request
     child = os.fork()
     if child == 0:  # the worker
         try:
+            os.close(folder_fd)  # the server's own: no command may reach it as /dev/fd/N
             code = _work(conn, listener, fds, request)
         except BaseException:  # noqa: BLE001 - a worker must never return into the server's loop
             code = 70

@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -520,3 +521,58 @@ def test_a_map_too_large_is_refused_by_its_size(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(safefile, "MAX_DATA_BYTES", 1000)
     code, out, err = run_cli(["map", big], capsys)
     assert_one_line(code, out, err, "MB")
+
+
+def test_another_users_link_in_a_shared_folder_is_not_written_through(tmp_path, capsys):
+    import shutil
+    import tempfile
+
+    if os.geteuid() != 0 or shutil.which("runuser") is None:
+        pytest.skip("needs root and runuser to plant a link as a second user (nobody)")
+    precious = tmp_path / "precious"
+    precious.write_text("keep\n")
+    shared = Path(tempfile.mkdtemp(prefix="rc-"))
+    shared.chmod(0o1777)  # like /tmp
+    link = shared / "results.csv"
+    subprocess.run(["runuser", "-u", "nobody", "--", "ln", "-s", str(precious), str(link)], check=True)
+    code, out, err = run_cli(["solve", S1, "--speeds", "100", "-o", link], capsys)
+    assert_one_line(code, out, err, "another user's")
+    assert precious.read_text() == "keep\n"
+    mine = shared / "mine.csv"
+    mine.symlink_to(tmp_path / "mine_real.csv")  # this user's own link there is written through
+    assert run_cli(["solve", S1, "--speeds", "100", "-o", mine], capsys)[0] == 0
+    assert (tmp_path / "mine_real.csv").read_text().startswith("speed_kph")
+
+
+def test_dash_is_stdout_and_dev_shm_is_a_folder_like_any(capsys, tmp_path):
+    code, out, err = run_cli(["solve", S1, "--speeds", "100", "-f", "csv", "-o", "-"], capsys)
+    assert code == 0 and not (Path.cwd() / "-").exists()
+    if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK):
+        target = Path(tempfile_name("/dev/shm"))
+        try:
+            assert run_cli(["solve", S1, "--speeds", "100", "-o", target], capsys)[0] == 0
+            assert target.read_text().startswith("speed_kph")
+        finally:
+            target.unlink(missing_ok=True)
+
+
+def tempfile_name(folder: str) -> str:
+    import tempfile
+
+    fd, name = tempfile.mkstemp(dir=folder, suffix=".csv")
+    os.close(fd)
+    os.unlink(name)
+    return name
+
+
+def test_malformed_text_inputs_are_one_line_errors(tmp_path, capsys):
+    huge = tmp_path / "huge_field.csv"
+    huge.write_text("frh_mm,rrh_mm,czs_m2\n1,2," + "x" * 140_000 + "\n")
+    nul = tmp_path / "nul.csv"
+    nul.write_bytes(b"frh_mm,rrh_mm,czs_m2\n1,2,\x003\n")
+    bad_name = tmp_path / "n.yaml"
+    bad_name.write_text(BASE + 'aero: {czs: {file: "a\\0b.csv"}}\n')
+    for argv, culprit in ((["map", huge], "field larger"), (["map", nul], "NUL"),
+                          (["check", bad_name], "aero.czs.file")):
+        code, out, err = run_cli(argv, capsys)
+        assert_one_line(code, out, err, culprit)

@@ -245,12 +245,20 @@ def test_a_listener_of_another_user_is_sent_nothing(tmp_path):
 
 
 def test_bad_requests_are_answered_and_an_idle_client_stalls_nobody(served):
+    import json
     import socket
     import struct
 
     env, sock, log = served
-    for payload in (b'{"cwd": "/"}', b"[1, 2]", b'{"argv": [1], "cwd": "/", "env": {}, "encoding": [], '
-                    b'"umask": 18, "limits": {}}', b"not json", b"[" * 100_000, b'{"control": "reboot"}'):
+    def command(**over):
+        req = {"argv": ["--version"], "cwd": "/", "env": {}, "encoding": ["utf-8"] * 3, "umask": 18, "limits": {}}
+        return json.dumps(req | over).encode()
+
+    for payload in (b'{"cwd": "/"}', b"[1, 2]", command(argv=[1]), b"not json", b"[" * 100_000,
+                    b'{"control": "reboot"}', command(encoding=["\udc80", "utf-8", "utf-8"]),
+                    command(encoding=["a\u0000b", "utf-8", "utf-8"]), command(encoding=["rot13"] * 3),
+                    command(cwd="/tm\u0000p"), command(env={"A\u0000": "1"}),
+                    command(limits={"RLIMIT_CPU": [10**30, 10**30]}), command(umask=True)):
         c = socket.socket(socket.AF_UNIX)
         c.connect(str(sock))
         socket.send_fds(c, [struct.pack(">I", len(payload)) + payload], [0, 1, 2])
@@ -325,3 +333,15 @@ def test_the_address_follows_the_installed_dependencies(tmp_path, monkeypatch):
     a = server.address()
     (pkg / "constructor.py").write_text("y = 22\n")  # an edited dependency
     assert server.address() != a
+
+
+@pytest.mark.parametrize("arg", ["/dev/fd/3", "/dev//fd/3", "/dev/./fd/3", "--output=/proc/self/fd/4",
+                                 "/proc/self/task/123/fd/3", "/proc/42/fd/5"])
+def test_every_spelling_of_a_descriptor_runs_alone(arg):
+    assert server._names_descriptor(arg)
+    assert server.forward(["map", arg]) is None
+
+
+def test_ordinary_arguments_are_not_descriptors(tmp_path):
+    for arg in ("configs/setup1_baseline.yaml", "--speeds=0:290:10", "/dev/null", "fd/3", str(tmp_path)):
+        assert not server._names_descriptor(arg)

@@ -257,6 +257,19 @@ class QSResult:
         return (f < x0 - 1e-9) | (f > x1 + 1e-9) | (r < y0 - 1e-9) | (r > y1 + 1e-9)
 
     @property
+    def implausible(self) -> np.ndarray:
+        """Converged rows whose aero no car has: front balance outside 0-100 % or negative drag (the
+        map's fit extrapolated far outside its domain)."""
+        bal = self.balance_front
+        return self.converged & ((bal < 0) | (bal > 1) | (self["drag"] < 0))
+
+    def outside_by_mm(self) -> np.ndarray:
+        """How far outside the map's domain the ride heights are [mm], 0 inside (B, K)."""
+        x0, x1, y0, y1 = self.domain
+        f, r = self["frh"] / MM, self["rrh"] / MM
+        return np.maximum.reduce([x0 - f, f - x1, y0 - r, r - y1, np.zeros_like(f)])
+
+    @property
     def plank_contact(self) -> np.ndarray:
         return (self["frh"] <= 0) | (self["rrh"] <= 0)
 
@@ -387,6 +400,11 @@ class QuarterQS:
     @property
     def fold(self) -> np.ndarray:
         return ~self.converged | jumps(self["rh"])
+
+    @property
+    def implausible(self) -> np.ndarray:
+        """A floor curve's aero is a downforce only: nothing a quarter-car row can get wrong."""
+        return np.zeros(self.raw.shape[:2], dtype=bool)
 
     @property
     def plank_contact(self) -> np.ndarray:

@@ -57,11 +57,33 @@ def convergence_message(setup: Setup, res, b: int = 0) -> str:
     return f"{setup.name}: the quasi-static solve did not converge at {speeds} kph{cause}"
 
 
+def implausible_message(setup: Setup, res, b: int = 0) -> str:
+    """Where the solve reached aero no car has (balance outside 0-100 %, negative drag), and why."""
+    k = int(np.flatnonzero(res.implausible[b])[0])
+    bal, drag = 100 * res.balance_front[b, k], res["drag"][b, k]
+    what = " and ".join(x for x, bad in ((f"balance {bal:.0f} %", not 0 <= bal <= 100),
+                                         (f"drag {drag:.0f} N", drag < 0)) if bad)
+    x0, x1, y0, y1 = res.domain
+    return (f"{setup.name}: the solve stops at {res.speed_kph[k]:g} kph: the ride heights (FRH "
+            f"{res['frh'][b, k] * 1e3:.1f}, RRH {res['rrh'][b, k] * 1e3:.1f} mm) lie {res.outside_by_mm()[b, k]:.1f} mm "
+            f"outside the aero map (FRH {x0:g}-{x1:g}, RRH {y0:g}-{y1:g} mm), where its fit gives {what}: no car "
+            "has that; extend the map or check the static heights")
+
+
+def usable(res) -> np.ndarray:
+    """(B, K): converged, and no implausible row at this speed or below (a solve stops at the first)."""
+    return res.converged & (np.cumsum(res.implausible, axis=1) == 0)
+
+
 def check_converged(res, setups) -> None:
     bad = ~res.converged
     if bad.any():
         b = int(np.argwhere(bad)[0][0])
         raise ConvergenceError(convergence_message(setups[b], res, b))
+    odd = res.implausible
+    if odd.any():
+        b = int(np.argwhere(odd)[0][0])
+        raise ConvergenceError(implausible_message(setups[b], res, b))
 
 
 # --- stability --------------------------------------------------------------------------------

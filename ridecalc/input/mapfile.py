@@ -54,20 +54,34 @@ MAX_CELLS = 2_000_000  # a 1 mm grid of 1,000 x 1,000 mm is half of it
 def _text(path: Path, what: str) -> str:
     """A data file's text (UTF-8, a byte-order mark allowed), or an error naming it."""
     try:
-        return safefile.read_bytes(path, f"{what} file").decode("utf-8-sig")
+        text = safefile.read_bytes(path, f"{what} file").decode("utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"{path}: {what} file not found") from None
     except IsADirectoryError:
         raise InputError(f"{path}: the {what} file is a folder, expected a file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot be read ({exc})") from None
+    if "\0" in text:
+        line = text[: text.index("\0")].count("\n") + 1
+        raise InputError(f"{path}:{line}: the {what} file holds NUL bytes: not a text CSV")
+    return text
+
+
+def _csv(path: Path, text: str):
+    """``csv.reader`` over the lines of ``text``, its errors (a field over 128 kB, a stray quote) as
+    InputErrors naming the line."""
+    reader = csv.reader(text.splitlines())
+    try:
+        yield from reader
+    except csv.Error as exc:
+        raise InputError(f"{path}:{reader.line_num + 1}: not a valid CSV row ({exc})") from None
 
 
 def _rows(path: Path, what: str = "aero map", text: str | None = None) -> list[tuple[int, list[str]]]:
     """The data rows of a CSV (line number, stripped cells): blank and ``#`` comment rows skipped."""
     text = _text(path, what) if text is None else text
     out, cells = [], 0
-    for n, row in enumerate(csv.reader(text.splitlines()), start=1):
+    for n, row in enumerate(_csv(path, text), start=1):
         if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
             continue
         cells += len(row)
@@ -512,7 +526,7 @@ def read_log(path: str | Path) -> LogFile:
     a row of units, then the samples (blank rows anywhere are skipped)."""
     path = Path(path)
     text = _text(path, "log")
-    rows = [(n, [c.strip() for c in row]) for n, row in enumerate(csv.reader(text.splitlines()), start=1)]
+    rows = [(n, [c.strip() for c in row]) for n, row in enumerate(_csv(path, text), start=1)]
     rows = [(n, r) for n, r in rows if any(r)]
     kind = "CSV"
     if rows and rows[0][1][0].lower() == "format" and len(rows[0][1]) > 1:

@@ -40,6 +40,8 @@ def problem(path: str | Path, cap: int | None = None) -> str | None:
         return "is a folder, expected a file"
     except OSError as exc:
         return f"cannot be read ({exc.strerror})"
+    except (ValueError, UnicodeError):  # a NUL byte or a lone surrogate in the name
+        return "is not a file name this system can open"
     try:
         return _descriptor_problem(os.fstat(fd), MAX_DATA_BYTES if cap is None else cap)
     finally:
@@ -58,7 +60,10 @@ def read_bytes(path: str | Path, what: str, cap: int | None = None) -> bytes:
     """The bytes of the regular file ``path`` (at most ``cap``), or an InputError naming it and ``what``
     it was read as (default cap: MAX_DATA_BYTES; FileNotFoundError and IsADirectoryError pass through for the caller's message)."""
     cap = MAX_DATA_BYTES if cap is None else cap
-    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except (ValueError, UnicodeError):  # a NUL byte or a lone surrogate in the name
+        raise InputError(f"{path!r}: the {what}'s name is not one this system can open") from None
     try:
         st = os.fstat(fd)
         why = _descriptor_problem(st, cap)

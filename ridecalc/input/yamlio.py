@@ -42,6 +42,7 @@ _Loader.yaml_implicit_resolvers = {
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
 
 
+MAX_DEPTH = 32       # a setup's deepest key is about 6 levels down
 MAX_NODES = 100_000  # a car file has a few hundred; aliases must not multiply a small file into millions
 
 
@@ -63,6 +64,9 @@ class _Builder:
         if id(node) in self.active:
             raise InputError(f"{self.file}:{line}: an alias refers to a value that contains it (a loop)")
         self.locs[path] = (self.file, line)
+        if len(path) > MAX_DEPTH:
+            raise InputError(f"{self.file}:{line}: nested more than {MAX_DEPTH} levels deep "
+                             f"(at {'.'.join(map(str, path[:4]))}...): no key of a setup is")
         if isinstance(node, yaml.MappingNode):
             self.active.add(id(node))
             out = self._mapping(node, path)
@@ -133,6 +137,9 @@ def load_yaml(path: Path) -> tuple[Any, Locations]:
         raise InputError(f"{file}{line}: not valid YAML: {exc.problem or exc}") from None
     except yaml.YAMLError as exc:
         raise InputError(f"{file}: not valid YAML: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise InputError(f"{file}: nested too deeply to be a setup (mappings or lists inside each other "
+                         "hundreds of levels down)") from None
     finally:
         if loader is not None:
             loader.dispose()

@@ -7,10 +7,14 @@ file it replaces.
 
 What the target is decides how it is written:
 
-- a symbolic link is written *through*: the temporary file goes beside the link's real target and
-  is renamed there, so the link stays a link;
-- a FIFO, a character device, a socket, or anything under ``/dev`` or ``/proc`` (``/dev/stdout``)
-  is written to directly, as a stream: it cannot be replaced, only fed;
+- a symbolic link (of this user's) is written *through*: the temporary file goes beside the link's
+  real target and is renamed there, so the link stays a link;
+- a FIFO, a character device, or a descriptor by name (``/dev/stdout``, ``/dev/fd/N``,
+  ``/proc/self/fd/N``) is written to directly, as a stream: it cannot be replaced, only fed; a block
+  device or a socket is refused;
+- a link is followed only where the kernel's ``protected_symlinks`` would follow it: another user's
+  link in a sticky, world-writable folder (``/tmp``) is refused, so nobody can choose which file an
+  output replaces;
 - a file this process read as an input (the setup, a car file of its chain, a map, a track, a log:
   compared by device and inode, links resolved) is refused, before any work where the command knows
   its inputs up front and again at the moment of writing.
@@ -21,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import stat
 import tempfile
 from collections.abc import Iterable, Iterator
@@ -45,13 +50,53 @@ def _stat(path: str | Path, follow: bool = True) -> os.stat_result | None:
         return None  # ENOTDIR, EACCES: the folder's checks say what is wrong
 
 
+# a descriptor of this process by name: written to as it is (a redirected stdout may be a file)
+_DESCRIPTOR = re.compile(r"/(dev/(stdout|stderr|fd/\d+)|proc/(self|thread-self|\d+)(/task/\d+)?/fd/\d+)")
+
+
+def _trusted_link(link: str, st: os.stat_result) -> bool:
+    """Whether a link may be followed (the kernel's ``protected_symlinks`` rule, whatever the
+    machine's setting): not in a sticky, world-writable folder such as /tmp, or owned by this user or
+    by the folder's owner. Another user's link there would choose which of this user's files an
+    output replaces."""
+    try:
+        parent = os.stat(os.path.dirname(link) or ".")
+    except OSError:
+        return False
+    shared = parent.st_mode & stat.S_ISVTX and parent.st_mode & stat.S_IWOTH
+    return not shared or st.st_uid in (os.geteuid(), parent.st_uid)
+
+
+def resolve(path: str | Path) -> tuple[Path, bool]:
+    """Where an output to ``path`` goes, and whether it is fed as a stream (a pipe, a terminal, a
+    descriptor) rather than replaced. Links are followed one by one, each checked (see
+    :func:`_trusted_link`); a block device, a socket or a link of another user's is refused."""
+    text = os.path.normpath(os.path.abspath(str(path)))
+    if _DESCRIPTOR.fullmatch(text):
+        return Path(text), True
+    here = text
+    for _ in range(40):
+        st = _stat(here, follow=False)
+        if st is None or not stat.S_ISLNK(st.st_mode):
+            break
+        if not _trusted_link(here, st):
+            raise InputError(f"{path}: is a symbolic link of another user's (uid {st.st_uid}) in a shared folder; "
+                             "ridecalc does not write through it (name another file)")
+        here = os.path.normpath(os.path.join(os.path.dirname(here), os.readlink(here)))
+    else:
+        raise InputError(f"{path}: too many levels of symbolic links")
+    st = _stat(here)
+    if st is None or stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode):
+        return Path(here), False
+    if stat.S_ISFIFO(st.st_mode) or stat.S_ISCHR(st.st_mode):
+        return Path(here), True
+    raise InputError(f"{path}: is {'a block device' if stat.S_ISBLK(st.st_mode) else 'a socket'}; an output is a "
+                     "file, a pipe or a terminal")
+
+
 def streamed(path: str | Path) -> bool:
     """Whether ``path`` is written to directly rather than replaced (see the module)."""
-    text = os.path.abspath(str(path))
-    if text.startswith(("/dev/", "/proc/")):
-        return True
-    st = _stat(path)
-    return st is not None and not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode)
+    return resolve(path)[1]
 
 
 def refuse_inputs(targets: Iterable[str | Path | None], inputs: Iterable[str | Path] = ()) -> None:
@@ -79,13 +124,11 @@ def check_target(path: str | Path, suffixes: tuple[str, ...] | None = None, what
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise InputError(f"{path}: is a folder; expected a file name for the {what}")
     refuse_inputs([path])
-    if streamed(path):
-        if st is None:
-            raise InputError(f"{path}: does not exist (a device or a pipe is written to, never created)")
-        if not os.access(path, os.W_OK):
+    real, stream = resolve(path)
+    if stream:
+        if not os.access(real, os.W_OK):
             raise InputError(f"{path}: cannot be written (permission denied)")
         return path
-    real = Path(os.path.realpath(path))
     folder = real.parent
     if not folder.is_dir():
         raise InputError(f"{path}: the folder {folder} does not exist")
@@ -112,13 +155,15 @@ def _mode_for(path: Path) -> int:
 def atomic(path: str | Path) -> Iterator[str]:
     """A temporary file name beside ``path``; renamed over ``path`` when the block succeeds."""
     path = check_target(path)
-    if streamed(path):  # a pipe or a device: fed directly, never replaced
+    real, stream = resolve(path)  # again: what is there now is what is written
+    if stream:  # a pipe, a terminal, a descriptor: fed directly, never replaced
         try:
-            yield str(path)
+            yield str(real)
         except OSError as exc:
             raise InputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
         return
-    path = Path(os.path.realpath(path))  # a link is written through to its target
+    refuse_inputs([real])
+    path = real  # a link is written through to its target
     folder = path.parent
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=folder)

@@ -257,7 +257,31 @@ def load_maps(setup: HalfCarSetup) -> Maps:
     given = _axle_surfaces(a, choice) if a.axles is not None else _aer_surfaces(a, choice) if a.aer is not None else {}
     for q in ("czs", "cds", "balance"):
         out[q], src[q] = given[q] if q in given else _load_surface(getattr(a, q), choice, q, a.wings)
+        where = "aero.axles" if a.axles is not None and q != "cds" else "aero.aer" if a.aer is not None else f"aero.{q}"
+        check_domain(setup, out[q].domain, f"{src[q].file}: {where}")
     return Maps(out["czs"], out["cds"], out["balance"], src)
+
+
+MIN_MAP_SPAN_MM = 1.0  # a map whose ride heights span less is in the wrong unit
+
+
+def check_domain(setup, domain: tuple, where: str) -> None:
+    """Refuse a map whose ride heights cannot be the car's: spanning under a millimetre, or with the
+    static heights further outside it than its own size (a unit slip: metres read as millimetres)."""
+    x0, x1, y0, y1 = domain
+    sr = setup.static_ride_height_mm
+    axes = [("FRH", x0, x1, sr.front), ("RRH", y0, y1, sr.rear)] if hasattr(sr, "front") else [("RH", x0, x1, sr)]
+    hint = ("if its ride heights are in metres, say so (ride_height_unit: m on a run list), or convert the file "
+            "to mm")
+    for name, lo, hi, static in axes:
+        span = hi - lo
+        if span < MIN_MAP_SPAN_MM:
+            raise InputError(f"{where}: the map's {name} spans only {lo:.4g}-{hi:.4g} mm ({span:.3g} mm): {hint}")
+        off = max(lo - static, static - hi, 0.0)
+        if off > span:
+            raise InputError(f"{where}: the static {name} {static:g} mm lies {off:.4g} mm outside the map's "
+                             f"{lo:.4g}-{hi:.4g} mm, more than the map's own size: {hint}; or check "
+                             "static_ride_height_mm")
 
 
 @dataclass(frozen=True)
@@ -471,6 +495,7 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
     body = np.zeros(len(setups), BODY)
     dtab = np.zeros((len(setups), 1, 2 * W_GRID_N))
     for b, s in enumerate(setups):
+        check_domain(s, (rh[0], rh[-1]) * 2, f"{setups[0].aero.floor.file}: aero.floor")
         c = _corner(s.suspension, s.tyre, s.mass.unsprung_kg)
         dtab[b, 0] = c.unit.motion_ratio.deflection_table()
         # the corner carries the whole sprung mass (its "wheel" is the quarter car's one wheel)
