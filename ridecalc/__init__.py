@@ -2,9 +2,26 @@
 
 __version__ = "0.6.0"
 
-from ridecalc import kernel_cache as _kernel_cache  # noqa: E402 - before any kernel is defined
 
-KERNEL_CACHE_DIR = _kernel_cache.install(__version__)
+def _interrupted_at_start() -> None:
+    """A Ctrl-C while the command itself is still loading is an "interrupted" and exit 130, as
+    everywhere later, not a traceback (the console command's own guard is not in place yet). In a
+    notebook or a script that imports ridecalc, the KeyboardInterrupt is theirs."""
+    import os
+    import sys
+
+    if os.path.basename(sys.argv[0] if sys.argv else "") in ("ridecalc", "-m", "__main__.py"):
+        sys.stderr.write("interrupted\n")
+        raise SystemExit(130) from None
+
+
+try:
+    from ridecalc import kernel_cache as _kernel_cache  # noqa: E402 - before any kernel is defined
+
+    KERNEL_CACHE_DIR = _kernel_cache.install(__version__)
+except KeyboardInterrupt:
+    _interrupted_at_start()
+    raise
 
 _API = ("load_setup", "solve", "stability", "simulate", "sweep", "lap", "compare", "Result")
 __all__ = ["__version__", *_API]

@@ -50,6 +50,11 @@ def info(msg: str) -> None:
         _err(msg)
 
 
+def _one_line(text: str) -> str:
+    """``text`` with its control characters (a newline in a file name) written as escapes."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in text)
+
+
 def _color() -> bool:
     return sys.stdout.isatty() and "NO_COLOR" not in os.environ
 
@@ -77,9 +82,10 @@ def guarded(fn):
         except RidecalcError as exc:
             if STATE["debug"]:
                 raise
-            problems = getattr(exc, "problems", None) or [str(exc)]
+            # one problem, one line: a newline or control character from a file name or a value is shown
+            problems = [_one_line(p) for p in (getattr(exc, "problems", None) or [str(exc)])]
             if len(problems) > 1:
-                _err(f"error: {exc}")
+                _err(f"error: {_one_line(str(exc))}")
             for p in problems:
                 _err(f"error: {p}" if len(problems) == 1 else f"  {p}")
             raise typer.Exit(exc.exit_code) from None
@@ -357,13 +363,13 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     """Time-domain run of the setup's manoeuvre: porpoising verdict, onset, frequency, driver metrics."""
 
     from ridecalc import api
-    from ridecalc.input.config import MAX_DURATION_S
+    from ridecalc.input.config import MAX_DURATION_S, MIN_DURATION_S
     from ridecalc.output import outfile, report
 
     outputs(None, None, plot)
     if output is not None:
         outfile.check_target(output, (".csv", ".json"), "the trace")
-    bounded(duration, "--duration", 0.0, MAX_DURATION_S, lo_open=True)
+    bounded(duration, "--duration", MIN_DURATION_S, MAX_DURATION_S)
     _road_options(seed, roughness, seeds)
     r = api.simulate(_load(setup, output, plot), duration_s=duration, seed=seed, seeds=seeds, roughness=roughness)
     kind = fmt.value if fmt else "table"
@@ -653,6 +659,8 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
         vals = _numbers(item, "--at", ",", "FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
         if len(vals) not in (1, 2):
             raise InputError(f"--at {item!r}: expected FRH,RRH in mm, e.g. --at 10,30 (a floor map: RH, e.g. --at 12)")
+        if any(abs(v) > 500 for v in vals):
+            raise InputError(f"--at {item!r}: ride heights must lie within -500 to 500 mm")
         points.append(tuple(vals))
     override = _fit_override(fit, kernel, smoothing)
     if source.suffix.lower() in (".yaml", ".yml"):

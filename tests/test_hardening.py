@@ -576,3 +576,124 @@ def test_malformed_text_inputs_are_one_line_errors(tmp_path, capsys):
                           (["check", bad_name], "aero.czs.file")):
         code, out, err = run_cli(argv, capsys)
         assert_one_line(code, out, err, culprit)
+
+
+# --- the bad inputs found by the trust review (#23) ------------------------------------------------
+def _deep_yaml(tmp_path, name, body):
+    path = tmp_path / name
+    path.write_text(f"car: {CAR}\nstatic_ride_height_mm: {{front: 14.0, rear: 35.0}}\n" + body)
+    return path
+
+
+def test_yaml_nested_3000_deep_is_refused(tmp_path, capsys):
+    block = "".join(" " * i + "a:\n" for i in range(3000)) + " " * 3000 + "b: 1\n"
+    for path in (_deep_yaml(tmp_path, "block.yaml", block),
+                 _deep_yaml(tmp_path, "bumps.yaml", "road: {bumps: " + "[" * 3000 + "]" * 3000 + "}\n"),
+                 _deep_yaml(tmp_path, "flow.yaml", "x: " + "{a: " * 40 + "1" + "}" * 40 + "\n")):
+        code, out, err = run_cli(["check", path], capsys)
+        assert_one_line(code, out, err, "nested")
+
+
+@pytest.mark.parametrize("argv, culprit", [
+    (["sweep", SETUP2, "--vary", "suspension.rear.spring_n_per_mm=0:1e308:1e-308", "--no-time-domain"], "--vary"),
+    (["sweep", SETUP2, *[a for k in ("spring_n_per_mm", "gas_preload_n", "spring_preload_n") for axle in
+                         ("front", "rear") for a in ("--vary", f"suspension.{axle}.{k}=1:256:1")],
+      "--vary", "mass.total_kg=600:855:1", "--vary", "wheelbase_m=1:256:1", "--no-time-domain"], "more than 100000"),
+    (["simulate", SETUP2, "--duration", "1e-9"], "--duration"),
+    (["map", ROOT / "aero_maps" / "gp2_czs.csv", "--at", "1e300,1e300"], "--at"),
+])
+def test_options_found_bad_this_time(argv, culprit, capsys):
+    code, out, err = run_cli(argv, capsys)
+    assert_one_line(code, out, err, culprit)
+
+
+def test_too_short_a_manoeuvre_is_refused(tmp_path, capsys):
+    path = tmp_path / "short.yaml"
+    path.write_text(f"car: {SETUP2}\nmanoeuvre: {{type: constant, speed_kph: 200, duration_s: 0.001}}\n")
+    code, out, err = run_cli(["simulate", path], capsys)
+    assert_one_line(code, out, err, "manoeuvre.duration_s")
+
+
+def _aer(tmp_path, edit):
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_data_import import _aer_text
+
+    tables = {"FRONT_DOWNFORCE": np.array([[4000.0, 4100.0], [3900.0, 4000.0]]),
+              "REAR_DOWNFORCE": np.full((2, 2), 5000.0), "DRAG": np.full((2, 2), 2000.0)}
+    path = tmp_path / "car.aer"
+    path.write_text(edit(_aer_text(np.array([10.0, 20.0]), np.array([30.0, 50.0]), tables)))
+    return path
+
+
+def test_an_aer_with_a_second_drag_block_or_negative_drag_is_refused(tmp_path, capsys):
+    twice = _aer(tmp_path, lambda t: t + t[t.index("$------------------------------------------------DRAG"):])
+    code, out, err = run_cli(["map", twice, "--fit", "linear"], capsys)
+    assert_one_line(code, out, err, "a second [DRAG] block")
+    negative = _aer(tmp_path, lambda t: t[:t.index("[DRAG]")] + t[t.index("[DRAG]"):].replace("\t2000", "\t-2000"))
+    code, out, err = run_cli(["map", negative, "--fit", "linear"], capsys)
+    assert_one_line(code, out, err, "negative")
+
+
+def test_a_log_with_a_channel_twice_or_no_units_row_is_refused(tmp_path, capsys):
+    from ridecalc.input.mapfile import read_log
+
+    rows = ['"Format","MoTeC CSV File"', '"Venue","Sakhir"', "", '"Time","Speed","Speed"', '"s","km/h","km/h"',
+            '"0.0","100","101"', '"0.1","100","101"']
+    (tmp_path / "twice.csv").write_text("\n".join(rows) + "\n")
+    with pytest.raises(Exception, match="two channels are named 'Speed'"):
+        read_log(tmp_path / "twice.csv")
+    no_units = rows[:3] + ['"Time","Speed","RHF"'] + rows[5:]
+    (tmp_path / "nounits.csv").write_text("\n".join(no_units) + "\n")
+    with pytest.raises(Exception, match="no row of units"):
+        read_log(tmp_path / "nounits.csv")
+
+
+def test_duplicate_points_with_rbf_smoothing_0_are_named():
+    from ridecalc.errors import InputError
+    from ridecalc.input.mapfile import MapData
+    from ridecalc.physics import aero
+
+    f, r = np.meshgrid(np.arange(0, 25, 5.0), np.arange(20, 60, 10.0), indexing="ij")
+    f, r = np.append(f.ravel(), 5.0), np.append(r.ravel(), 30.0)  # a run list may repeat a point
+    data = MapData("runs.csv", f, r, 3 + 0.01 * f + 0.001 * np.arange(f.size))
+    with pytest.raises(InputError, match="FRH 5, RRH 30 mm is given 2 times.*smoothing > 0"):
+        aero.fit_rbf(data, aero.FitChoice("rbf", smoothing=0.0))
+    assert aero.fit_rbf(data, aero.FitChoice("rbf", smoothing=0.1)) is not None
+
+
+def test_huge_files_of_keys_or_digits_are_named(tmp_path, capsys):
+    many = tmp_path / "many.yaml"
+    many.write_text(BASE + "x: {" + ",".join(f"k{i}: 1" for i in range(200_000)) + "}\n")
+    code, out, err = run_cli(["check", many], capsys)
+    assert_one_line(code, out, err, "more than 100000 values")
+    assert "aliases (*name) are expanded" not in err
+    digits = tmp_path / "digits.yaml"
+    digits.write_text(BASE + "top_speed_kph: " + "9" * 100_001 + "\n")
+    code, out, err = run_cli(["check", digits], capsys)
+    assert_one_line(code, out, err, "top_speed_kph")
+    assert len(err) < 400 and "100001 characters" in err
+
+
+def test_an_invisible_character_in_a_key_is_shown(tmp_path, capsys):
+    path = tmp_path / "zw.yaml"
+    path.write_text(BASE + "mass: {total\u200b_kg: 700}\n")
+    code, out, err = run_cli(["check", path], capsys)
+    assert code == 2 and "U+200B (ZERO WIDTH SPACE)" in err and "\u200b" not in err
+
+
+def test_a_missing_file_with_a_newline_in_its_name_is_one_line(tmp_path, capsys):
+    code, out, err = run_cli(["solve", str(tmp_path / "no\nsuch.yaml")], capsys)
+    assert_one_line(code, out, err, "no\\nsuch.yaml")
+
+
+def test_ctrl_c_while_the_package_loads_is_interrupted_not_a_traceback():
+    # the package's first step (the kernel cache's set-up) is where a Ctrl-C lands: load that module on
+    # its own, make it raise as a Ctrl-C would, then import the package as the console command does
+    code = ("import sys, importlib.util; sys.argv[0] = 'ridecalc'\n"
+            f"spec = importlib.util.spec_from_file_location('ridecalc.kernel_cache', {str(ROOT / 'ridecalc' / 'kernel_cache.py')!r})\n"
+            "k = importlib.util.module_from_spec(spec); spec.loader.exec_module(k)\n"
+            "sys.modules['ridecalc.kernel_cache'] = k\n"
+            "def stop(version):\n    raise KeyboardInterrupt\n"
+            "k.install = stop\nimport ridecalc")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 130 and res.stderr == "interrupted\n", res.stderr

@@ -264,4 +264,8 @@ def check_report(setup: Setup) -> tuple[Report, list[str]]:
         b = carmod.quarter_batch([setup])
         rows += [["derived.floor_peak_rh_mm", b.floor.peak_rh_mm], ["derived.floor_peak_czs_m2", b.floor.peak_czs_m2],
                  ["derived.static_wheel_travel_mm", b.col("w_static", 0)[0] / MM]]
-    return Report(f"{setup.name}: resolved configuration", ["key", "value"], rows, [], {"setup": setup.name}), warnings
+    from ridecalc.output.report import AS_GIVEN, SIGNIFICANT_4
+
+    digits = {r[0]: SIGNIFICANT_4 if r[0].startswith("derived.") else AS_GIVEN for r in rows}
+    return Report(f"{setup.name}: resolved configuration", ["key", "value"], rows, [], {"setup": setup.name},
+                  digits=digits), warnings

@@ -16,7 +16,7 @@ from ridecalc.physics import inputs
 from ridecalc.analysis import porpoising, simulation
 from ridecalc.analysis import stability_analysis as stability
 from ridecalc.analysis import quasistatic as qs
-from ridecalc.input.config import QuarterCarSetup, Setup
+from ridecalc.input.config import MIN_DURATION_S, QuarterCarSetup, Setup
 from ridecalc.errors import ConvergenceError, InputError
 from ridecalc.input.mapfile import read_road_profile, read_speed_trace
 
@@ -208,6 +208,9 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None, se
     s0 = setups[0]
     trace = speed_trace(s0)
     dur = duration_s or trace.duration_s
+    if dur < MIN_DURATION_S:
+        raise InputError(f"{s0.name}: a time-domain run of {dur:g} s is too short to say anything: at least "
+                         f"{MIN_DURATION_S:g} s (--duration, manoeuvre.duration_s or the speed trace)")
     quarter = is_quarter(s0)
     if not quarter and len({s.wheelbase_m for s in setups}) > 1:
         raise InputError("a time-domain batch shares one road, so its setups must share one wheelbase")

@@ -13,6 +13,7 @@ cannot vary: a batch shares one set of maps.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +52,11 @@ def parse_vary(text: str) -> Factor:
             start, stop, step = (float(x) for x in spec.split(":"))
             if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start):
                 raise ValueError
-            n = int(np.floor((stop - start) / step + 1e-9)) + 1
+            count = (stop - start) / step
+            if not np.isfinite(count) or count + 1 > MAX_POINTS:
+                raise InputError(f"--vary {text!r}: {'too many' if not np.isfinite(count) else f'{count + 1:.0f}'} "
+                                 f"values, more than a study's {MAX_POINTS} points: take a larger STEP")
+            n = int(np.floor(count + 1e-9)) + 1
             if n > MAX_POINTS:
                 raise InputError(f"--vary {text!r}: {n} values is more than a study's {MAX_POINTS} points")
             return Factor(key, tuple(float(v) for v in start + step * np.arange(n)), False)
@@ -59,6 +64,8 @@ def parse_vary(text: str) -> Factor:
         if not np.isfinite(vals).all():
             raise ValueError
         return Factor(key, vals, True)
+    except InputError:
+        raise
     except ValueError:
         raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP (STEP > 0, STOP >= START) or KEY=a,b,c "
                          "with finite numbers") from None
@@ -137,7 +144,7 @@ def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked:
 def design(factors: list[Factor], samples: int | None = None, kind: str = "grid", seed: int = 0) -> np.ndarray:
     """The points (P, F): the full grid, or ``samples`` of a Latin hypercube / random design."""
     if samples is None:
-        n = int(np.prod([len(f.values) for f in factors]))
+        n = math.prod(len(f.values) for f in factors)  # Python's integers: no wrap-around past 2**63
         if n > MAX_POINTS:
             raise InputError(f"--vary: the full grid has {n} points, more than {MAX_POINTS}: take larger steps "
                              "or --samples N")

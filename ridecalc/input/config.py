@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import unicodedata
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -28,6 +29,7 @@ from ridecalc.input.yamlio import Locations, deep_merge, load_yaml
 MAX_KPH = 600.0                # any speed, in a file or an option
 MAX_DURATION_S = 3600.0        # one time-domain run
 MAX_SPEED_POINTS = 10_000      # speeds of one solve or stability run
+MIN_DURATION_S = 1.0           # a time-domain run: a few cycles of the slowest mode and its filters
 MAX_TIME_STEPS = 20_000_000    # integration steps of one run (duration / step_s)
 
 
@@ -117,13 +119,13 @@ class DecayReference(_Model):
 class Decay(_Model):
     """Eqs. 16-19: each axle's downforce times (RH / RH_ref)^(1/exponent) below RH_ref."""
 
-    exponent: num(gt=0, le=1000) = 7.0
+    exponent: num(ge=1, le=100) = 7.0  # the paper's a = 7; below 1 the loss would outrun the height, past 100 none
     reference: Literal["static"] | DecayReference = "static"
 
 
 class Unsteady(_Model):
-    time_constant_s: num(gt=0, le=10) | None = None
-    convective_lengths: num(gt=0, le=1000) | None = None
+    time_constant_s: num(gt=0, le=1) | None = None      # a floor's lag is tens of milliseconds
+    convective_lengths: num(gt=0, le=100) | None = None
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -282,7 +284,7 @@ class Manoeuvre(_Model):
     from_kph: Kph | None = None
     to_kph: Kph | None = None
     speed_kph: Kph | None = None
-    duration_s: num(gt=0, le=MAX_DURATION_S) | None = None
+    duration_s: num(ge=MIN_DURATION_S, le=MAX_DURATION_S) | None = None
     file: str | None = None
     speed: Channel | None = None       # log: channel names
     time: Channel | None = None
@@ -354,7 +356,13 @@ class SweepCfg(_Model):
 
 class Integration(_Model):
     step_s: num(ge=1e-5, le=0.01) = 0.001
-    output_step_s: num(gt=0, le=1) = 0.005
+    output_step_s: num(gt=0, le=1) = 0.005  # default: the larger of 0.005 s and step_s
+
+    @model_validator(mode="after")
+    def _output_step(self):
+        if "output_step_s" not in self.model_fields_set:
+            object.__setattr__(self, "output_step_s", max(0.005, self.step_s))
+        return self
 
 
 class _Common(_Model):
@@ -536,7 +544,13 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str, root: type)
             near = [n for n in names if n.startswith(key) and key] or difflib.get_close_matches(key, names, n=1,
                                                                                                  cutoff=0.6)
             hint = f"; did you mean '{near[0]}'?" if near else ""
-            msg = f"unknown key '{key}'{hint}"
+            hidden = [(i, c) for i, c in enumerate(key) if not c.isprintable() or unicodedata.category(c) == "Cf"]
+            if hidden:  # a character the eye cannot see: say which and where, not "did you mean" itself
+                i, c = hidden[0]
+                name = unicodedata.name(c, f"U+{ord(c):04X}")
+                hint = (f": it holds an invisible character, U+{ord(c):04X} ({name}), after {key[:i]!r}; retype "
+                        f"the key" + (f" as '{near[0]}'" if near else ""))
+            msg = f"unknown key {key!r}{hint}" if hidden else f"unknown key '{key}'{hint}"
         elif kind == "missing":
             msg = "required key is missing"
         else:

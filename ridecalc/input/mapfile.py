@@ -368,7 +368,10 @@ def _teim_blocks(path: Path) -> dict:
             continue
         if line.startswith("["):
             block, sub, table = line.strip("[] ").upper(), None, None
-            blocks.setdefault(block, {"attrs": {}, "sub": {}})
+            if block in blocks:
+                raise InputError(f"{path}:{n}: a second [{block}] block (the first is on line {blocks[block]['line']}): "
+                                 "which one is meant? keep one")
+            blocks[block] = {"attrs": {}, "sub": {}, "line": n}
         elif block is None:
             raise InputError(f"{path}:{n}: expected a [BLOCK] before {line[:30]!r} (is this a TeimOrbit .aer file?)")
         elif line.startswith("("):
@@ -458,6 +461,11 @@ def read_aer(path: str | Path) -> AerMaps:
         elif not (np.array_equal(axes[0], ax[0]) and np.array_equal(axes[1], ax[1])):
             raise InputError(f"{path}: [{name}] has other ride heights than [{AER_TABLES['front_n']}]")
         tables[key] = tables[key] * newton
+    drag = tables.get("drag_n")
+    if drag is not None and (drag < 0).any():
+        i, j = np.argwhere(drag < 0)[0]
+        raise InputError(f"{path}: [{AER_TABLES['drag_n']}] is negative at FRH {axes[0][i]:g} mm, RRH {axes[1][j]:g} mm "
+                         f"({drag[i, j]:g} N): drag acts against the motion, ridecalc takes it positive")
     total = tables["front_n"] + tables["rear_n"]
     if (total <= 0).any():
         i, j = np.argwhere(total <= 0)[0]
@@ -534,6 +542,9 @@ def read_log(path: str | Path) -> LogFile:
     # the channel row: the last row starting with Time or Distance before the first sample (an AiM
     # export's metadata has a "Time" row of its own, the session's clock)
     first = next((i for i, (_, r) in enumerate(rows) if _is_number(r[0]) and len(r) >= 2), len(rows))
+    if first >= 1 and rows[first - 1][1][0].lower() in LOG_FIRST_CHANNELS:
+        raise InputError(f"{path}:{rows[first - 1][0]}: the channel names are followed by the samples, with no row "
+                         "of units between them: a MoTeC or AiM export has one (add it: s, km/h, mm, ...)")
     h = next((i for i in range(first - 2, -1, -1) if rows[i][1][0].lower() in LOG_FIRST_CHANNELS
               and sum(bool(c) for c in rows[i][1]) >= 2), None)
     if h is None:
@@ -541,6 +552,12 @@ def read_log(path: str | Path) -> LogFile:
                          "units, then the samples (a MoTeC i2 or AiM CSV export)")
     line, names = rows[h]
     names = names[:max(i for i, c in enumerate(names) if c) + 1]
+    seen: dict[str, int] = {}
+    for i, c in enumerate(names):
+        if c and c.lower() in seen:
+            raise InputError(f"{path}:{line}: two channels are named {c!r} (columns {seen[c.lower()] + 1} and {i + 1}): "
+                             "rename one in the export, ridecalc would not know which to read")
+        seen[c.lower()] = i
     _, units = rows[h + 1]
     units = (units + [""] * len(names))[:len(names)]
     data = []

@@ -54,13 +54,21 @@ class _Builder:
         self.file, self.loader, self.locs = file, loader, {}
         self.count = 0
         self.active: set[int] = set()
+        self.built: set[int] = set()
+        self.aliased = False
 
     def build(self, node: yaml.Node, path: tuple) -> Any:
         self.count += 1
         line = node.start_mark.line + 1
         if self.count > MAX_NODES:
-            raise InputError(f"{self.file}:{line}: more than {MAX_NODES} values once aliases (*name) are "
-                             "expanded: write the data out, or use fewer nested aliases")
+            if self.aliased:
+                raise InputError(f"{self.file}:{line}: more than {MAX_NODES} values once aliases (*name) are "
+                                 "expanded: write the data out, or use fewer nested aliases")
+            raise InputError(f"{self.file}:{line}: more than {MAX_NODES} values: a setup has a few hundred; is this "
+                             "the right file?")
+        if id(node) in self.built:  # a node built before: an alias (*name) to it
+            self.aliased = True
+        self.built.add(id(node))
         if id(node) in self.active:
             raise InputError(f"{self.file}:{line}: an alias refers to a value that contains it (a loop)")
         self.locs[path] = (self.file, line)
@@ -80,8 +88,10 @@ class _Builder:
         try:
             return self.loader.construct_object(node, deep=True)
         except Exception as exc:  # noqa: BLE001 - PyYAML's constructors raise whatever the tag's parser does
-            why = f" ({exc})" if isinstance(exc, ValueError) else ""
-            raise InputError(f"{self.file}:{line}: cannot read {node.value!r} as a YAML "
+            why = f" ({str(exc)[:120]})" if isinstance(exc, ValueError) else ""
+            value = repr(node.value) if len(node.value) <= 60 else f"{node.value[:40]!r}... ({len(node.value)} characters)"
+            key = ".".join(str(p) for p in path if p != "<key>")
+            raise InputError(f"{self.file}:{line}: {key + ': ' if key else ''}cannot read {value} as a YAML "
                              f"{node.tag.rsplit(':', 1)[-1]}{why}") from None
 
     def _mapping(self, node: yaml.MappingNode, path: tuple) -> dict:

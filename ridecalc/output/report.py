@@ -66,6 +66,9 @@ def unit_digits(name: str):
     return None
 
 
+AS_GIVEN, SIGNIFICANT_4 = "as given", "4 significant"  # digits of a column or row shown that way
+
+
 def _cell(v, col: str, digits: dict) -> str:
     if isinstance(v, (float, np.floating)) and math.isinf(v):
         return "inf" if v > 0 else "-inf"
@@ -76,6 +79,10 @@ def _cell(v, col: str, digits: dict) -> str:
         return "yes" if v else "no"
     if isinstance(v, float):
         d = digits.get(col, unit_digits(col))
+        if d == AS_GIVEN:  # an input: every digit the user wrote, none invented
+            return repr(v)
+        if d == SIGNIFICANT_4:
+            return f"{v:.4g}"
         if d is None:
             if v != 0 and abs(v) < 0.01:
                 return f"{v:.3e}"  # small coefficients keep their digits
@@ -373,7 +380,7 @@ def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
         return Report(f"{name}: time histories", QUARTER_TRACE_COLUMNS, [list(r) for r in zip(*cols)])
     cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["aero_f"][b], s["aero_r"][b],
             s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM, (s["w_r"][b] - batch_ws[1]) / MM, s["dr_f"][b] / MM,
-            s["dr_r"][b] / MM, s["tyre_f"][b], s["tyre_r"][b], s["plank"][b]]
+            s["dr_r"][b] / MM, s["tyre_f"][b] / 2, s["tyre_r"][b] / 2, s["plank"][b]]  # tyre loads per wheel, as solve's
     rows = [list(r) for r in zip(*cols)]
     return Report(f"{name}: time histories", TRACE_COLUMNS, rows)
 

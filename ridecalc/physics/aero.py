@@ -241,6 +241,14 @@ def _rbf(data: MapData, choice: FitChoice, keep=slice(None)):
     from scipy.interpolate import RBFInterpolator  # lazy: only this fit needs it
 
     scale = _unit_square(data)
+    if choice.smoothing == 0:  # interpolating: one value per point, so no point may be given twice
+        pts = np.column_stack([data.frh_mm[keep], data.rrh_mm[keep]])
+        _, first, count = np.unique(pts, axis=0, return_index=True, return_counts=True)
+        if (count > 1).any():
+            f, r = pts[first[np.argmax(count > 1)]]
+            raise InputError(f"{data.file}: the point FRH {f:g}, RRH {r:g} mm is given {count.max()} times; an rbf fit "
+                             "with smoothing 0 passes through every point and cannot take two values at one: give "
+                             "smoothing > 0 (e.g. --smoothing 0.1) or average the repeats")
     fun = RBFInterpolator(scale(data.frh_mm[keep], data.rrh_mm[keep]), data.values[keep],
                           kernel=choice.kernel, smoothing=choice.smoothing)
     return lambda f, r: fun(scale(f, r))
