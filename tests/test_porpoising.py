@@ -233,6 +233,73 @@ def test_slow_decay_below_the_threshold_rate_counts_as_sustained():
     assert not v.porpoising and v.bump_response
 
 
+def _two_modes(f1, f2, z1, z2, ratio, phase, speed=None, fs=200.0, duration_s=8.0, struck_s=1.0, pp_mm=8.0):
+    """Heave and pitch modes struck together at ``struck_s``: each a damped sine (``ratio`` the pitch
+    mode's amplitude over the heave's), FRH = heave - pitch, RRH = heave + pitch, so the ride heights
+    beat at f2 - f1 while each mode decays."""
+    t = np.arange(0, duration_s, 1 / fs)
+    tau = np.clip(t - struck_s, 0.0, None)
+    on = t >= struck_s
+    heave = on * np.exp(-z1 * 2 * np.pi * f1 * tau) * np.sin(2 * np.pi * f1 * tau)
+    pitch = on * ratio * np.exp(-z2 * 2 * np.pi * f2 * tau) * np.sin(2 * np.pi * f2 * tau + phase)
+    scale = pp_mm / 2 / max(np.abs(heave + pitch).max(), np.abs(heave - pitch).max())
+    trend = np.vstack([np.full_like(t, 10.0), np.full_like(t, 25.0), np.zeros_like(t)])
+    frh, rrh = trend[0] + scale * (heave - pitch), trend[1] + scale * (heave + pitch)
+    trend[2] = np.degrees(np.arctan((trend[1] - trend[0]) / 3120.0))
+    pitch_deg = np.degrees(np.arctan((rrh - frh) / 3120.0))
+    accel = np.gradient(np.gradient((frh + rrh) / 2 * 1e-3, t), t) / 9.80665
+    z = np.zeros_like(t)
+    return t, np.full_like(t, 240.0) if speed is None else speed(t), frh, rrh, pitch_deg, accel, trend, z, z + 1000, z + 1000
+
+
+@pytest.mark.parametrize("f1, f2", [(6.3, 7.9), (6.0, 8.0), (7.0, 7.6)])
+@pytest.mark.parametrize("z1, z2", [(0.01, 0.02), (0.025, 0.025), (0.05, 0.03)])
+@pytest.mark.parametrize("ratio, phase", [(1.0, 0.0), (0.6, 1.3), (1.5, 2.8)])
+def test_two_damped_modes_beating_are_a_bump_response(f1, f2, z1, z2, ratio, phase):
+    v = porpoising.detect(*_two_modes(f1, f2, z1, z2, ratio, phase), porpoising.Thresholds())
+    assert not v.porpoising, (v.growth_pct_per_cycle, v.cycles)
+    assert v.bump_response
+
+
+def test_porpoising_that_ends_because_the_car_brakes_stays_porpoising():
+    """Growing at rising speed, then the car brakes below its onset and it dies away before the
+    run's end: porpoising. The same envelope at constant speed is a response that died on its own."""
+    def amp(t):
+        grow = np.where(t < 2.0, 0.0, 4.0 * 1.03 ** ((t - 2.0) * 7.0))  # +3 % a cycle from 2 s
+        return np.where(t < 5.0, grow, grow * np.exp(-(t - 5.0) * 3.0))  # then gone within 1.5 s
+
+    braking = lambda t: np.where(t < 5.0, 200 + 10 * t, 250 - 40 * (t - 5.0))  # noqa: E731
+    sig = list(_signals(amp, duration_s=8.0))
+    sig[1] = braking(sig[0])
+    v = porpoising.detect(*sig, porpoising.Thresholds())
+    assert v.porpoising and not v.sustained and 220 <= v.onset_kph <= 235
+    sig[1] = np.full_like(sig[0], 240.0)
+    v = porpoising.detect(*sig, porpoising.Thresholds())
+    assert not v.porpoising and v.bump_response
+
+
+def test_single_bumps_on_a_linearly_stable_half_car_are_bump_responses():
+    """#4 (+10/+20 mm) is linearly stable to its top speed, lightly damped near it (least damping
+    ratio 0.03 at 240 kph, 0.018 at 280; heave 6.3 Hz, pitch 8.2 Hz at 240): single bumps of 2 to 15 mm at
+    constant speed on 10 roads are bump responses, never porpoising."""
+    from ridecalc.input.config import Bump, Manoeuvre
+
+    base = load_setup(CONFIGS / "setup4_raised_10_20.yaml")
+    assert runs.stability_of([base], [200.0, 240.0, 280.0])[0].stable.all()
+    responses = 0
+    for kph in (200.0, 240.0, 280.0):
+        for mm in (2.0, 5.0, 10.0, 15.0):
+            road = base.road.model_copy(update={"bumps": [Bump(height_mm=mm, length_m=1.0, at_s=1.0)],
+                                                "roughness": base.road.roughness.model_copy(update={"seeds": 10})})
+            s = base.model_copy(update={"manoeuvre": Manoeuvre(type="constant", speed_kph=kph, duration_s=4.0),
+                                        "road": road})
+            out = runs.simulate([s])
+            assert len(out.runs) == 10
+            assert not any(r.porpoising for r in out.runs), (kph, mm)
+            responses += sum(r.bump_response for r in out.runs)
+    assert responses >= 60  # most runs rise over the thresholds: the rule was exercised
+
+
 @pytest.fixture(scope="module")
 def verdicts():
     names = ["setup1_baseline", "setup2_porpoising", "setup3_raised_5_10", "setup4_raised_10_20",
@@ -343,7 +410,7 @@ def test_kerb_thresholds_fall_towards_the_linear_onset():
     s = load_setup(CONFIGS / "quarter_stall_kerb.yaml")
     sp = np.array([165.0, 180.0, 185.0])
     k = runs.kerb_thresholds(s, sp)
-    assert np.isnan(k[0]) and k[1] > k[2] > 0                   # 165: not even 40 mm; then 20, 12
+    assert np.isnan(k[0]) and k[1] > k[2] > 0                   # 165: not even 40 mm; then 20, 15
     heights = np.array(runs.KERB_HEIGHTS_MM)
     below = heights[heights < k[2]].max()
     assert np.isnan(runs.kerb_thresholds(s, [185.0], heights_mm=(below,))[0])
@@ -356,7 +423,9 @@ def test_stability_cli_kerb_column():
     import json
 
     rows = {row["speed_kph"]: row["kerb_trigger_mm"] for row in json.loads(r.stdout)["rows"]}
-    assert rows[180] == 20 and rows[185] == 12 and rows[190] == 0
+    # 185 kph: a 12 mm kerb's response decays (7.8 mm peak-to-peak to 0.8 mm over 20 cycles at constant
+    # speed: a bump response, not porpoising, since 0.7); 15 mm grows into a limit cycle of 32 mm
+    assert rows[180] == 20 and rows[185] == 15 and rows[190] == 0
 
 
 def test_far_more_damping_bounces_on_the_tyres(quarter):

@@ -198,7 +198,8 @@ def _stretches(setup, sim, dist) -> list:
     acc = sim["accel"][0]
     thr = porpoising.Thresholds.of(setup.porpoising)
     out = []
-    for i0, i1 in porpoising.episodes(sim.t_s, f, r, pitch, np.abs(porpoising._band(acc, fs)), thr):
+    for i0, i1 in porpoising.episodes(sim.t_s, f, r, pitch, np.abs(porpoising._band(acc, fs)), thr,
+                                      speed_kph=sim.speed_kph):
         out.append(Porpoise(float(dist[i0]), float(dist[min(i1, dist.size - 1)]),
                             float(max(np.ptp(f[i0:i1]), np.ptp(r[i0:i1]))), float(np.abs(acc[i0:i1]).max())))
     return out

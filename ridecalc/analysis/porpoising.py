@@ -15,7 +15,12 @@ the logarithm of the envelope per cycle is its growth; an oscillation whose enve
 less than ``decay_pct_per_cycle`` per cycle, and whose last cycle in the window is within that
 decay of the window's largest, is sustained (porpoising); one that shrinks faster is a bump
 response (reported with its peak, the cycles over the thresholds and the time it took to decay),
-never porpoising. The onset is the first sustained window, dated at the first sample in
+never porpoising. A window is judged with its whole episode (its run of cycles over the thresholds):
+an episode over before the end of the run while the speed held (constant or rising) died out on its
+own, a bump response however a few of its cycles rose (two damped modes struck together beat: the
+envelope rises for a cycle or two, then falls); one that ended because the car slowed below its
+onset (a lap's braking) porpoises if its envelope did not decay while the speed held. The onset is
+the first sustained window of a porpoising episode, dated at the first sample in
 it where a ride height leaves the trend by half its peak-to-peak threshold: never before the
 disturbance that starts it.
 
@@ -404,19 +409,46 @@ def _first_sustained(log_env: np.ndarray, w: int, thr: Thresholds):
     return (int(ok[0]), float(g[ok[0]])) if ok.size else (-1, np.nan)
 
 
-def episodes(t_s, f, r, p, a, thr: Thresholds, quarter: bool = False) -> list[tuple[int, int]]:
+SPEED_FALL_KPH = 5.0  # an episode that ends with the car this much slower than at its fastest ended by braking
+
+
+def _porpoises(span, starts, ends, flags, log_env, speed_kph, w: int, thr: Thresholds) -> tuple[int, float]:
+    """Whether the episode ``span`` (cycles over the thresholds, one gap allowed) is porpoising: the
+    index in ``span`` of its first sustained window and that window's growth, or (-1, nan).
+
+    An episode still going at the end of the run porpoises from its first sustained window. One
+    that is over before the end while the speed held (constant or rising) died out on its own: a
+    bump response, whatever a few cycles of it did (two damped modes beat: the envelope rises for a
+    cycle or two, then falls). One that ended because the car slowed (a lap's braking zone)
+    porpoises if its envelope at constant or rising speed did not decay, over the whole episode."""
+    k, g = _first_sustained(log_env[span], w, thr)
+    if k < 0 or span[-1] >= flags.size - w:  # none, or still going at the end of the run
+        return k, g
+    v = speed_kph[starts[span]]
+    fastest = np.maximum.accumulate(v)
+    if speed_kph[ends[span[-1]]] >= fastest[-1] - SPEED_FALL_KPH:
+        return -1, np.nan  # over while the conditions held
+    steady = span[v >= fastest - SPEED_FALL_KPH]  # the cycles before the braking
+    if steady.size < w or np.polyfit(np.arange(steady.size), log_env[steady], 1)[0] < -thr.decay_per_cycle:
+        return -1, np.nan
+    return k, g
+
+
+def episodes(t_s, f, r, p, a, thr: Thresholds, quarter: bool = False, speed_kph=None) -> list[tuple[int, int]]:
     """Sample ranges where the band-passed signals porpoise: from each sustained window to the end
-    of its run of cycles over the thresholds (a lap can porpoise on every straight)."""
+    of its run of cycles over the thresholds (a lap can porpoise on every straight); ``speed_kph``
+    at each sample (see :func:`_porpoises`; None: a constant speed)."""
     table = _cycle_table(t_s, f, r, p, a, thr, quarter)
     if table is None:
         return []
     starts, ends, _, _, _, flags, log_env = table
+    speed = np.zeros(np.size(t_s)) if speed_kph is None else np.asarray(speed_kph, float)
     w = max(int(thr.cycles), 2)
     out = []
     for run in _runs_with_gaps(flags):
         span = np.arange(run[0], run[-1] + 1)
         if run.size >= w:
-            k, _ = _first_sustained(log_env[span], w, thr)
+            k, _ = _porpoises(span, starts, ends, flags, log_env, speed, w, thr)
             if k >= 0:
                 out.append((int(starts[span[k]]), int(ends[span[-1]])))
     return out
@@ -438,7 +470,7 @@ def _verdict(t_s, speed_kph, f, r, p, a, thr: Thresholds, quarter: bool, common:
                 gr = float(np.polyfit(np.arange(span.size), log_env[span], 1)[0]) if span.size > 1 else np.nan
                 bump = (span, gr)
             continue
-        k, g = _first_sustained(log_env[span], w, thr)
+        k, g = _porpoises(span, starts, ends, flags, log_env, speed_kph, w, thr)
         if k >= 0:
             onset_k, growth = int(span[k]), g
             break
