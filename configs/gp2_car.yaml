@@ -37,7 +37,7 @@ tyres:                          # t1..t8 of Eq. 15 (N/mm, V in m/s, IP in bar, c
 lap:                            # the point-mass lap (ridecalc lap): powertrain and tyres
   power_kw: 456                 # 612 hp, the GP2 V8
   drivetrain_efficiency: 0.90
-  tyre_grip: 1.56               # friction coefficient at the static load (calibrated on #1, README)
+  tyre_grip: 1.55               # friction coefficient at the static load (calibrated on #1, README)
   grip_load_sensitivity: 0.10   # mu falls by this share when the load doubles
   braking_limit_g: 4.0          # what the brakes can do when the tyres could do more
   rolling_resistance: 0.015

@@ -75,12 +75,15 @@ def test_braking_distance_at_constant_deceleration():
     kappa = np.where(np.abs(s - 2000.0) < 1.0, 5.0, 0.0)  # 0.2 m radius at 2000 m
     tr = lapmod.track_from_curvature(s, kappa, step_m=1.0)
     res = lapmod.lap(tr, car(mu=1.5, brake_g=1.0, power_w=1e8))
-    v0 = res.speed_m_s.min()
-    # braking starts one step before the apex (the apex's own step has no grip left over)
-    i0 = int(np.flatnonzero(res.speed_m_s <= v0 * (1 + 1e-6))[0])
+    apex = int(np.argmin(res.speed_m_s))
+    # on the straight before the apex's own step (where the curvature rises into the hairpin and the
+    # cornering force takes grip) the brakes work at their limit: v^2 grows by 2 a d over d
+    i0 = apex - 1
+    v0 = res.speed_m_s[i0]
+    assert res.speed_m_s[apex] < v0
     for d in (50.0, 200.0, 400.0):
         i = i0 - int(round(d / tr.step_m))
-        assert res.speed_m_s[i] == pytest.approx(np.sqrt(v0 ** 2 + 2 * 1.0 * G * d), rel=2e-3)
+        assert res.speed_m_s[i] == pytest.approx(np.sqrt(v0 ** 2 + 2 * 1.0 * G * d), rel=1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -201,3 +204,39 @@ def test_python_api_lap():
     r = ridecalc.lap(CONFIGS / "setup1_baseline.yaml", time_domain=False)
     assert r.summary["lap_time"].startswith("1:39") and r.columns[:3] == ("distance_m", "time_s", "speed_kph")
     assert r.distance_m[-1] < r.summary["track_length_m"]
+
+
+def test_the_lap_is_converged_in_its_step(sakhir):
+    """Each step integrated to second order (and each apex on a point): the lap at 2, 1 and 0.5 m
+    within 0.01 s of each other and of 0.25 m, for the baseline and the raised car alike."""
+    x, y, _ = sakhir
+    for name in ("setup1_baseline", "setup4_raised_10_20"):
+        c = lap_time.lap_car(load_setup(CONFIGS / f"{name}.yaml"))
+        t = {d: lapmod.lap(lapmod.track_from_xy(x, y, step_m=d), c).lap_time_s for d in (2.0, 1.0, 0.5, 0.25)}
+        assert max(t.values()) - min(t.values()) < 0.01, t
+
+
+def test_euler_in_v2_is_what_made_the_lap_long():
+    """A constant force over a step gives v^2 linear in distance: on a straight from rest with
+    drag only (F = -d v^2) the exact speed is v0 exp(-d s / m); the passes follow it to 1e-4 (Euler misses by 3 % at 2 km)."""
+    m, d = 600.0, 0.5
+    tr = lapmod.track_from_curvature(np.array([0.0, 2000.0]), np.array([0.0, 0.0]), step_m=20.0)
+    v0 = lapmod.SPEED_CAP_M_S
+    c = car(power_w=0.0, cds_half_rho=d, mass=m, crr=0.0)
+    res = lapmod.lap(tr, c)
+    s = tr.s_m[1:]
+    assert res.speed_m_s[1:] == pytest.approx(v0 * np.exp(-d * s / m), rel=1e-4)  # the drag table: 5e-5; Euler: 3 % at 2 km
+
+
+def test_a_curvature_track_without_a_closing_row_closes_itself():
+    s = np.arange(0.0, 1000.0, 2.0)  # 0 to 998 m: the lap closes from 998 m back to 0
+    kappa = 0.01 * np.sin(2 * np.pi * s / 1000.0)
+    assert lapmod.track_from_curvature(s, kappa).length_m == pytest.approx(1000.0)
+    closed = np.append(s, 1000.0), np.append(kappa, kappa[0])  # the same with its closing row
+    assert lapmod.track_from_curvature(*closed).length_m == pytest.approx(1000.0)
+
+
+def test_no_road_porpoising_costs_nothing(table1):
+    for name in ("setup1_baseline", "setup3_raised_5_10", "setup4_raised_10_20"):
+        o = table1[name]
+        assert not o.stretches and o.time_lost_s == 0.0 and o.lap.lap_time_s == o.quasi_static.lap_time_s

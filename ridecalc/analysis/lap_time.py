@@ -47,8 +47,8 @@ def track_of(setup: HalfCarSetup, path: str | Path | None = None) -> lapmod.Trac
     kind, a, b = read_track(path if path is not None else ref.file)
     sectors = ref.sectors if ref is not None else 3
     if kind == "xy":
-        return lapmod.track_from_xy(a, b, sectors=sectors)
-    return lapmod.track_from_curvature(a, b, sectors=sectors)
+        return lapmod.track_from_xy(a, b, step_m=setup.lap.step_m, sectors=sectors)
+    return lapmod.track_from_curvature(a, b, step_m=setup.lap.step_m, sectors=sectors)
 
 
 def lap_car(setup: HalfCarSetup, maps=None) -> lapmod.LapCar:
@@ -189,13 +189,13 @@ def _load_for_grip(grip, mu0, k, n0):
     return (-b - np.sqrt(disc)) / (2.0 * a)
 
 
-def _stretches(setup, sim, dist) -> list:
-    """Where the first road's run porpoises (sustained over the thresholds), by distance."""
+def _stretches(setup, sim, dist, road: int = 0) -> list:
+    """Where the run on road ``road`` porpoises (sustained over the thresholds), by distance."""
     fs = 1.0 / float(sim.t_s[1] - sim.t_s[0])
-    f = porpoising._band(sim["frh"][0] / MM, fs)
-    r = porpoising._band(sim["rrh"][0] / MM, fs)
-    pitch = porpoising._band(runs.rake_deg(sim, 0, setup.wheelbase_m), fs)
-    acc = sim["accel"][0]
+    f = porpoising._band(sim["frh"][road] / MM, fs)
+    r = porpoising._band(sim["rrh"][road] / MM, fs)
+    pitch = porpoising._band(runs.rake_deg(sim, road, setup.wheelbase_m), fs)
+    acc = sim["accel"][road]
     thr = porpoising.Thresholds.of(setup.porpoising)
     out = []
     for i0, i1 in porpoising.episodes(sim.t_s, f, r, pitch, np.abs(porpoising._band(acc, fs)), thr,
@@ -222,4 +222,9 @@ def lap_of(setup: HalfCarSetup, track: lapmod.Track, time_domain: bool = True, s
         if abs(res.lap_time_s - prev) < CONVERGED_S:
             break
         prev = res.lap_time_s
-    return LapOutcome(setup, base, res, it, _stretches(setup, sim, dist), by_point, car, heights)
+    stretches = _stretches(setup, sim, dist)
+    if not stretches and not any(_stretches(setup, sim, dist, k) for k in range(1, sim.data.shape[0])):
+        # no road porpoises: what the time domain's aero moved is the rough road's load noise
+        # (a few milliseconds either way), not porpoising's cost; the lap is the quasi-static one
+        return LapOutcome(setup, base, base, it, [], by_point, car, heights)
+    return LapOutcome(setup, base, res, it, stretches, by_point, car, heights)

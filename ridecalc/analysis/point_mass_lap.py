@@ -41,7 +41,13 @@ class Track:
 
     @property
     def step_m(self) -> float:
+        """The mean spacing of the points (each apex is moved onto a point: see _with_apexes)."""
         return self.length_m / self.s_m.size
+
+    @property
+    def ds_m(self) -> np.ndarray:
+        """The length of each point's step to the next (the last one's back to the start line)."""
+        return np.diff(np.append(self.s_m, self.length_m))
 
 
 def track_from_xy(x, y, step_m: float = LAP_STEP_M, knot_m: float = KNOT_M, sectors: int = 3) -> Track:
@@ -63,20 +69,50 @@ def track_from_xy(x, y, step_m: float = LAP_STEP_M, knot_m: float = KNOT_M, sect
     speed = np.hypot(splev(fine, tx, 1), splev(fine, ty, 1))
     arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
     length = float(arc[-1])
+
+    def curvature(s_m):
+        uu = np.interp(s_m, arc, fine)
+        dx, dy, ddx, ddy = splev(uu, tx, 1), splev(uu, ty, 1), splev(uu, tx, 2), splev(uu, ty, 2)
+        return (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
+
     n = max(int(round(length / step_m)), 16)
-    s = np.arange(n) * (length / n)
-    uu = np.interp(s, arc, fine)
-    dx, dy, ddx, ddy = splev(uu, tx, 1), splev(uu, ty, 1), splev(uu, tx, 2), splev(uu, ty, 2)
-    kappa = (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
-    return Track(s, kappa, length, tuple(length * (k + 1) / sectors for k in range(sectors)))
+    probe = np.linspace(0.0, length, max(int(length / APEX_PROBE_M), n), endpoint=False)
+    s = _with_apexes(np.arange(n) * (length / n), length, probe, curvature(probe))
+    return Track(s, curvature(s), length, tuple(length * (k + 1) / sectors for k in range(sectors)))
+
+
+APEX_PROBE_M = 0.25  # where the curvature's peaks are looked for
+
+
+def _with_apexes(grid, length: float, s_m, kappa) -> np.ndarray:
+    """The uniform ``grid`` with each peak of |curvature| (an apex, found on the finer ``s_m``) put
+    in place of the grid point nearest to it: the corner's speed limit then holds where the corner is
+    tightest, whatever the step (points between the grid's would let the lap cut the apex, faster the
+    coarser the step). Each apex stays within half a step of its slot, so the points stay in order."""
+    a = np.abs(kappa)
+    peak = np.flatnonzero((a > np.roll(a, 1)) & (a >= np.roll(a, -1)))
+    step = length / grid.size
+    slot = np.rint(s_m[peak] / step).astype(np.int64) % grid.size
+    out = grid.copy()
+    best = np.zeros(grid.size)
+    for k, i in zip(peak, slot):
+        if a[k] > best[i] and (i > 0 or s_m[k] < 0.5 * step):  # the start line stays at 0
+            out[i], best[i] = s_m[k], a[k]
+    return out
 
 
 def track_from_curvature(s, kappa, step_m: float = LAP_STEP_M, sectors: int = 3) -> Track:
-    """Track of curvature against distance; the lap's length is the last distance (closed)."""
+    """Track of curvature against distance. A last row with the first row's curvature closes the lap
+    (the lap's length is its distance); otherwise the lap closes from the last row back to the first
+    over one more step of the rows' median spacing (a file of points without a closing row)."""
     s, kappa = np.asarray(s, float), np.asarray(kappa, float)
+    closed = abs(kappa[-1] - kappa[0]) <= 1e-9
+    if not closed:
+        s, kappa = np.append(s, s[-1] + float(np.median(np.diff(s)))), np.append(kappa, kappa[0])
     length = float(s[-1] - s[0])
     n = max(int(round(length / step_m)), 16)
-    grid = np.arange(n) * (length / n)
+    rows = s[:-1] - s[0]  # the last row is the first again
+    grid = _with_apexes(np.arange(n) * (length / n), length, rows, kappa[:-1])
     k = np.interp(grid, s - s[0], kappa)
     return Track(grid, k, length, tuple(length * (i + 1) / sectors for i in range(sectors)))
 
@@ -174,28 +210,96 @@ def _longitudinal(v, k, m, mu0, ks, crr, vg, fz, dg, fzf_k, dgf_k):
 
 
 @njit(cache=True)
+def _drive(v, k, m, power, eta, mu0, ks, crr, vg, fz, dg, fzf_k, dgf_k):
+    """Forward: the net force at speed ``v`` on a point of curvature ``k`` (power or grip, less drag
+    and rolling resistance)."""
+    resist, left = _longitudinal(v, k, m, mu0, ks, crr, vg, fz, dg, fzf_k, dgf_k)
+    return min(power * eta / max(v, 1.0), left) - resist
+
+
+@njit(cache=True)
+def _brake(v, k, m, mu0, ks, bmax, crr, vg, fz, dg, fzf_k, dgf_k):
+    """Backward: the decelerating force at speed ``v`` (brakes within the grip left, plus drag and
+    rolling resistance)."""
+    resist, left = _longitudinal(v, k, m, mu0, ks, crr, vg, fz, dg, fzf_k, dgf_k)
+    return min(left, m * bmax * G) + resist
+
+
+SUBSTEPS = 4          # per step of the track: the curvature and the aero factors linear in between
+HEUN_ITERATIONS = 3   # corrector passes of each substep: v^2 at its end from the mean of the forces at both ends
+
+
+@njit(cache=True)
+def _advance(v, ds, forward, ka, kb, fa, fb, ga, gb, m, power, eta, mu0, ks, bmax, crr, vg, fz, dg):
+    """Speed after a step of ``ds`` from a point (curvature ``ka``, downforce and drag factors ``fa``,
+    ``ga``) to the next (``kb``, ``fb``, ``gb``): accelerating (``forward``) or, backwards, braking.
+    d(v^2)/ds = 2 F(v) / m by the trapezoidal rule (Heun's predictor, then HEUN_ITERATIONS corrections
+    with the force at the substep's end) over SUBSTEPS substeps."""
+    h = ds / SUBSTEPS
+    for q in range(SUBSTEPS):
+        w0, w1 = q / SUBSTEPS, (q + 1) / SUBSTEPS
+        k0, k1 = ka + (kb - ka) * w0, ka + (kb - ka) * w1
+        f0, f1 = fa + (fb - fa) * w0, fa + (fb - fa) * w1
+        g0, g1 = ga + (gb - ga) * w0, ga + (gb - ga) * w1
+        if forward:
+            a0 = _drive(v, k0, m, power, eta, mu0, ks, crr, vg, fz, dg, f0, g0)
+        else:
+            a0 = _brake(v, k0, m, mu0, ks, bmax, crr, vg, fz, dg, f0, g0)
+        v2 = v * v + 2.0 * a0 / m * h
+        for _ in range(HEUN_ITERATIONS):
+            v1 = np.sqrt(v2) if v2 > 0.0 else 0.0
+            if forward:
+                a1 = _drive(v1, k1, m, power, eta, mu0, ks, crr, vg, fz, dg, f1, g1)
+            else:
+                a1 = _brake(v1, k1, m, mu0, ks, bmax, crr, vg, fz, dg, f1, g1)
+            v2 = v * v + (a0 + a1) / m * h
+        v = np.sqrt(v2) if v2 > 0.0 else 0.0
+    return v
+
+
+@njit(cache=True)
 def _passes(ds, kappa, vlim, m, power, eta, mu0, ks, bmax, crr, vg, fz, dg, fzf, dgf, v_out):
+    """The forward (power and grip against resistance) and backward (braking plus resistance) passes
+    from the slowest apex, each step by :func:`_advance`: second order in the step, where the forces
+    at each step's start alone (Euler) were first order and made the lap 0.16 s long at 2 m.
+    ``v_out`` (2, n): the forward and the backward speeds at each point."""
     n = kappa.shape[0]
     start = int(np.argmin(vlim))
     fwd = vlim.copy()
     v = vlim[start]
-    for step in range(n - 1):  # forward from the slowest apex: power and grip against resistance
+    for step in range(n - 1):
         i = (start + step) % n
         j = (i + 1) % n
-        resist, left = _longitudinal(v, kappa[i], m, mu0, ks, crr, vg, fz, dg, fzf[i], dgf[i])
-        v2 = v * v + 2.0 * (min(power * eta / max(v, 1.0), left) - resist) / m * ds
-        v = min(np.sqrt(v2) if v2 > 0.0 else 0.0, vlim[j])
+        v = min(_advance(v, ds[i], True, kappa[i], kappa[j], fzf[i], fzf[j], dgf[i], dgf[j], m, power, eta, mu0,
+                         ks, bmax, crr, vg, fz, dg), vlim[j])
         fwd[j] = v
     bwd = vlim.copy()
     v = vlim[start]
-    for step in range(n - 1):  # backward from it: braking plus resistance
+    for step in range(n - 1):
         j = (start - step) % n
         i = (j - 1) % n
-        resist, left = _longitudinal(v, kappa[j], m, mu0, ks, crr, vg, fz, dg, fzf[j], dgf[j])
-        v = min(np.sqrt(v * v + 2.0 * (min(left, m * bmax * G) + resist) / m * ds), vlim[i])
+        v = min(_advance(v, ds[i], False, kappa[j], kappa[i], fzf[j], fzf[i], dgf[j], dgf[i], m, power, eta, mu0,
+                         ks, bmax, crr, vg, fz, dg), vlim[i])
         bwd[i] = v
     for i in range(n):
-        v_out[i] = min(fwd[i], bwd[i])
+        v_out[0, i] = fwd[i]
+        v_out[1, i] = bwd[i]
+
+
+def _step_times(ds, fwd, bwd) -> np.ndarray:
+    """The time of each step of the profile min(forward, backward): 2 ds / (v0 + v1), exact for a
+    constant force over the step (v^2 linear in distance), and, where the car stops accelerating and
+    brakes within a step, each part up to their crossing on its own (a kink inside a step)."""
+    v = np.minimum(fwd, bwd)
+    f0, f1, b0, b1 = fwd, np.roll(fwd, -1), bwd, np.roll(bwd, -1)
+    dt = 2.0 * ds / (v + np.roll(v, -1))
+    cross = (f0 < b0) & (f1 > b1)  # accelerating at the step's start, braking at its end
+    if cross.any():
+        d0, d1 = f0[cross] ** 2 - b0[cross] ** 2, f1[cross] ** 2 - b1[cross] ** 2  # v^2 linear in s
+        x = ds[cross] * d0 / (d0 - d1)  # where the two meet
+        vx = np.sqrt(f0[cross] ** 2 + (f1[cross] ** 2 - f0[cross] ** 2) * x / ds[cross])
+        dt[cross] = 2.0 * x / (f0[cross] + vx) + 2.0 * (ds[cross] - x) / (vx + b1[cross])
+    return dt
 
 
 def lap(track: Track, car: LapCar, downforce_factor=None, drag_factor=None) -> LapResult:
@@ -206,12 +310,11 @@ def lap(track: Track, car: LapCar, downforce_factor=None, drag_factor=None) -> L
     vg, fz, dg = (np.ascontiguousarray(a, dtype=float) for a in (car.speeds_m_s, car.downforce_n, car.drag_n))
     vlim = np.empty(n)
     _corner_limits(track.curvature_1_m, car.mass_kg, car.mu, car.load_sensitivity, vg, fz, dg, fzf, vlim)
-    v = np.empty(n)
-    _passes(track.step_m, track.curvature_1_m, vlim, car.mass_kg, car.power_w, car.efficiency, car.mu,
-            car.load_sensitivity, car.braking_limit_g, car.rolling_resistance, vg, fz, dg, fzf, dgf, v)
-    vv = np.append(v, v[0])
-    dt = 2.0 * track.step_m / (vv[1:] + vv[:-1])
-    t = np.concatenate([[0.0], np.cumsum(dt)])
+    fb = np.empty((2, n))
+    _passes(track.ds_m, track.curvature_1_m, vlim, car.mass_kg, car.power_w, car.efficiency, car.mu,
+            car.load_sensitivity, car.braking_limit_g, car.rolling_resistance, vg, fz, dg, fzf, dgf, fb)
+    v = np.minimum(fb[0], fb[1])
+    t = np.concatenate([[0.0], np.cumsum(_step_times(track.ds_m, fb[0], fb[1]))])
     lap_time = float(t[-1])
     ends = [float(np.interp(e, np.append(track.s_m, track.length_m), t)) for e in track.sector_ends_m]
     sectors = tuple(np.diff(np.concatenate([[0.0], ends])))

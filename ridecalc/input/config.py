@@ -409,10 +409,11 @@ class LapCfg(_Model):
 
     power_kw: num(gt=0, le=5000) = 456.0
     drivetrain_efficiency: num(gt=0, le=1) = 0.90
-    tyre_grip: num(gt=0, le=5) = 1.56
+    tyre_grip: num(gt=0, le=5) = 1.55
     grip_load_sensitivity: num(ge=0, lt=1) = 0.10
     braking_limit_g: num(gt=0, le=10) = 4.0
     rolling_resistance: num(ge=0, le=0.5) = 0.015
+    step_m: num(ge=0.1, le=10) = 2.0  # the lap's points: 2 m is within 0.01 s of 0.25 m (README's step study)
     track: TrackRef | None = None
 
 
