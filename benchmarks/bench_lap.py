@@ -36,6 +36,26 @@ def main() -> None:
     for name, o in zip(SETUPS, out):
         print(f"  {name:22s} {lapmod.format_lap_time(o.lap.lap_time_s)}  ({o.iterations} iterations, "
               f"{o.time_lost_s:+.3f} s in the time domain)")
+    step_study(setups)
+
+
+STEPS_M = (4.0, 2.0, 1.0, 0.5, 0.25)
+
+
+def step_study(setups) -> None:
+    """The quasi-static lap of each setup at each step of the track's points (lap.step_m)."""
+    from ridecalc.input.mapfile import read_track
+
+    _, x, y = read_track(setups[0].lap.track.file)
+    print("step study, quasi-static lap [s] at lap.step_m = " + " / ".join(f"{d:g}" for d in STEPS_M) + " m:")
+    for name, s in zip(SETUPS, setups):
+        c = lap_time.lap_car(s)
+        t = [lapmod.lap(lapmod.track_from_xy(x, y, step_m=d), c).lap_time_s for d in STEPS_M]
+        t0 = time.perf_counter()
+        lapmod.lap(lapmod.track_from_xy(x, y, step_m=2.0), c)
+        ms = (time.perf_counter() - t0) * 1e3
+        print(f"  {name:22s} " + " / ".join(f"{v:.3f}" for v in t) + f"   (largest gap to 0.25 m: "
+              f"{max(abs(v - t[-1]) for v in t[1:]):.3f} s from 2 m on; track and lap at 2 m {ms:.0f} ms)")
 
 
 if __name__ == "__main__":

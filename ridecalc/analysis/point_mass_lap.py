@@ -225,8 +225,8 @@ def _brake(v, k, m, mu0, ks, bmax, crr, vg, fz, dg, fzf_k, dgf_k):
     return min(left, m * bmax * G) + resist
 
 
-SUBSTEPS = 4          # per step of the track: the curvature and the aero factors linear in between
-HEUN_ITERATIONS = 3   # corrector passes of each substep: v^2 at its end from the mean of the forces at both ends
+SUBSTEPS = 2          # per step of the track: the curvature and the aero factors linear in between
+HEUN_ITERATIONS = 2   # corrector passes of each substep: v^2 at its end from the mean of the forces at both ends
 
 
 @njit(cache=True)
