@@ -32,6 +32,7 @@ class Comparison:
     name_a: str
     name_b: str
     figures: list[tuple[str, float, float]]   # name, a, b
+    reach_kph: dict = None                    # "a"/"b" -> the highest speed each analysis looked at
 
     def value(self, which: str, name: str) -> float:
         for n, a, b in self.figures:
@@ -85,9 +86,10 @@ def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[floa
             raise InputError(f"--fail-if {text!r}: no figure named '{name}'{hint}; there are: {', '.join(names)}")
 
 
-def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = False) -> dict[str, float]:
+def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = False) -> tuple[dict[str, float], dict]:
     """The figures of one setup: quasi-static at each speed, stability onset, time-domain onset,
-    and with ``lap`` its lap time (porpoising's cost included with the time domain)."""
+    and with ``lap`` its lap time (porpoising's cost included with the time domain); and the
+    highest speed each analysis looked at."""
     out: dict[str, float] = {}
     st, res = runs.stability_of([setup], np.arange(0.0, setup.top_speed_kph + 1e-9, 5.0))
     _, qs = runs.solve([setup], speeds_kph)
@@ -107,8 +109,11 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
         out[f"efficiency_{tag}"] = fz / qs["drag"][0, k] if qs["drag"][0, k] > 0 else math.nan
     out["stability_onset_kph"] = _onset(st.onset_kph[0])
     out["stability_hz"] = float(st.onset_hz[0])
+    reach = {"linear stability": float(st.speed_kph[-1])}
     if time_domain:
-        v = runs.simulate([setup]).verdicts[0]
+        sim = runs.simulate([setup])
+        v = sim.verdicts[0]
+        reach["time domain"] = float(sim.sim.speed_kph.max())
         out["td_onset_kph"] = _onset(v.onset_kph if v.porpoising else None)
         out["td_hz"] = v.freq_hz
         out["td_peak_g"] = v.peak_g
@@ -117,15 +122,15 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
         from ridecalc.analysis import lap_time
 
         out["lap_time_s"] = lap_time.lap_of(setup, lap_time.track_of(setup), time_domain=time_domain).lap.lap_time_s
-    return out
+    return out, reach
 
 
 def compare(a, b, speeds_kph: list[float], time_domain: bool) -> Comparison:
     if runs.is_quarter(a) != runs.is_quarter(b):
         raise InputError("compare: both setups must be half cars, or both quarter cars")
     lap = has_lap(a) and has_lap(b)
-    fa, fb = figures_of(a, speeds_kph, time_domain, lap), figures_of(b, speeds_kph, time_domain, lap)
-    return Comparison(a.name, b.name, [(n, fa[n], fb[n]) for n in fa])
+    (fa, ra), (fb, rb) = figures_of(a, speeds_kph, time_domain, lap), figures_of(b, speeds_kph, time_domain, lap)
+    return Comparison(a.name, b.name, [(n, fa[n], fb[n]) for n in fa], {"a": ra, "b": rb})
 
 
 def parse_condition(text: str) -> tuple[str, str, str, float]:

@@ -580,8 +580,11 @@ def compare_report(cmp) -> Report:
     for name, a, b in cmp.figures:
         none = (lambda x: None if np.isinf(x) else x) if name.endswith("onset_kph") else (lambda x: x)  # noqa: E731
         rows.append([name, none(a), none(b), comparison_delta(a, b)])
-    notes = ["onsets: - = no porpoising up to the top speed (+inf in --fail-if); two of them differ by 0, "
-             "none and one found by +-inf"]
+    reach = cmp.reach_kph or {}
+    upto = "; ".join(f"{what}: a {reach['a'][what]:.0f}, b {reach['b'][what]:.0f} kph" for what in reach.get("a", {})
+                     if what in reach.get("b", {}))
+    notes = [f"onsets: - = no porpoising up to the speed analysed ({upto}) (+inf in --fail-if); two of them "
+             "differ by 0, none and one found by +-inf"]
     return Report(f"compare: a = {cmp.name_a}, b = {cmp.name_b}", ["figure", "a", "b", "delta"], rows, notes,
                   {"a": cmp.name_a, "b": cmp.name_b})
 
