@@ -319,3 +319,21 @@ def compare(a, b, speeds_kph=None, time_domain: bool = True) -> Result:
           else [float(v) for v in speeds_kph])
     cmp = comparemod.compare(sa, sb, sp, time_domain)
     return _result(report.compare_report(cmp), "compare", data=cmp)
+
+
+def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | None = None,
+           balance_pct: float | None = None, by=()) -> Result:
+    """The static heights (and ``by`` keys) that give the dynamic FRH and RRH [mm] and front balance
+    [%] asked at ``at_kph`` (``ridecalc target``): a row per unknown (before, after, change); the
+    new setup in ``extra["setup"]``; the figures at that speed and top speed in ``summary``.
+
+        r = ridecalc.target(s, at_kph=250, frh_mm=8, rrh_mm=30)
+        r.summary["changes"]   # {"static_ride_height_mm.front": +3.2, ...}
+    """
+    from ridecalc.analysis import targets
+    from ridecalc.output import report
+    from ridecalc.physics import car as carmod
+
+    s = carmod.require_half(_setup(setup), "target")
+    t = targets.solve_target(s, float(at_kph), frh_mm, rrh_mm, balance_pct, list(by))
+    return _result(report.target_report(t), "target", data=t, setup=t.setup)

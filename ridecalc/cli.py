@@ -610,6 +610,44 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
         raise CheckFailed("; ".join(f"--fail-if holds: {h}" for h in held))
 
 
+@app.command(short_help="Static heights (or keys) that give target ride heights and balance at a speed.")
+@guarded
+def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car)."),
+           at: float = typer.Option(..., "--at", metavar="KPH", help="The speed of the targets, kph."),
+           frh: Optional[float] = typer.Option(None, "--frh", metavar="MM", help="Dynamic FRH to reach, mm."),
+           rrh: Optional[float] = typer.Option(None, "--rrh", metavar="MM", help="Dynamic RRH to reach, mm."),
+           balance: Optional[float] = typer.Option(None, "--balance", metavar="PCT",
+                                                   help="Front aero balance to reach, % (needs --by)."),
+           by: Optional[list[str]] = typer.Option(None, "--by", metavar="KEY",
+                                                  help="A key to solve for (repeatable; dotted as in the YAML, e.g. "
+                                                       "aero.wings.0.angle_deg); the static heights take the "
+                                                       "ride-height targets the --by keys leave."),
+           fmt: Optional[Format] = FormatOpt,
+           output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml",
+                                                 help="Write a setup that names SETUP and sets only what changed.")):
+    """The inverse of solve: the static heights (and --by keys) that give the dynamic ride heights and
+    balance asked at a speed, solved jointly; the changes, in the crew's units with adjusters:."""
+    from ridecalc import api
+    from ridecalc.input.config import MAX_KPH
+    from ridecalc.output import outfile, report, setupfile
+    from ridecalc.physics import car as carmod
+
+    if output is not None:
+        outfile.check_target(output, (".yaml", ".yml"), "the new setup")
+    bounded(at, "--at", 0.0, MAX_KPH, lo_open=True)
+    for value, name in ((frh, "--frh"), (rrh, "--rrh")):
+        bounded(value, name, -500.0, 500.0)
+    bounded(balance, "--balance", 0.0, 100.0)
+    s = carmod.require_half(_load(setup, output), "target")
+    r = api.target(s, at, frh_mm=frh, rrh_mm=rrh, balance_pct=balance, by=by or [])
+    emit(r.report, fmt, None)
+    if output is not None:
+        t = r.data
+        setupfile.write_changes(output, setup, t.setup.model_copy(update={"name": f"{s.name}, target at {at:g} kph"}),
+                                t.keys, f"ridecalc target {setup} --at {at:g}: {r.notes[0]}")
+        info(f"wrote {output} (names {setup}, sets {', '.join(report.STATIC_LABELS.get(k, k) for k in t.keys)})")
+
+
 def _fit_override(fit: str | None, kernel: str | None, smoothing: float | None) -> dict:
     """``map --fit --kernel --smoothing``: the aero keys they replace, checked."""
     from ridecalc.physics import aero

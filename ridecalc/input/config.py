@@ -417,6 +417,18 @@ class LapCfg(_Model):
     track: TrackRef | None = None
 
 
+class Adjuster(_Model):
+    """What the crew turns to change a static ride height: its name and the height per unit."""
+
+    name: str = "mm"
+    mm_per_unit: num(gt=0, le=1000) = 1.0
+
+
+class Adjusters(_Model):
+    front: Adjuster | None = None
+    rear: Adjuster | None = None
+
+
 class HalfCarSetup(_Common):
     model: Literal["half_car"] = "half_car"
     mass: HalfCarMass
@@ -427,6 +439,7 @@ class HalfCarSetup(_Common):
     plank: PlankCfg = PlankCfg()
     static_ride_height_mm: FrontRear
     lap: LapCfg = LapCfg()
+    adjusters: Adjusters | None = None  # target: a static height's change in the crew's units
 
 
 class QuarterMass(_Model):
