@@ -467,6 +467,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           chunk_size: int = typer.Option(1000, "--chunk-size", metavar="N",
                                          help="Points per chunk (a task on a cluster)."),
           seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
+          wide: bool = typer.Option(False, "--wide", help="The table with every figure column (CSV and JSON carry "
+                                                          "all of them anyway)."),
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
@@ -521,7 +523,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
             if line.startswith(("recommended", "sensitivity", "analysed")):
                 info(line)
     else:
-        emit(r.report, fmt, output)
+        emit(report.sweep_report(r.data, wide=True) if wide else r.report, fmt, output)
     if plot is not None:
         draw_result(r, plot)
 

@@ -116,3 +116,65 @@ def test_absolute_grid():
     rows = json.loads(r.stdout)["rows"]
     assert [(row["frh_static_mm"], row["rrh_static_mm"]) for row in rows] == [(14, 35), (14, 45), (19, 35), (19, 45)]
     assert rows[0]["base"] and rows[3]["recommended"]
+
+
+@pytest.fixture(scope="module")
+def default_sweep():
+    """The main command on the bundled #2 (81 points, the time domain, the candidates' checks)."""
+    r = runner.invoke(app, ["sweep", str(S2)])
+    assert r.exit_code == 0, r.output
+    j = runner.invoke(app, ["sweep", str(S2), "-f", "json"])
+    return r.stdout, json.loads(j.stdout)
+
+
+def test_the_answer_comes_first_and_the_table_fits_120_columns(default_sweep):
+    text, _ = default_sweep
+    lines = text.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["point", "frh_static_mm"])
+    rec = next(i for i, line in enumerate(lines) if line.startswith("recommended: point"))
+    grid = next(i for i, line in enumerate(lines) if line.startswith("onset speed [kph]"))
+    assert rec < grid < header
+    assert "downforce" in lines[rec + 1] and "base's" in lines[rec + 1]
+    assert any("lowest ride heights" in line for line in lines[rec:grid])
+    assert max(len(line) for line in lines if "─" not in line) <= 120
+    assert "eligible needs" not in text
+
+
+def test_every_point_says_why_it_is_not_the_pick(default_sweep):
+    _, doc = default_sweep
+    rows = doc["rows"]
+    codes = {r["ruled_out"] for r in rows}
+    assert codes <= set(sweep.RULED_OUT) | {""}
+    best = doc["summary"]["recommended_point"]
+    assert rows[best]["ruled_out"] == "" and rows[best]["ruled_out_detail"] == "recommended"
+    better = [r for r in rows if r["eligible"] and r["downforce_250kph_n"] > rows[best]["downforce_250kph_n"]]
+    assert better and all(r["ruled_out"] in ("tolerance", "seeds") for r in better)  # seen: points 49 and 50
+    for r in rows:
+        if r["ruled_out"] == "onset":
+            assert r["onset_kph"] < 290
+        if r["ruled_out"] == "balance":
+            assert r["balance_shift_max_pct"] > 1.0
+    grid = doc["summary"]["grid"]
+    assert len(grid["onset_kph"]) == len(grid["frh_static_mm"]) and grid["ruled_out"][0][0] == rows[0]["ruled_out"]
+    on = [r["onset_kph"] for r in rows[:len(grid["rrh_static_mm"])]]
+    assert grid["onset_kph"][0] == pytest.approx(on)
+
+
+def test_no_pick_gives_the_nearest_miss_and_what_would_move_it():
+    r = runner.invoke(app, ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain"])
+    assert r.exit_code == 0
+    assert "recommended: none" in r.stdout and "nearest miss: point" in r.stdout
+    assert "what would move it: raising the static" in r.stdout
+
+
+def test_a_pick_on_the_grids_edge_says_so():
+    r = runner.invoke(app, ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain",
+                            "--margin-kph", "0", "--rh-tolerance-mm", "0"])
+    assert r.exit_code == 0
+    doc = runner.invoke(app, ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain",
+                              "--margin-kph", "0", "--rh-tolerance-mm", "0", "-f", "json"]).stdout
+    best = json.loads(doc)["summary"]["recommended_point"]
+    on_edge = best // 3 in (0, 2) or best % 3 in (0, 2)
+    assert ("on the grid's edge" in r.stdout) == on_edge
+    f1 = runner.invoke(app, ["sweep", str(CONFIGS / "setup_f1_scan.yaml"), "--no-time-domain"])
+    assert "on the grid's edge at the FRH highest (24 mm) and the RRH highest (120 mm)" in f1.stdout

@@ -85,6 +85,10 @@ class SweepResult:
     varied: np.ndarray | None = None                  # (P, keys) their values at each point
     sensitivity: list = field(default_factory=list)   # (figure, key, standardised coefficient)
     coverage_warning: str | None = None  # the time domain stopped short of what the rule needs
+    min_rh_mm: np.ndarray | None = None  # (P, 2) lowest quasi-static FRH, RRH over the reference speeds
+    laps_s: tuple | None = None          # the base's and the pick's quasi-static lap (the car names a track)
+    ruled_out: list = field(default_factory=list)         # per point: why not the pick (a code; "" if not)
+    ruled_out_detail: list = field(default_factory=list)  # ... and in words
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
@@ -194,6 +198,7 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, drag, 100 * bal, plank, onset, hz, modes, div, td,
                       top_kph, base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
                       rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max)
+    res.min_rh_mm = np.concatenate([p.min_rh_mm for p in parts])
     k = ref.index(decision)
     if objective == "laptime":
         tick("lap times", 0.65)
@@ -213,20 +218,64 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
         if res.coverage_warning:
             ok = np.zeros_like(ok)
     res.eligible = ok
+    res.ruled_out, res.ruled_out_detail = _why_not(res, score)
     order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
     tick("candidates", 0.7)
     for n, cand in enumerate(order[:MAX_CANDIDATES]):
-        passed, why, spent, seeds = _holds(base, setups[cand], ref, speeds, maps, time_domain, top_kph + margin_kph,
-                                           tolerance_pct, base_bal, rh_tolerance_mm)
+        passed, why, spent, seeds, code = _holds(base, setups[cand], ref, speeds, maps, time_domain,
+                                                 top_kph + margin_kph, tolerance_pct, base_bal, rh_tolerance_mm)
         res.extra_runs += spent
         res.seeds = seeds
         res.checked.append((cand, passed, why))
+        res.ruled_out[cand], res.ruled_out_detail[cand] = code, why or "recommended"
         tick("candidates", 0.7 + 0.3 * (n + 1) / min(len(order), MAX_CANDIDATES))
         if passed:
             res.best = cand
             break
+    if res.best >= 0 and base.lap.track is not None:  # the pick's lap against the base's
+        if res.lap_time_s is not None:
+            res.laps_s = (float(res.lap_time_s[res.base_index]), float(res.lap_time_s[res.best]))
+        else:
+            t = _lap_times([setups[res.base_index], setups[res.best]], maps)
+            res.laps_s = (float(t[0]), float(t[1]))
+    for i in np.flatnonzero(ok):
+        if res.ruled_out_detail[i] == "eligible":  # never checked: the pick came first, or none held
+            res.ruled_out_detail[i] = ("eligible, not checked: the pick scores higher" if res.best >= 0 else
+                                       f"eligible, not checked (the best {MAX_CANDIDATES} candidates were)")
     tick("done", 1.0)
     return res
+
+
+RULED_OUT = ("onset", "margin", "coverage", "balance", "tolerance", "seeds")  # and "" (not ruled out)
+
+
+def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]:
+    """Each point's reason not to be the pick, from the grid's figures (the candidate checks add
+    theirs): a short code and its words. An eligible point not yet checked is not ruled out."""
+    clear = res.top_kph + res.margin_kph
+    onset, source = res.onset_kph, res.onset_source
+    shift = np.abs(res.balance_shift_pct)
+    codes, words = [], []
+    for i in range(onset.size):
+        if np.isfinite(onset[i]) and onset[i] < res.top_kph:
+            codes.append("onset")
+            words.append(f"porpoises from {onset[i]:.0f} kph ({source[i]}), below the top speed {res.top_kph:g}")
+        elif np.isfinite(onset[i]) and onset[i] < clear - 1e-9:
+            codes.append("margin")
+            words.append(f"onset {onset[i]:.0f} kph ({source[i]}): {onset[i] - res.top_kph:+.0f} kph over the top "
+                         f"speed, {res.margin_kph:g} needed")
+        elif res.coverage_warning:
+            codes.append("coverage")
+            words.append(f"the time domain reached {res.td_max_kph:.0f} kph, not the {clear:g} the rule needs")
+        elif shift[i].max() > res.tolerance_pct + 1e-12:
+            j = int(np.argmax(shift[i]))
+            codes.append("balance")
+            words.append(f"balance moves {res.balance_shift_pct[i, j]:+.2f} %-points at {res.ref_kph[j]:g} kph "
+                         f"(tolerance {res.tolerance_pct:g})")
+        else:
+            codes.append("")
+            words.append("eligible")
+    return codes, words
 
 
 def _lap_times(setups, maps) -> np.ndarray:
@@ -267,6 +316,7 @@ class ChunkFigures:
     divergence_kph: np.ndarray
     td: list                     # verdicts (empty without the time domain)
     td_max_kph: float
+    min_rh_mm: np.ndarray | None = None  # (P, 2) lowest quasi-static FRH, RRH over the reference speeds
 
 
 def chunk_figures(setups: list, ref: list[float], speeds: np.ndarray, maps, time_domain: bool) -> ChunkFigures:
@@ -283,8 +333,10 @@ def chunk_figures(setups: list, ref: list[float], speeds: np.ndarray, maps, time
             out = runs.simulate(setups[i:i + TD_CHUNK], maps, seeds=1)
             td += out.verdicts
             td_max = float(out.sim.speed_kph.max())
+    low = np.stack([qsres["frh"].min(axis=1), qsres["rrh"].min(axis=1)], axis=1) / 1e-3
     return ChunkFigures(qsres["aero_f"] + qsres["aero_r"], qsres["drag"], qsres.balance_front,
-                        qsres.plank_contact.any(axis=1), onset, hz, [m for p in st for m in p[2]], div, td, td_max)
+                        qsres.plank_contact.any(axis=1), onset, hz, [m for p in st for m in p[2]], div, td, td_max,
+                        low)
 
 
 def _quasi_static(setups, ref, maps):
@@ -316,7 +368,7 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
         offs = []
     hood = [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs]
     if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
-        return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1
+        return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1, "tolerance"
 
     def where(i):
         return "itself" if i == 0 else f"at {offs[i - 1][0]:+g}/{offs[i - 1][1]:+g} mm"
@@ -328,19 +380,21 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
         shift = np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1)
         bad = np.flatnonzero(shift > tolerance_pct + 1e-12)
         if bad.size:
-            return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1
+            return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1, "tolerance"
         hs = _stability(hood, speeds, maps)
         onset[1:] = np.fmin(hs[0], hs[3])
         bad = np.flatnonzero(_short_of(onset, clear_kph))
         if bad.size:
-            return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1
+            return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1, "tolerance"
     if not time_domain:
-        return True, "", 0, 1
+        return True, "", 0, 1, ""
     seeds = len(runs.road_seeds(base))
     out = runs.simulate(group, maps)
     spent = len(out.runs) - 1  # the candidate's own seed was run with the grid
     td = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
     bad = np.flatnonzero(_short_of(td, clear_kph))
     if bad.size:
-        return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds
-    return True, "", spent, seeds
+        # its own first road ran with the grid: failing itself is another road's doing
+        code = "seeds" if bad[0] == 0 else "tolerance"
+        return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds, code
+    return True, "", spent, seeds, ""

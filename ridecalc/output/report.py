@@ -36,6 +36,8 @@ class Report:
     table_columns: list[str] | None = None      # the table's subset (CSV and JSON carry every column)
     warnings: list[str] = field(default_factory=list)  # said once on stderr, whatever the format
     wide_csv: bool = False   # a key/value table written to CSV as one row, a column per quantity
+    notes_first: int = 0     # how many of the notes a table shows before itself (an answer first)
+    note_width: int | None = None  # a table wraps its one-line notes to this width (never a grid's lines)
 
 
 def _clean(v):
@@ -152,12 +154,23 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     # the table takes its natural width; a wide console means numbers are never wrapped or cut
     console = Console(file=buf, width=max(4000, width or 0), color_system="standard" if color else None,
                       force_terminal=color, no_color=not color, highlight=False, soft_wrap=False)
+    def note(line: str) -> None:
+        if rep.note_width and "\n" not in line and len(line) > rep.note_width:
+            import textwrap
+
+            lead = line[: len(line) - len(line.lstrip())]
+            line = textwrap.fill(line, rep.note_width, subsequent_indent=lead + "  ", break_on_hyphens=False)
+        console.print(line, soft_wrap=True, markup=False)
+
     console.print(rep.title, markup=False, soft_wrap=True)
+    for line in rep.notes[:rep.notes_first]:
+        note(line)
     console.print(t)
     if rep.table_columns and len(rep.table_columns) < len(rep.columns):
-        console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --format csv or json gives all)", markup=False)
-    for line in rep.notes:
-        console.print(line, soft_wrap=True, markup=False)
+        console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --wide, --format csv or json give more)",
+                      markup=False)
+    for line in rep.notes[rep.notes_first:]:
+        note(line)
     return "\n".join(line.rstrip() for line in buf.getvalue().splitlines()) + "\n"
 
 
@@ -393,8 +406,8 @@ def sweep_columns(res) -> list[str]:
     d = res.decision_kph
     cols += [f"drag_{d:g}kph_n", f"efficiency_{d:g}kph", f"balance_{d:g}kph_pct", "balance_shift_max_pct",
              "stability_onset_kph", "stability_hz", "divergence_kph", "td_porpoising", "td_onset_kph", "td_hz",
-             "td_peak_g", "td_wk_rms_m_s2", "plank_contact", "onset_kph", "onset_margin_kph", "onset", "eligible",
-             "recommended", "base"]
+             "td_peak_g", "td_wk_rms_m_s2", "plank_contact", "min_frh_mm", "min_rrh_mm", "onset_kph",
+             "onset_margin_kph", "onset", "eligible", "recommended", "base", "ruled_out", "ruled_out_detail"]
     if res.lap_time_s is not None:
         cols.insert(cols.index("onset_kph"), "lap_time_s")
     return cols
@@ -428,8 +441,10 @@ def sweep_rows(res, start: int = 0, stop: int | None = None) -> Iterator[list]:
             row += [None, None, None, None, None]
         else:
             row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2]
-        row += [bool(res.plank[i])] + ([res.lap_time_s[i]] if laps else []) + [
-            onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best, i == res.base_index]
+        low = res.min_rh_mm[i] if res.min_rh_mm is not None else (np.nan, np.nan)
+        row += [bool(res.plank[i]), float(low[0]), float(low[1])] + ([res.lap_time_s[i]] if laps else []) + [
+            onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best, i == res.base_index,
+            res.ruled_out[i] if res.ruled_out else "", res.ruled_out_detail[i] if res.ruled_out_detail else ""]
         yield row
 
 
@@ -469,47 +484,127 @@ def _parquet():
     return pq, pa
 
 
-def sweep_report(res, rows: bool = True) -> Report:
-    """One row per grid point; the base and the recommended points marked; a grid view in the notes.
+def _pick_lines(res) -> list[str]:
+    """The recommendation, as an engineer reads it first: the pick and its changes, what it buys
+    against the base, its balance shift, margin and lowest ride heights; or the nearest miss."""
+    keys = list(res.varied_keys)
+    d = res.decision_kph
+    k = res.ref_kph.index(d)
+    margin, reach = res.onset_margin_kph, res.reach_kph
+    clear = res.top_kph + res.margin_kph
+    b, base = res.best, res.base_index
+    if b < 0:
+        if res.coverage_warning:
+            out = [f"recommended: none: the time domain was not run up to {clear:g} kph, so no point is known "
+                   "to clear it"]
+        else:
+            out = [f"recommended: none: no point clears {clear:g} kph in both analyses with its balance within "
+                   "the tolerance" + (" and holds it within the height tolerance" if res.checked else "")]
+        return out + _nearest_miss(res)
+    what = (", ".join(f"{key} = {v:g}" for key, v in zip(keys, res.varied[b])) if keys else
+            f"static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
+            f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm from the base)")
+    m = margin[b]
+    held = f"{m:+.0f} kph" if np.isfinite(m) else f"{reach - res.top_kph:+.0f} kph at least (no onset up to {reach:g})"
+    roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
+    out = [f"recommended: point {b}: {what}"]
+    fz, fz0 = res.downforce_n[b, k], res.downforce_n[base, k]
+    buys = f"  downforce {fz:.0f} N at {d:g} kph ({fz - fz0:+.0f} N against the base's {fz0:.0f})"
+    if res.laps_s is not None:
+        t0, t1 = res.laps_s
+        buys += f"; quasi-static lap {t1:.2f} s ({t1 - t0:+.2f} s against the base's {t0:.2f})"
+    out.append(buys)
+    shift = res.balance_shift_pct[b]
+    j = int(np.argmax(np.abs(shift)))
+    out.append(f"  balance {shift[j]:+.2f} %-points at {res.ref_kph[j]:g} kph (at most; tolerance {res.tolerance_pct:g}); "
+               f"onset margin {held} over {res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
+               f"{res.rh_tolerance_mm:g} mm either way{roads}")
+    if res.min_rh_mm is not None:
+        lo = res.min_rh_mm[b]
+        out.append(f"  lowest ride heights (quasi-static, {res.ref_kph[0]:g}-{res.ref_kph[-1]:g} kph): FRH {lo[0]:.1f} "
+                   f"mm, RRH {lo[1]:.1f} mm" + ("; the plank touches" if res.plank[b] else ""))
+    out += _edge(res)
+    return out
+
+
+def _grid_axes(res):
+    nf, nr = res.shape
+    return nf, nr, res.frh_mm.reshape(nf, nr)[:, 0], res.rrh_mm.reshape(nf, nr)[0]
+
+
+def _edge(res) -> list[str]:
+    """Whether the pick sits on the grid's edge, where the objective may improve beyond it."""
+    if not res.shape or res.varied_keys:
+        return []
+    nf, nr, frh, rrh = _grid_axes(res)
+    a, c = divmod(res.best, nr)
+    where = [f"{name} {'lowest' if i == 0 else 'highest'} ({axis[i]:g} mm)"
+             for name, i, n, axis in (("FRH", a, nf, frh), ("RRH", c, nr, rrh)) if i in (0, n - 1) and n > 1]
+    if not where:
+        return []
+    return [f"  on the grid's edge at the {' and the '.join(where)}: the objective may still improve beyond it; "
+            "extend the grid that way (--front/--rear) to know"]
+
+
+def _nearest_miss(res) -> list[str]:
+    """With no pick: the point closest to qualifying (the largest onset margin among the points whose
+    balance holds) and the direction of the grid that gains most margin per mm there."""
+    margin = np.nan_to_num(res.onset_margin_kph, nan=res.reach_kph - res.top_kph)
+    ok_bal = np.abs(res.balance_shift_pct).max(axis=1) <= res.tolerance_pct + 1e-12
+    pool = np.flatnonzero(ok_bal) if ok_bal.any() else np.arange(margin.size)
+    i = int(pool[np.argmax(margin[pool])])
+    where = (", ".join(f"{key} = {v:g}" for key, v in zip(res.varied_keys, res.varied[i])) if res.varied_keys else
+             f"static FRH {res.frh_mm[i]:g}, RRH {res.rrh_mm[i]:g} mm")
+    out = [f"  nearest miss: point {i} ({where}), its own onset margin {margin[i]:+.0f} kph ({res.margin_kph:g} "
+           f"needed): {res.ruled_out_detail[i] if res.ruled_out_detail else 'ruled out'}"]
+    if res.shape and not res.varied_keys:
+        nf, nr, frh, rrh = _grid_axes(res)
+        grid = margin.reshape(nf, nr)
+        a, c = divmod(i, nr)
+        slopes = []
+        for name, idx, axis, along in (("FRH", a, frh, 0), ("RRH", c, rrh, 1)):
+            n = axis.size
+            if n > 1:
+                lo, hi = max(idx - 1, 0), min(idx + 1, n - 1)
+                sl = (grid[hi, c] - grid[lo, c]) if along == 0 else (grid[a, hi] - grid[a, lo])
+                slopes.append((sl / (axis[hi] - axis[lo]), name))
+        if slopes:
+            g, name = max(slopes, key=lambda x: abs(x[0]))
+            if g != 0:
+                out.append(f"  what would move it: {'raising' if g > 0 else 'lowering'} the static {name} gains most, "
+                           f"about {abs(g):.1f} kph of margin per mm there")
+    return out
+
+
+RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (onset within the margin above it), "
+                    "coverage (not analysed far enough), balance (shifts more than the tolerance), tolerance (fails "
+                    "with a static height moved by the height tolerance), seeds (fails on another road); empty: "
+                    "eligible")
+
+
+def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
+    """The recommendation first (before the table), the onset grid, then one row per point (a
+    compact set of columns; ``wide``: the former full set); the base and the pick marked.
     ``rows=False``: the notes and summary only (the rows streamed elsewhere)."""
     keys = list(res.varied_keys)
     cols = sweep_columns(res)
     laps = res.lap_time_s is not None
     d = res.decision_kph
-    k = res.ref_kph.index(d)
-    margin = res.onset_margin_kph
-    reach = res.reach_kph
     rows = list(sweep_rows(res)) if rows else []
     marks = {}
     for i in range(len(rows)):
         label = " ".join(x for x, on in (("base", i == res.base_index), ("BEST", i == res.best)) if on)
         if label:
             marks[i] = label
-    notes = [_grid_view(res), ""] if res.shape else []
-    by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
-    clear = res.top_kph + res.margin_kph
-    if res.best >= 0:
-        b = res.best
-        m = margin[b]
-        held = f"{m:+.0f} kph" if np.isfinite(m) else f"{reach - res.top_kph:+.0f} kph at least (no onset up to {reach:g})"
-        roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
-        gain = (f"lap {res.lap_time_s[b]:.2f} s vs {res.lap_time_s[res.base_index]:.2f} s for the base" if laps else
-                f"{res.downforce_n[b, k]:.0f} N at {d:g} kph vs {res.downforce_n[res.base_index, k]:.0f} N for the base")
-        what = (", ".join(f"{k} = {v:g}" for k, v in zip(keys, res.varied[b])) if keys else
-                f"static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
-                f"({res.d_front_mm[b]:+g}/{res.d_rear_mm[b]:+g} mm)")
-        notes.append(f"recommended: point {b}: {what}: {gain}; onset margin {held} over "
-                     f"{res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
-                     f"{res.rh_tolerance_mm:g} mm either way{roads}")
-    elif res.coverage_warning:
-        notes.append(f"recommended: none: the time domain was not run up to {clear:g} kph, so no point is known "
-                     "to clear it")
-    else:
-        notes.append(f"recommended: none: no point clears {clear:g} kph in both analyses with its balance within "
-                     "the tolerance" + (" and holds it within the height tolerance" if res.checked else ""))
+    notes = _pick_lines(res)
     for i, passed, why in res.checked:
         if not passed:
             notes.append(f"  point {i} ({res.frh_mm[i]:g}/{res.rrh_mm[i]:g} mm) ruled out: {why}")
+    notes.append("")
+    if res.shape:
+        notes += [_grid_view(res), ""]
+    first = len(notes)  # printed before the table
+    by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
     best_of = "shortest quasi-static lap" if laps else f"most downforce at {d:g} kph"
     notes.append(f"rule: {best_of} among points whose onset ({by}) is at least "
                  f"{res.margin_kph:g} kph above the top speed {res.top_kph:g} kph, with balance within "
@@ -518,6 +613,7 @@ def sweep_report(res, rows: bool = True) -> Report:
                  + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "")
                  + f"; {int(res.eligible.sum())} of {res.frh_mm.size} qualify on the grid, {len(res.checked)} checked"
                  + (f" ({res.extra_runs} extra time-domain runs)" if res.extra_runs else ""))
+    notes.append(RULED_OUT_LEGEND)
     from ridecalc.analysis import coverage
 
     notes.append(coverage.analysed(0, res.stab_max_kph, "linear stability")
@@ -535,18 +631,32 @@ def sweep_report(res, rows: bool = True) -> Report:
     if res.best >= 0:
         summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
         summary |= {f"recommended_{k}": float(v) for k, v in zip(keys, res.varied[res.best])} if keys else {}
+        if res.laps_s is not None:
+            summary |= {"base_lap_time_s": res.laps_s[0], "recommended_lap_time_s": res.laps_s[1]}
+    if res.shape and not keys:
+        nf, nr, frh, rrh = _grid_axes(res)
+        summary["grid"] = {"frh_static_mm": [float(v) for v in frh], "rrh_static_mm": [float(v) for v in rrh],
+                           "onset_kph": [[_clean(v) for v in row] for row in res.onset_kph.reshape(nf, nr)],
+                           "ruled_out": [list(res.ruled_out[a * nr:(a + 1) * nr]) for a in range(nf)]}
     if res.sensitivity:
         summary["sensitivity"] = {f"{f}:{k}": c for f, k, c in res.sensitivity}
-    table = ["point"] + keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
-            [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
-            [f"efficiency_{d:g}kph", "balance_shift_max_pct"] + (["lap_time_s"] if laps else []) + \
-            ["onset", "onset_margin_kph", "td_peak_g"]
+    if wide:
+        table = ["point"] + keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
+                [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
+                [f"efficiency_{d:g}kph", "balance_shift_max_pct"] + (["lap_time_s"] if laps else []) + \
+                ["onset", "onset_margin_kph", "td_peak_g", "ruled_out"]
+    else:  # what an engineer reads, within 120 columns
+        table = ["point"] + keys + ([] if keys else ["frh_static_mm", "rrh_static_mm"]) + \
+                [f"downforce_{d:g}kph_n", "balance_shift_max_pct"] + (["lap_time_s"] if laps else []) + \
+                ["onset_kph", "ruled_out"]
     digits = {"d_front_mm": 0, "d_rear_mm": 0, "frh_static_mm": 1, "rrh_static_mm": 1, "balance_shift_max_pct": 2,
-              "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0, "lap_time_s": 2} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
+              "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0, "lap_time_s": 2,
+              "onset_kph": 0} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
     title = (f"{res.base.name}: study of {res.frh_mm.size} points over {', '.join(keys)}" if keys else
              f"{res.base.name}: static ride-height sweep ({res.frh_mm.size} points)")
     return Report(title, cols, rows, notes, summary,
-                  marks, digits, table, warnings=[res.coverage_warning] if res.coverage_warning else [])
+                  marks, digits, table, warnings=[res.coverage_warning] if res.coverage_warning else [],
+                  notes_first=first, note_width=118)
 
 
 def _grid_view(res) -> str:
@@ -555,8 +665,9 @@ def _grid_view(res) -> str:
     frh = res.frh_mm.reshape(nf, nr)[:, 0]
     rrh = res.rrh_mm.reshape(nf, nr)[0]
     reach = res.reach_kph
-    lines = ["onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none up to "
-             f"{reach:g}; eligible needs {res.top_kph + res.margin_kph:g}; * recommended, [ ] base"]
+    lines = [f"onset speed [kph] over static FRH (rows) x RRH (columns) [mm]; '-' none up to {reach:g} kph",
+             f"(a pick needs none below {res.top_kph + res.margin_kph:g}: top speed {res.top_kph:g} + margin "
+             f"{res.margin_kph:g}); * recommended, [ ] base"]
     lines.append("FRH\\RRH " + "".join(f"{r:>8g}" for r in rrh))
     onset = res.onset_kph
     for a in range(nf):
