@@ -600,9 +600,8 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     for i, passed, why in res.checked:
         if not passed:
             notes.append(f"  point {i} ({res.frh_mm[i]:g}/{res.rrh_mm[i]:g} mm) ruled out: {why}")
-    notes.append("")
     if res.shape:
-        notes += [_grid_view(res), ""]
+        notes += ["", _grid_view(res)]
     first = len(notes)  # printed before the table
     by = "stability and time domain" if res.td and res.td[0] is not None else "stability only: --no-time-domain"
     best_of = "shortest quasi-static lap" if laps else f"most downforce at {d:g} kph"
