@@ -309,15 +309,16 @@ def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, se
     return _result(report.lap_report(o), "lap", ("lap_plot", (o,), {}), table=trace, trace=trace, data=o)
 
 
-def compare(a, b, speeds_kph=None, time_domain: bool = True) -> Result:
-    """Figures of two setups side by side with their deltas b - a (``ridecalc compare``)."""
+def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:
+    """Figures of two or more setups side by side with their deltas against the first (``ridecalc
+    compare``), and which of their inputs differ (``summary["differs"]``)."""
     from ridecalc.analysis import comparison as comparemod
     from ridecalc.output import report
 
-    sa, sb = _setup(a), _setup(b)
+    sa, sb, *rest = (_setup(x) for x in (a, b, *more))
     sp = (sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph])) if speeds_kph is None
           else [float(v) for v in speeds_kph])
-    cmp = comparemod.compare(sa, sb, sp, time_domain)
+    cmp = comparemod.compare(sa, sb, sp, time_domain, *rest)
     return _result(report.compare_report(cmp), "compare", data=cmp)
 
 

@@ -579,17 +579,19 @@ class _progress:
         return False
 
 
-@app.command(short_help="Two setups side by side; --fail-if for CI.")
+@app.command(short_help="Setups side by side against the first; --fail-if for CI.")
 @guarded
 def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the reference)."),
             b: Path = typer.Argument(..., metavar="B", help="Setup B."),
+            more: Optional[list[Path]] = typer.Argument(None, metavar="[C ...]", help="More setups (c, d, ...)."),
             speeds: Optional[str] = typer.Option(None, "--speeds", help="Speeds for the quasi-static figures, kph "
                                                  "(default: A's reference speeds and top speed)."),
             time_domain: bool = typer.Option(True, "--time-domain/--no-time-domain", help="Include the time domain."),
             fail_if: Optional[list[str]] = typer.Option(None, "--fail-if", metavar="COND", help="e.g. 'delta.downforce_250kph_n < -100'; "
                                                        "exit 1 when one holds (repeatable)."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
-    """Side-by-side figures of two setups and their deltas (b - a); --fail-if for CI."""
+    """Side-by-side figures of setups and their deltas against A (b - a, c - a, ...), what differs
+    in their inputs first; --fail-if for CI (WHICH: a, b, c, ..., delta = b - a, delta_c = c - a)."""
     from ridecalc import api
     from ridecalc.analysis import comparison as comparemod
     from ridecalc.analysis import runs
@@ -598,14 +600,18 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
     conditions = list(fail_if or [])
     for c in conditions:
         comparemod.parse_condition(c)  # bad conditions are bad usage, before any work
-    sa, sb = _load(a, output), _load(b, output)
+    paths = [a, b, *(more or [])]
+    if len(paths) > comparemod.MAX_SETUPS:
+        raise InputError(f"compare: at most {comparemod.MAX_SETUPS} setups (found {len(paths)})")
+    setups = [_load(p, output) for p in paths]
+    sa = setups[0]
     if speeds is None:
         sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
     else:
         sp = parse_speeds(speeds, sa)
     comparemod.check_conditions(conditions, runs.is_quarter(sa), sp, time_domain,
-                                comparemod.has_lap(sa) and comparemod.has_lap(sb))
-    r = api.compare(sa, sb, speeds_kph=sp, time_domain=time_domain)
+                                all(comparemod.has_lap(s) for s in setups), len(setups))
+    r = api.compare(*setups, speeds_kph=sp, time_domain=time_domain)
     emit(r.report, fmt, output)
     held = comparemod.failing(r.data, conditions)
     if held:

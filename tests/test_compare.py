@@ -59,3 +59,35 @@ def test_two_missing_onsets_differ_by_zero():
     assert r.exit_code == 1
     rows = {row["figure"]: row for row in json.loads(r.stdout)["rows"]}
     assert rows["stability_onset_kph"]["delta"] == 0
+
+
+def test_any_number_of_setups_against_the_first_with_what_differs_first():
+    r = runner.invoke(app, ["compare", S2, S3, S4, "--no-time-domain", "--speeds", "250", "-f", "json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    rows = {row["figure"]: row for row in doc["rows"]}
+    d = rows["downforce_250kph_n"]
+    assert d["delta_b"] == pytest.approx(d["b"] - d["a"]) and d["delta_c"] == pytest.approx(d["c"] - d["a"])
+    # #3 and #4 are #2 with other static heights, through their car: chains: that is all that differs
+    assert doc["summary"]["differs"] == {"static_ride_height_mm.front": [14, 19, 24],
+                                         "static_ride_height_mm.rear": [35, 45, 55]}
+    table = runner.invoke(app, ["compare", S2, S3, S4, "--no-time-domain", "--speeds", "250"]).stdout
+    assert table.index("what differs") < table.index("figure")
+    held = runner.invoke(app, ["compare", S2, S3, S4, "--no-time-domain", "--speeds", "250",
+                               "--fail-if", "delta_c.downforce_250kph_n < 0"])
+    assert held.exit_code == 1
+    bad = runner.invoke(app, ["compare", S2, S3, "--no-time-domain", "--fail-if", "delta_c.downforce_250kph_n < 0"])
+    assert bad.exit_code == 2 and "this comparison has 2 setups" in bad.stderr
+
+
+def test_what_differs_names_the_keys_a_setup_adds():
+    cmp = compare.differences([load(CONFIGS / "setup1_baseline.yaml"), load(CONFIGS / "setup2_porpoising.yaml")])
+    keys = dict(cmp)
+    assert keys["aero.decay.exponent"] == [None, 7.0] and keys["aero.unsteady.time_constant_s"] == [None, 0.03]
+    assert "static_ride_height_mm.front" not in keys  # the same 14 mm in both
+
+
+def load(path):
+    from ridecalc.input.config import load_setup
+
+    return load_setup(path)

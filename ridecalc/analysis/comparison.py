@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import operator
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,25 +24,35 @@ from ridecalc.errors import InputError
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq,
        "!=": operator.ne}
 _NUMBER = r"[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|inf)"
-_COND = re.compile(rf"^\s*(a|b|delta)\.([a-z0-9_]+)\s*(<=|>=|==|!=|<|>)\s*({_NUMBER})\s*$")
+_COND = re.compile(rf"^\s*([a-z]|delta(?:_[b-z])?)\.([a-z0-9_]+)\s*(<=|>=|==|!=|<|>)\s*({_NUMBER})\s*$")
 
 
 @dataclass
 class Comparison:
     name_a: str
     name_b: str
-    figures: list[tuple[str, float, float]]   # name, a, b
-    reach_kph: dict = None                    # "a"/"b" -> the highest speed each analysis looked at
+    figures: list[tuple]                      # (name, a, b[, c, ...]): one value per setup
+    reach_kph: dict = None                    # letter -> the highest speed each analysis looked at
+    names: list[str] | None = None            # every setup's name, a first (default: a and b)
+    differs: list = field(default_factory=list)   # (input key, its value in each setup) where they differ
+
+    @property
+    def letters(self) -> list[str]:
+        return LETTERS[: len(self.names or [self.name_a, self.name_b])]
 
     def value(self, which: str, name: str) -> float:
-        for n, a, b in self.figures:
+        for n, *vals in self.figures:
             if n == name:
-                if which == "a":
-                    return a
-                if which == "b":
-                    return b
-                return delta(a, b)
-        raise InputError(f"--fail-if: no figure named '{name}' (there are: {', '.join(n for n, _, _ in self.figures)})")
+                if which == "delta":
+                    return delta(vals[0], vals[1])
+                if which.startswith("delta_"):
+                    return delta(vals[0], vals[self.letters.index(which[6:])])
+                return vals[self.letters.index(which)]
+        raise InputError(f"--fail-if: no figure named '{name}' (there are: {', '.join(n for n, *_ in self.figures)})")
+
+
+LETTERS = "abcdefghijklmnopqrstuvwxyz"
+MAX_SETUPS = len(LETTERS)
 
 
 def delta(a: float, b: float) -> float:
@@ -76,11 +86,16 @@ def figure_names(quarter: bool, speeds_kph: list[float], time_domain: bool, lap:
 
 
 def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[float], time_domain: bool,
-                     lap: bool = False) -> None:
-    """Every ``--fail-if`` names a figure this comparison will have."""
+                     lap: bool = False, setups: int = 2) -> None:
+    """Every ``--fail-if`` names a setup and a figure this comparison will have."""
     names = figure_names(quarter, speeds_kph, time_domain, lap)
+    letters = LETTERS[:setups]
     for text in conditions:
-        _, name, _, _ = parse_condition(text)
+        which, name, _, _ = parse_condition(text)
+        if which.removeprefix("delta_") not in letters and which != "delta":
+            whiches = ", ".join([*letters, "delta"] + [f"delta_{x}" for x in letters[2:]])
+            raise InputError(f"--fail-if {text!r}: expected WHICH.NAME OP NUMBER with WHICH one of {whiches} "
+                             f"(this comparison has {setups} setups)")
         if name not in names:
             hint = " (time-domain figures need --time-domain)" if name.startswith("td_") and not time_domain else ""
             raise InputError(f"--fail-if {text!r}: no figure named '{name}'{hint}; there are: {', '.join(names)}")
@@ -125,12 +140,39 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
     return out, reach
 
 
-def compare(a, b, speeds_kph: list[float], time_domain: bool) -> Comparison:
-    if runs.is_quarter(a) != runs.is_quarter(b):
-        raise InputError("compare: both setups must be half cars, or both quarter cars")
-    lap = has_lap(a) and has_lap(b)
-    (fa, ra), (fb, rb) = figures_of(a, speeds_kph, time_domain, lap), figures_of(b, speeds_kph, time_domain, lap)
-    return Comparison(a.name, b.name, [(n, fa[n], fb[n]) for n in fa], {"a": ra, "b": rb})
+def compare(a, b, speeds_kph: list[float], time_domain: bool, *more) -> Comparison:
+    """Every setup (``b`` and ``more``) against ``a``: its figures, and which inputs differ."""
+    setups = [a, b, *more]
+    if len(setups) > MAX_SETUPS:
+        raise InputError(f"compare: at most {MAX_SETUPS} setups")
+    if len({runs.is_quarter(s) for s in setups}) > 1:
+        raise InputError("compare: the setups must all be half cars, or all quarter cars")
+    lap = all(has_lap(s) for s in setups)
+    got = [figures_of(s, speeds_kph, time_domain, lap) for s in setups]
+    letters = LETTERS[: len(setups)]
+    figures = [(n, *(f[n] for f, _ in got)) for n in got[0][0]]
+    return Comparison(a.name, b.name, figures, {x: r for x, (_, r) in zip(letters, got)},
+                      [s.name for s in setups], differences(setups))
+
+
+def differences(setups) -> list[tuple[str, list]]:
+    """Each input key (after the car: chains are merged) whose value is not the same in every setup,
+    with its value in each (None where a setup does not have it)."""
+    def flat(d, prefix=""):
+        for k, v in d.items():
+            if isinstance(v, dict) and v:
+                yield from flat(v, f"{prefix}{k}.")
+            else:
+                yield f"{prefix}{k}", v
+
+    def same(v):  # 4 and 4.0 are one value (a YAML list of ints against the car's floats)
+        if isinstance(v, bool) or not isinstance(v, (int, float, list, tuple)):
+            return repr(v)
+        return repr([same(x) for x in v]) if isinstance(v, (list, tuple)) else repr(float(v))
+
+    dumps = [dict(flat(s.model_dump(exclude_none=True))) for s in setups]
+    keys = list(dict.fromkeys(k for d in dumps for k in d if k != "name"))
+    return [(k, [d.get(k) for d in dumps]) for k in keys if len({same(d.get(k)) for d in dumps}) > 1]
 
 
 def parse_condition(text: str) -> tuple[str, str, str, float]:

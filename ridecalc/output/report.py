@@ -683,67 +683,41 @@ def _grid_view(res) -> str:
     return "\n".join(lines)
 
 
+def _short(v) -> str:
+    text = f"{v:g}" if isinstance(v, float) else "-" if v is None else str(v)
+    return text if len(text) <= 48 else text[:45] + "..."
+
+
 def compare_report(cmp) -> Report:
+    """Each figure of every setup, and its delta against the first; first, what differs in their inputs."""
     from ridecalc.analysis.comparison import delta as comparison_delta
 
+    letters = cmp.letters
+    two = len(letters) == 2
     rows = []
-    for name, a, b in cmp.figures:
+    for name, *vals in cmp.figures:
         none = (lambda x: None if np.isinf(x) else x) if name.endswith("onset_kph") else (lambda x: x)  # noqa: E731
-        rows.append([name, none(a), none(b), comparison_delta(a, b)])
+        rows.append([name, *(none(v) for v in vals), *(comparison_delta(vals[0], v) for v in vals[1:])])
+    cols = ["figure", *letters] + (["delta"] if two else [f"delta_{x}" for x in letters[1:]])
     reach = cmp.reach_kph or {}
-    upto = "; ".join(f"{what}: a {reach['a'][what]:.0f}, b {reach['b'][what]:.0f} kph" for what in reach.get("a", {})
-                     if what in reach.get("b", {}))
-    notes = [f"onsets: - = no porpoising up to the speed analysed ({upto}) (+inf in --fail-if); two of them "
-             "differ by 0, none and one found by +-inf"]
-    return Report(f"compare: a = {cmp.name_a}, b = {cmp.name_b}", ["figure", "a", "b", "delta"], rows, notes,
-                  {"a": cmp.name_a, "b": cmp.name_b})
-
-
-STATIC_LABELS = {"static_ride_height_mm.front": "static FRH", "static_ride_height_mm.rear": "static RRH"}
-
-
-def change_text(key: str, change: float) -> str:
-    """``static FRH +3.20 mm`` or ``aero.wings.0.angle_deg +1.4``: a change as the engineer says it."""
-    label = STATIC_LABELS.get(key, key)
-    unit = " mm" if key in STATIC_LABELS else ""
-    return f"{label} {change:+.4g}{unit}" if key not in STATIC_LABELS else f"{label} {change:+.2f}{unit}"
-
-
-def target_report(t) -> Report:
-    """``ridecalc target``: each unknown's value before and after, the crew's units, and the figures
-    at the target speed and at top speed against the setup's."""
-    adj = t.base.adjusters
-    rows = []
-    crew = []
-    for key, a, b in zip(t.keys, t.before, t.after):
-        axle = {"static_ride_height_mm.front": "front", "static_ride_height_mm.rear": "rear"}.get(key)
-        unit = getattr(adj, axle, None) if adj is not None and axle else None
-        turns = (b - a) / unit.mm_per_unit if unit is not None else None
-        rows.append([key, a, b, b - a, turns, unit.name if unit is not None else ""])
-        if unit is not None:
-            crew.append(f"{axle} {turns:+.2f} {unit.name}")
-    asked = ", ".join(f"{n.upper() if n != 'balance' else 'balance'} {v:g} {'%' if n == 'balance' else 'mm'}"
-                      for n, v in t.targets.items())
-    notes = [f"to reach {asked} at {t.at_kph:g} kph: " + "; ".join(change_text(k, c) for k, c in zip(t.keys, t.changes))]
-    if crew:
-        notes.append("in the crew's units: " + ", ".join(crew))
-    for v in dict.fromkeys((t.at_kph, t.base.top_speed_kph)):
-        new, old = t.figures[("new", v)], t.figures[("base", v)]
-        notes.append(f"at {v:g} kph: FRH {new['frh_mm']:.2f} mm (was {old['frh_mm']:.2f}), RRH {new['rrh_mm']:.2f} "
-                     f"({old['rrh_mm']:.2f}), balance {new['balance_front_pct']:.2f} % ({old['balance_front_pct']:.2f})")
-        notes.append(f"  downforce {new['downforce_n']:.0f} N ({old['downforce_n']:.0f}), efficiency "
-                     f"{new['efficiency']:.3f} ({old['efficiency']:.3f})")
-    if ("new", "top_failure") in t.figures:
-        notes.append(f"warning: {t.figures[('new', 'top_failure')]}")
-    notes.append(f"solved jointly by scipy's root (hybr) in {t.evaluations} quasi-static solves")
-    summary = {"setup": t.base.name, "at_kph": t.at_kph, "targets": dict(t.targets),
-               "achieved": {k: float(v) for k, v in t.achieved.items()},
-               "changes": {k: float(c) for k, c in zip(t.keys, t.changes)},
-               "figures": {f"{w}_{v:g}kph": {k: float(x) for k, x in f.items()} for (w, v), f in t.figures.items()
-                           if v != "top_failure"}}
-    return Report(f"{t.base.name}: target at {t.at_kph:g} kph", ["key", "before", "after", "change", "crew_units",
-                                                                  "adjuster"], rows, notes, summary,
-                  digits={"before": 4, "after": 4, "change": 4, "crew_units": 2})
+    kinds = [w for w in reach.get("a", {}) if all(w in reach.get(x, {}) for x in letters)]
+    upto = "; ".join(f"{w}: " + ", ".join(f"{x} {reach[x][w]:.0f}" for x in letters) + " kph" for w in kinds)
+    names = cmp.names or [cmp.name_a, cmp.name_b]
+    notes = []
+    if cmp.differs:
+        notes.append(f"what differs ({len(cmp.differs)} input key{'s' if len(cmp.differs) != 1 else ''}, the car: "
+                     "chains merged):")
+        notes += [f"  {key}: " + ", ".join(f"{x} {_short(v)}" for x, v in zip(letters, vals)) for key, vals in cmp.differs]
+    else:
+        notes.append("what differs: no input key (the setups are the same car and setup)")
+    notes.append("")
+    first = len(notes)
+    notes.append(f"onsets: - = no porpoising up to the speed analysed ({upto}) (+inf in --fail-if); two of them "
+                 "differ by 0, none and one found by +-inf")
+    summary = {x: n for x, n in zip(letters, names)} | {
+        "differs": {key: [_clean(v) if not isinstance(v, (list, dict)) else v for v in vals] for key, vals in cmp.differs}}
+    title = "compare: " + ", ".join(f"{x} = {n}" for x, n in zip(letters, names))
+    return Report(title, cols, rows, notes, summary, notes_first=first, note_width=118)
 
 
 def lap_report(o) -> Report:
