@@ -720,6 +720,53 @@ def compare_report(cmp) -> Report:
     return Report(title, cols, rows, notes, summary, notes_first=first, note_width=118)
 
 
+STATIC_LABELS = {"static_ride_height_mm.front": "static FRH", "static_ride_height_mm.rear": "static RRH"}
+
+
+def change_text(key: str, change: float) -> str:
+    """``static FRH +3.20 mm`` or ``aero.wings.0.angle_deg +1.4``: a change as the engineer says it."""
+    label = STATIC_LABELS.get(key, key)
+    unit = " mm" if key in STATIC_LABELS else ""
+    return f"{label} {change:+.4g}{unit}" if key not in STATIC_LABELS else f"{label} {change:+.2f}{unit}"
+
+
+def target_report(t) -> Report:
+    """``ridecalc target``: each unknown's value before and after, the crew's units, and the figures
+    at the target speed and at top speed against the setup's."""
+    adj = t.base.adjusters
+    rows = []
+    crew = []
+    for key, a, b in zip(t.keys, t.before, t.after):
+        axle = {"static_ride_height_mm.front": "front", "static_ride_height_mm.rear": "rear"}.get(key)
+        unit = getattr(adj, axle, None) if adj is not None and axle else None
+        turns = (b - a) / unit.mm_per_unit if unit is not None else None
+        rows.append([key, a, b, b - a, turns, unit.name if unit is not None else ""])
+        if unit is not None:
+            crew.append(f"{axle} {turns:+.2f} {unit.name}")
+    asked = ", ".join(f"{n.upper() if n != 'balance' else 'balance'} {v:g} {'%' if n == 'balance' else 'mm'}"
+                      for n, v in t.targets.items())
+    notes = [f"to reach {asked} at {t.at_kph:g} kph: " + "; ".join(change_text(k, c) for k, c in zip(t.keys, t.changes))]
+    if crew:
+        notes.append("in the crew's units: " + ", ".join(crew))
+    for v in dict.fromkeys((t.at_kph, t.base.top_speed_kph)):
+        new, old = t.figures[("new", v)], t.figures[("base", v)]
+        notes.append(f"at {v:g} kph: FRH {new['frh_mm']:.2f} mm (was {old['frh_mm']:.2f}), RRH {new['rrh_mm']:.2f} "
+                     f"({old['rrh_mm']:.2f}), balance {new['balance_front_pct']:.2f} % ({old['balance_front_pct']:.2f})")
+        notes.append(f"  downforce {new['downforce_n']:.0f} N ({old['downforce_n']:.0f}), efficiency "
+                     f"{new['efficiency']:.3f} ({old['efficiency']:.3f})")
+    if ("new", "top_failure") in t.figures:
+        notes.append(f"warning: {t.figures[('new', 'top_failure')]}")
+    notes.append(f"solved jointly by scipy's root (hybr) in {t.evaluations} quasi-static solves")
+    summary = {"setup": t.base.name, "at_kph": t.at_kph, "targets": dict(t.targets),
+               "achieved": {k: float(v) for k, v in t.achieved.items()},
+               "changes": {k: float(c) for k, c in zip(t.keys, t.changes)},
+               "figures": {f"{w}_{v:g}kph": {k: float(x) for k, x in f.items()} for (w, v), f in t.figures.items()
+                           if v != "top_failure"}}
+    return Report(f"{t.base.name}: target at {t.at_kph:g} kph", ["key", "before", "after", "change", "crew_units",
+                                                                  "adjuster"], rows, notes, summary,
+                  digits={"before": 4, "after": 4, "change": 4, "crew_units": 2})
+
+
 def lap_report(o) -> Report:
     """The lap in one table: time, sectors, speeds, what porpoising cost, and where it porpoises."""
     from ridecalc.analysis.point_mass_lap import format_lap_time
