@@ -236,7 +236,7 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
           objective: str = "downforce", vary=None, samples: int | None = None, design: str = "lhs",
           design_seed: int = 0, seed: int | None = None, seeds: int | None = None, roughness: float | None = None,
           workers: int | None = None, scheduler: str | None = None, chunk_size: int = 1000,
-          progress=None) -> Result:
+          progress=None, min_clearance_mm: float = 0.0) -> Result:
     """Static ride-height sweep with its recommendation (``ridecalc sweep``); ``front_mm`` and
     ``rear_mm`` are (start, stop, step) offsets (or heights with ``absolute``), default the setup's.
     ``vary`` (a list of ``KEY=A:B:S`` or ``KEY=a,b,c``) makes it a design study over any numeric
@@ -262,7 +262,8 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
     tol = cfg.balance_tolerance_pct if balance_tolerance_pct is None else balance_tolerance_pct
     common = dict(decision_kph=decision_kph, time_domain=time_domain, progress=progress, margin_kph=margin_kph,
-                  rh_tolerance_mm=rh_tolerance_mm, objective=objective, chunk_size=chunk_size)
+                  rh_tolerance_mm=rh_tolerance_mm, objective=objective, chunk_size=chunk_size,
+                  min_clearance_mm=min_clearance_mm)
     if vary:
         from ridecalc.analysis import study
 

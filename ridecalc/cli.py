@@ -450,6 +450,9 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           margin: float = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph."),
           rh_tolerance: float = typer.Option(1.0, "--rh-tolerance-mm",
                                              help="The pick must hold with both static heights this far either way, mm."),
+          clearance: float = typer.Option(0.0, "--min-clearance-mm",
+                                          help="The floor must stay above this, quasi-static and in the time domain, "
+                                               "mm (0: no plank contact)."),
           vary: Optional[list[str]] = typer.Option(None, "--vary", metavar="KEY=A:B:S|KEY=a,b,c",
                                                    help="Vary any numeric key instead of the static heights "
                                                         "(repeatable; dotted as in the YAML)."),
@@ -483,6 +486,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
     bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
     bounded(rh_tolerance, "--rh-tolerance-mm", 0.0, 50.0)
+    bounded(clearance, "--min-clearance-mm", -50.0, 100.0)
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     _road_options(seed, roughness, seeds)
@@ -509,6 +513,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         r = api.sweep(s, front_mm=fa, rear_mm=ra, absolute=True if absolute else (None if vary else cfg.absolute),
                       time_domain=not no_time_domain, ref_speeds_kph=refs, top_speed_kph=top, decision_kph=at,
                       balance_tolerance_pct=tolerance, margin_kph=margin, rh_tolerance_mm=rh_tolerance,
+                      min_clearance_mm=clearance,
                       objective=objective.value, vary=vary, samples=samples, design=design_kind.value,
                       design_seed=design_seed, seed=seed, seeds=seeds, roughness=roughness, workers=workers,
                       scheduler=scheduler, chunk_size=chunk_size, progress=tick)

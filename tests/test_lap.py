@@ -240,3 +240,23 @@ def test_no_road_porpoising_costs_nothing(table1):
     for name in ("setup1_baseline", "setup3_raised_5_10", "setup4_raised_10_20"):
         o = table1[name]
         assert not o.stretches and o.time_lost_s == 0.0 and o.lap.lap_time_s == o.quasi_static.lap_time_s
+
+
+def test_the_lap_says_where_the_plank_touches_and_how_low_it_runs_under_braking(table1):
+    o = table1["setup1_baseline"]
+    low = o.lowest_mm()
+    assert low["min_frh_braking_mm"] >= low["min_frh_mm"] - 1e-9  # the braking zones are part of the lap
+    assert low["min_frh_mm"] == pytest.approx(float(o.channels()["frh_mm"].min()))
+    touch = o.plank_contacts
+    assert touch is not None and all(b >= a for a, b in touch)
+    # the plank touches where the floor is at the ground: the lowest front height is at or below 0 then
+    assert bool(touch) == (low["min_frh_mm"] <= 0.5 or low["min_rrh_mm"] <= 0.5)
+    rows = dict(report_rows(o))
+    assert rows["plank_contacts"] == len(touch)
+    assert rows["plank_contact_m"] == pytest.approx(sum(b - a for a, b in touch))
+
+
+def report_rows(o):
+    from ridecalc.output import report
+
+    return report.lap_report(o).rows

@@ -453,3 +453,12 @@ def test_simulate_cli_trace_and_fail_on_porpoising(tmp_path):
     assert len(head) == 4002
     r = runner.invoke(app, ["simulate", str(CONFIGS / "setup1_baseline.yaml"), "--fail-on-porpoising", "-f", "json"])
     assert r.exit_code == 0 and '"porpoising": false' in r.stdout
+
+
+def test_a_verdict_gives_the_lowest_ride_heights_of_its_roads():
+    s = load_setup(CONFIGS / "setup1_baseline.yaml")
+    out = runs.simulate([s], seeds=2)
+    per = out.runs
+    assert out.verdicts[0].min_frh_mm == pytest.approx(min(r.min_frh_mm for r in per))
+    assert per[0].min_frh_mm == pytest.approx(float((out.sim["frh"][0] * 1e3).min()))
+    assert per[0].min_rrh_mm == pytest.approx(float((out.sim["rrh"][0] * 1e3).min()))

@@ -178,3 +178,18 @@ def test_a_pick_on_the_grids_edge_says_so():
     assert ("on the grid's edge" in r.stdout) == on_edge
     f1 = runner.invoke(app, ["sweep", str(CONFIGS / "setup_f1_scan.yaml"), "--no-time-domain"])
     assert "on the grid's edge at the FRH highest (24 mm) and the RRH highest (120 mm)" in f1.stdout
+
+
+def test_the_floor_clearance_is_part_of_the_rule():
+    args = ["sweep", str(S2), "--front", "0:10:5", "--rear", "0:20:10", "--no-time-domain", "--margin-kph", "0",
+            "--rh-tolerance-mm", "0", "-f", "json"]
+    free = json.loads(runner.invoke(app, args).stdout)
+    tight = json.loads(runner.invoke(app, args + ["--min-clearance-mm", "11"]).stdout)
+    for row in tight["rows"]:
+        low = min(row["min_frh_mm"], row["min_rrh_mm"])
+        if row["eligible"]:
+            assert low > 11
+        elif low <= 11 and row["ruled_out"] not in ("onset", "margin"):
+            assert row["ruled_out"] == "clearance" and "floor comes down" in row["ruled_out_detail"]
+    assert any(r["ruled_out"] == "clearance" for r in tight["rows"])
+    assert sum(r["eligible"] for r in tight["rows"]) < sum(r["eligible"] for r in free["rows"])

@@ -91,6 +91,9 @@ class Porpoise:
     peak_accel_g: float
 
 
+BRAKING_G = 0.5  # "under braking": where the lap decelerates harder than this
+
+
 @dataclass
 class LapOutcome:
     setup: HalfCarSetup
@@ -101,6 +104,18 @@ class LapOutcome:
     trace: dict | None                 # time-domain channels by track point (first road)
     car: lapmod.LapCar | None = None
     qs_heights_mm: tuple | None = None # quasi-static frh, rrh on the car's speed grid
+    plank_contacts: list | None = None # (start_m, end_m) where the plank touches (time domain, first road)
+
+    def lowest_mm(self, braking_g: float = BRAKING_G) -> dict:
+        """The lowest FRH and RRH over the lap, and where the car brakes harder than ``braking_g``."""
+        ch = self.channels()
+        v = self.lap.speed_m_s
+        dv = np.diff(np.append(v, v[0])) * v / self.lap.track.ds_m / lapmod.G  # g, each point's step
+        brake = dv < -braking_g
+        out = {"min_frh_mm": float(ch["frh_mm"].min()), "min_rrh_mm": float(ch["rrh_mm"].min())}
+        for k in ("frh", "rrh"):
+            out[f"min_{k}_braking_mm"] = float(ch[f"{k}_mm"][brake].min()) if brake.any() else float("nan")
+        return out
 
     def channels(self) -> dict:
         """Per track point: what the lap used, and the ride heights and vertical acceleration
@@ -223,8 +238,16 @@ def lap_of(setup: HalfCarSetup, track: lapmod.Track, time_domain: bool = True, s
             break
         prev = res.lap_time_s
     stretches = _stretches(setup, sim, dist)
+    contacts = _contacts(sim["plank"][0] > 0, dist)
     if not stretches and not any(_stretches(setup, sim, dist, k) for k in range(1, sim.data.shape[0])):
         # no road porpoises: what the time domain's aero moved is the rough road's load noise
         # (a few milliseconds either way), not porpoising's cost; the lap is the quasi-static one
-        return LapOutcome(setup, base, base, it, [], by_point, car, heights)
-    return LapOutcome(setup, base, res, it, stretches, by_point, car, heights)
+        return LapOutcome(setup, base, base, it, [], by_point, car, heights, contacts)
+    return LapOutcome(setup, base, res, it, stretches, by_point, car, heights, contacts)
+
+
+def _contacts(touch: np.ndarray, dist: np.ndarray) -> list[tuple[float, float]]:
+    """The stretches (start, end) [m] where ``touch`` holds, by distance."""
+    edges = np.diff(np.concatenate([[0], touch.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(float(dist[a]), float(dist[b])) for a, b in zip(starts, ends)]

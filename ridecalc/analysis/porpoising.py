@@ -233,6 +233,8 @@ class Verdict:
     seeds_porpoising: int = 0
     onset_median_kph: float = np.nan
     onset_max_kph: float = np.nan
+    min_frh_mm: float = np.nan    # the lowest ride heights of the run (of the ensemble: of every road)
+    min_rrh_mm: float = np.nan
 
 
 def _events(flag: np.ndarray) -> np.ndarray:
@@ -369,10 +371,12 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
             list(pool.map(signals, (slice(0, nb // 2), slice(nb // 2, nb))))
     else:
         signals(slice(0, nb))
+    low = np.stack([frh_mm.min(axis=1), rrh_mm.min(axis=1)], axis=1)
     out = []
     for i in range(nb):
         common = dict(peak_g=float(peak[i]), plank_strikes=int(strikes[i]), tyre_liftoffs=int(lift[i]),
-                      wk_rms_m_s2=float(rms[i]), vdv_m_s175=float(vdv[i]), mtvv_m_s2=float(mtvv[i]))
+                      wk_rms_m_s2=float(rms[i]), vdv_m_s175=float(vdv[i]), mtvv_m_s2=float(mtvv[i]),
+                      min_frh_mm=float(low[i, 0]), min_rrh_mm=float(low[i, 1]))
         spd = speed_kph[i] if np.ndim(speed_kph) == 2 else speed_kph
         out.append(_verdict(t_s, spd, f[i], r[i], p[i], a[i], thrs[i], quarter, common, bool(rear_ref[i])))
     return out
@@ -515,10 +519,11 @@ def ensemble(verdicts: list[Verdict]) -> Verdict:
     """One verdict over runs of one setup on several roads: decided on the earliest onset (its run
     gives the other figures), with the median and the latest onset among the runs that porpoise."""
     hits = [v for v in verdicts if v.porpoising]
+    low = dict(min_frh_mm=min(v.min_frh_mm for v in verdicts), min_rrh_mm=min(v.min_rrh_mm for v in verdicts))
     if not hits:
         pick = max(verdicts, key=lambda v: (v.bump_peak_pp_mm if v.bump_response else -1.0))
-        return replace(pick, seeds=len(verdicts))
+        return replace(pick, seeds=len(verdicts), **low)
     on = np.array([v.onset_kph for v in hits])
     first = hits[int(np.argmin(on))]
     return replace(first, seeds=len(verdicts), seeds_porpoising=len(hits), onset_median_kph=float(np.median(on)),
-                   onset_max_kph=float(on.max()))
+                   onset_max_kph=float(on.max()), **low)

@@ -85,6 +85,7 @@ class SweepResult:
     varied: np.ndarray | None = None                  # (P, keys) their values at each point
     sensitivity: list = field(default_factory=list)   # (figure, key, standardised coefficient)
     coverage_warning: str | None = None  # the time domain stopped short of what the rule needs
+    min_clearance_mm: float = 0.0        # the floor must stay above this (0: no plank contact)
     min_rh_mm: np.ndarray | None = None  # (P, 2) lowest quasi-static FRH, RRH over the reference speeds
     laps_s: tuple | None = None          # the base's and the pick's quasi-static lap (the car names a track)
     ruled_out: list = field(default_factory=list)         # per point: why not the pick (a code; "" if not)
@@ -126,6 +127,13 @@ class SweepResult:
         """Onset minus the top speed; NaN when neither analysis finds an onset in its range."""
         return self.onset_kph - self.top_kph
 
+    def lowest_mm(self) -> np.ndarray:
+        """Each point's lowest ride height: quasi-static over the reference speeds (the top speed's
+        included) and in the grid's time-domain run; -inf where the plank touches."""
+        low = self.min_rh_mm.min(axis=1) if self.min_rh_mm is not None else np.full(self.frh_mm.size, np.inf)
+        td = np.array([min(v.min_frh_mm, v.min_rrh_mm) if v is not None else np.inf for v in self.td])
+        return np.where(self.plank, -np.inf, np.fmin(low, td))
+
     def porpoises(self) -> np.ndarray:
         """Porpoising below the top speed, by either verdict."""
         return np.nan_to_num(self.onset_kph, nan=np.inf) < self.top_kph
@@ -150,7 +158,7 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
         decision_kph: float | None = None, time_domain: bool = True,
         progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
         rh_tolerance_mm: float = 1.0, objective: str = "downforce", engine=None,
-        chunk_size: int = STABILITY_CHUNK) -> SweepResult:
+        chunk_size: int = STABILITY_CHUNK, min_clearance_mm: float = 0.0) -> SweepResult:
     """Run the whole grid. ``progress(stage, fraction)`` is told how far it got."""
     f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
     ff, rr = np.meshgrid(grid.front_mm, grid.rear_mm, indexing="ij")
@@ -162,14 +170,15 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     # the grid point marked "base" is the one nearest to the base setup (on it with offset grids)
     base_index = int(np.argmin(np.hypot(frh - f0, rrh - r0)))
     return evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, progress,
-                    margin_kph, rh_tolerance_mm, objective, shape=ff.shape, engine=engine, chunk_size=chunk_size)
+                    margin_kph, rh_tolerance_mm, objective, shape=ff.shape, engine=engine, chunk_size=chunk_size,
+                    min_clearance_mm=min_clearance_mm)
 
 
 def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[float], top_kph: float,
              tolerance_pct: float, decision_kph: float | None = None, time_domain: bool = True,
              progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
              rh_tolerance_mm: float = 1.0, objective: str = "downforce", shape=None, engine=None,
-             chunk_size: int = STABILITY_CHUNK) -> SweepResult:
+             chunk_size: int = STABILITY_CHUNK, min_clearance_mm: float = 0.0) -> SweepResult:
     """Every point of a study (setups differing from ``base`` in anything) by the sweep's rule:
     the points in chunks of ``chunk_size`` through ``engine`` (default: this process), then the
     candidates here."""
@@ -197,7 +206,8 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     td_max = max(p.td_max_kph for p in parts) if time_domain else np.inf
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, drag, 100 * bal, plank, onset, hz, modes, div, td,
                       top_kph, base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
-                      rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max)
+                      rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max,
+                      min_clearance_mm=min_clearance_mm)
     res.min_rh_mm = np.concatenate([p.min_rh_mm for p in parts])
     k = ref.index(decision)
     if objective == "laptime":
@@ -217,13 +227,15 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
             f"a ramp to {top_kph + margin_kph:g} kph or more: manoeuvre.to_kph, or no manoeuvre for the default ramp")
         if res.coverage_warning:
             ok = np.zeros_like(ok)
+    ok &= res.lowest_mm() > min_clearance_mm  # the floor's clearance: 0, no plank contact
     res.eligible = ok
     res.ruled_out, res.ruled_out_detail = _why_not(res, score)
     order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
     tick("candidates", 0.7)
     for n, cand in enumerate(order[:MAX_CANDIDATES]):
         passed, why, spent, seeds, code = _holds(base, setups[cand], ref, speeds, maps, time_domain,
-                                                 top_kph + margin_kph, tolerance_pct, base_bal, rh_tolerance_mm)
+                                                 top_kph + margin_kph, tolerance_pct, base_bal, rh_tolerance_mm,
+                                                 min_clearance_mm)
         res.extra_runs += spent
         res.seeds = seeds
         res.checked.append((cand, passed, why))
@@ -246,7 +258,7 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     return res
 
 
-RULED_OUT = ("onset", "margin", "coverage", "balance", "tolerance", "seeds")  # and "" (not ruled out)
+RULED_OUT = ("onset", "margin", "coverage", "clearance", "balance", "tolerance", "seeds")  # and "" (not ruled out)
 
 
 def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]:
@@ -255,6 +267,7 @@ def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]
     clear = res.top_kph + res.margin_kph
     onset, source = res.onset_kph, res.onset_source
     shift = np.abs(res.balance_shift_pct)
+    lowest = res.lowest_mm()
     codes, words = [], []
     for i in range(onset.size):
         if np.isfinite(onset[i]) and onset[i] < res.top_kph:
@@ -267,6 +280,10 @@ def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]
         elif res.coverage_warning:
             codes.append("coverage")
             words.append(f"the time domain reached {res.td_max_kph:.0f} kph, not the {clear:g} the rule needs")
+        elif lowest[i] <= res.min_clearance_mm:
+            codes.append("clearance")
+            words.append(f"the floor comes down to {lowest[i]:.1f} mm (needs more than {res.min_clearance_mm:g})"
+                         if np.isfinite(lowest[i]) else "the plank touches the ground")
         elif shift[i].max() > res.tolerance_pct + 1e-12:
             j = int(np.argmax(shift[i]))
             codes.append("balance")
@@ -356,7 +373,7 @@ def _short_of(onset_kph, clear_kph: float) -> np.ndarray:
     return np.nan_to_num(onset_kph, nan=np.inf) < clear_kph - 1e-9
 
 
-def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm):
+def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm=0.0):
     """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way and
     on every road of the seed ensemble? Returns (passed, why not, runs spent, roads).
 
@@ -397,4 +414,9 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
         # its own first road ran with the grid: failing itself is another road's doing
         code = "seeds" if bad[0] == 0 else "tolerance"
         return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds, code
+    low = np.array([min(v.min_frh_mm, v.min_rrh_mm) for v in out.verdicts])
+    bad = np.flatnonzero(low <= clearance_mm)
+    if bad.size:
+        return (False, f"the floor comes down to {low[bad[0]]:.1f} mm {where(bad[0])} (time domain, on one of "
+                f"{seeds} roads; --min-clearance-mm {clearance_mm:g})", spent, seeds, "clearance")
     return True, "", spent, seeds, ""

@@ -210,7 +210,7 @@ class PointSetups:
 def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, ref_kph, top_kph: float, tolerance_pct: float,
         decision_kph=None, time_domain: bool = True, progress=None, margin_kph: float = 10.0,
         rh_tolerance_mm: float = 1.0, objective: str = "downforce", engine=None, chunk_size: int | None = None,
-        validated: bool = False):
+        validated: bool = False, min_clearance_mm: float = 0.0):
     """Every point of the design through the sweep's evaluation; the result carries the keys and
     values (``varied_keys``, ``varied``) and the sensitivity (``sensitivity``)."""
     keys = [f.key for f in factors]
@@ -223,7 +223,7 @@ def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, ref_kph, 
     base_index = int(np.argmin((((points - here) / span) ** 2).sum(axis=1)))  # the point nearest the base
     res = sweepmod.evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain,
                             progress, margin_kph, rh_tolerance_mm, objective, engine=engine,
-                            chunk_size=chunk_size or sweepmod.STABILITY_CHUNK)
+                            chunk_size=chunk_size or sweepmod.STABILITY_CHUNK, min_clearance_mm=min_clearance_mm)
     res.varied_keys = keys
     res.varied = points
     res.sensitivity = sensitivity(res)

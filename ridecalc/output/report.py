@@ -333,7 +333,7 @@ def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
 VERDICT_FIELDS = ["porpoising", "onset_kph", "onset_s", "freq_hz", "frh_pp_mm", "rrh_pp_mm", "pitch_pp_deg",
                   "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s175", "mtvv_m_s2", "cycles",
                   "sustained", "growth_pct_per_cycle", "bump_response", "bump_peak_pp_mm", "bump_cycles", "decay_s",
-                  "seeds", "seeds_porpoising", "onset_median_kph", "onset_max_kph"]
+                  "seeds", "seeds_porpoising", "onset_median_kph", "onset_max_kph", "min_frh_mm", "min_rrh_mm"]
 
 
 def verdict_text(v, top_kph: float) -> str:
@@ -351,8 +351,8 @@ def simulate_report(name: str, outcome, b: int = 0) -> Report:
     v = outcome.verdicts[b]
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
     if outcome.sim.model is QUARTER:  # one ride height, no pitch
-        rows = [["rh_pp_mm", v.frh_pp_mm] if f == "frh_pp_mm" else [f, x] for f, x in rows
-                if f not in ("rrh_pp_mm", "pitch_pp_deg")]
+        one = {"frh_pp_mm": "rh_pp_mm", "min_frh_mm": "min_rh_mm"}
+        rows = [[one.get(f, f), x] for f, x in rows if f not in ("rrh_pp_mm", "pitch_pp_deg", "min_rrh_mm")]
     td, qs_mean = outcome.mean_downforce_n(b)
     rows += [["mean_downforce_n", td], ["mean_downforce_quasi_static_n", qs_mean]]
     top = float(outcome.sim.speed_kph.max())
@@ -406,7 +406,8 @@ def sweep_columns(res) -> list[str]:
     d = res.decision_kph
     cols += [f"drag_{d:g}kph_n", f"efficiency_{d:g}kph", f"balance_{d:g}kph_pct", "balance_shift_max_pct",
              "stability_onset_kph", "stability_hz", "divergence_kph", "td_porpoising", "td_onset_kph", "td_hz",
-             "td_peak_g", "td_wk_rms_m_s2", "plank_contact", "min_frh_mm", "min_rrh_mm", "onset_kph",
+             "td_peak_g", "td_wk_rms_m_s2", "td_min_frh_mm", "td_min_rrh_mm", "plank_contact", "min_frh_mm",
+             "min_rrh_mm", "onset_kph",
              "onset_margin_kph", "onset", "eligible", "recommended", "base", "ruled_out", "ruled_out_detail"]
     if res.lap_time_s is not None:
         cols.insert(cols.index("onset_kph"), "lap_time_s")
@@ -438,9 +439,9 @@ def sweep_rows(res, start: int = 0, stop: int | None = None) -> Iterator[list]:
         row += [fd, fz / fd if fd > 0 else np.nan, res.balance_pct[i, k], shift[i], res.stab_onset_kph[i],
                 res.stab_hz[i], res.stab_divergence_kph[i]]
         if v is None:
-            row += [None, None, None, None, None]
+            row += [None, None, None, None, None, None, None]
         else:
-            row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2]
+            row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2, v.min_frh_mm, v.min_rrh_mm]
         low = res.min_rh_mm[i] if res.min_rh_mm is not None else (np.nan, np.nan)
         row += [bool(res.plank[i]), float(low[0]), float(low[1])] + ([res.lap_time_s[i]] if laps else []) + [
             onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best, i == res.base_index,
@@ -520,9 +521,10 @@ def _pick_lines(res) -> list[str]:
                f"onset margin {held} over {res.top_kph:g} kph, and at least {res.margin_kph:g} kph with both heights "
                f"{res.rh_tolerance_mm:g} mm either way{roads}")
     if res.min_rh_mm is not None:
-        lo = res.min_rh_mm[b]
-        out.append(f"  lowest ride heights (quasi-static, {res.ref_kph[0]:g}-{res.ref_kph[-1]:g} kph): FRH {lo[0]:.1f} "
-                   f"mm, RRH {lo[1]:.1f} mm" + ("; the plank touches" if res.plank[b] else ""))
+        lo, v = res.min_rh_mm[b], res.td[b]
+        td = (f"; FRH {v.min_frh_mm:.1f}, RRH {v.min_rrh_mm:.1f} mm in the time domain" if v is not None else "")
+        out.append(f"  lowest ride heights: FRH {lo[0]:.1f}, RRH {lo[1]:.1f} mm quasi-static ({res.ref_kph[0]:g}-"
+                   f"{res.ref_kph[-1]:g} kph){td}; the floor must stay above {res.min_clearance_mm:g} mm")
     out += _edge(res)
     return out
 
@@ -577,7 +579,8 @@ def _nearest_miss(res) -> list[str]:
 
 
 RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (onset within the margin above it), "
-                    "coverage (not analysed far enough), balance (shifts more than the tolerance), tolerance (fails "
+                    "coverage (not analysed far enough), clearance (the floor comes down to --min-clearance-mm or touches), "
+                    "balance (shifts more than the tolerance), tolerance (fails "
                     "with a static height moved by the height tolerance), seeds (fails on another road); empty: "
                     "eligible")
 
@@ -608,6 +611,7 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     notes.append(f"rule: {best_of} among points whose onset ({by}) is at least "
                  f"{res.margin_kph:g} kph above the top speed {res.top_kph:g} kph, with balance within "
                  f"{res.tolerance_pct:g} %-points of the base at {', '.join(f'{v:g}' for v in res.ref_kph)} kph, "
+                 f"the floor above {res.min_clearance_mm:g} mm (--min-clearance-mm), "
                  f"still so with both static heights {res.rh_tolerance_mm:g} mm either way"
                  + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "")
                  + f"; {int(res.eligible.sum())} of {res.frh_mm.size} qualify on the grid, {len(res.checked)} checked"
@@ -778,6 +782,12 @@ def lap_report(o) -> Report:
     rows += [["top_speed_kph", r.top_speed_kph], ["min_speed_kph", r.min_speed_kph],
              ["mean_downforce_n", float(np.mean(r.downforce_n))], ["track_length_m", r.track.length_m],
              ["porpoising_stretches", len(o.stretches)], ["iterations", o.iterations]]
+    low = o.lowest_mm()
+    touch = o.plank_contacts
+    rows += [["min_frh_mm", low["min_frh_mm"]], ["min_rrh_mm", low["min_rrh_mm"]],
+             ["min_frh_braking_mm", low["min_frh_braking_mm"]], ["min_rrh_braking_mm", low["min_rrh_braking_mm"]],
+             ["plank_contact_m", sum(b - a for a, b in touch) if touch is not None else np.nan],
+             ["plank_contacts", len(touch) if touch is not None else np.nan]]
     notes = []
     if o.trace is None:
         notes.append("quasi-static aero only (--no-time-domain): no porpoising cost")
@@ -789,6 +799,15 @@ def lap_report(o) -> Report:
                          f"peak-to-peak, vertical acceleration up to {p.peak_accel_g:.1f} g")
         if not o.stretches:
             notes.append("no porpoising on the lap")
+    if touch:
+        shown = ", ".join(f"{a:.0f}-{b:.0f} m" for a, b in touch[:6]) + (" ..." if len(touch) > 6 else "")
+        notes.append(f"the plank touches {len(touch)} time{'s' if len(touch) != 1 else ''}, "
+                     f"{sum(b - a for a, b in touch):.1f} m in all: {shown}")
+    elif touch is not None:
+        notes.append("the plank never touches the ground on the lap")
+    notes.append(f"lowest ride heights: FRH {low['min_frh_mm']:.1f}, RRH {low['min_rrh_mm']:.1f} mm; under braking "
+                 f"(over 0.5 g): FRH {low['min_frh_braking_mm']:.1f}, RRH {low['min_rrh_braking_mm']:.1f} mm"
+                 + (" (quasi-static: no pitch under braking without the time domain)" if o.trace is None else ""))
     summary = {"setup": o.setup.name} | {k: v for k, v in rows}
     digits = {"value": 3}
     return Report(f"{o.setup.name}: lap of {r.track.length_m:.0f} m", ["quantity", "value"], rows, notes,
