@@ -42,3 +42,14 @@ lap:                            # the point-mass lap (ridecalc lap): powertrain 
   braking_limit_g: 4.0          # what the brakes can do when the tyres could do more
   rolling_resistance: 0.015
   track: {file: tracks/sakhir_raceline.csv, sectors: 3}
+# What a GP2 weekend sees around the 700 kg of the mid-stint car: a race's fuel burn is about 90 kg
+# (start of the stint +45 kg, its end -45 kg) and the plank wears by up to 1 mm over a race. The
+# sweep's pick must hold in each (every setup on this car: #1 to #4 and their variants); `--scenario
+# NAME` runs any command in one. Static heights in a
+# scenario are changes (the decay functions keep the setup's own static heights as reference):
+# 45 kg more sits the car lower by 45 g x axle share / 2 over the wheel rate in series with the
+# tyre: front 100 N / (700 / 1.6^2 and 320 N/mm: 147 N/mm) = 0.7 mm, rear 120 N / 134 N/mm = 0.9 mm.
+scenarios:
+  full_fuel: {mass.total_kg: 745, static_ride_height_mm: {front: -0.7, rear: -0.9}}
+  empty_fuel: {mass.total_kg: 655, static_ride_height_mm: {front: 0.7, rear: 0.9}}
+  worn_plank: {static_ride_height_mm: {front: -1.0, rear: -1.0}}

@@ -22,7 +22,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   help="Ride heights, aero balance and porpoising of ground-effect race cars.",
                   context_settings={"help_option_names": ["-h", "--help"]})
 
-STATE = {"debug": False, "quiet": False}
+STATE = {"debug": False, "quiet": False, "scenario": None}
 
 
 class Format(str, Enum):
@@ -117,9 +117,13 @@ def main_options(
     debug: bool = typer.Option(False, "--debug", help="Show Python tracebacks on errors (also after the command)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no messages on stderr (also after "
                                                              "the command)."),
+    scenario: Optional[str] = typer.Option(None, "--scenario", metavar="NAME",
+                                           help="Run the command in one of the setup's scenarios: (also after "
+                                                "the command)."),
 ):
     STATE["debug"] = debug
     STATE["quiet"] = quiet
+    STATE["scenario"] = scenario
     sub = ctx.invoked_subcommand
     if sub not in (None, "cache", "examples") and "--help" not in sys.argv:
         from ridecalc import KERNEL_CACHE_DIR, kernel_cache
@@ -273,6 +277,12 @@ def _load(path: Path, *targets: Optional[Path], also: tuple = ()):
 
     setup = load_setup(path)
     outfile.refuse_inputs(targets, [path, *input_paths(setup), *(a for a in also if a is not None)])
+    if STATE["scenario"] is not None:
+        from ridecalc.analysis import scenarios
+
+        setup = scenarios.apply(setup, STATE["scenario"])
+        info(f"scenario {STATE['scenario']}: " + ", ".join(f"{k} = {v:g}" for k, v in scenarios.changes(
+            load_setup(path), STATE["scenario"])))
     return setup
 
 
@@ -812,18 +822,28 @@ def serve(idle_minutes: float = typer.Option(60.0, "--idle-minutes", min=0.1,
 
 
 GLOBAL_FLAGS = ("--quiet", "-q", "--debug")
+GLOBAL_OPTIONS = ("--scenario",)  # global options that take a value
 
 
 def hoist_global_flags(args: list[str]) -> list[str]:
     """``ridecalc check SETUP --quiet`` as well as ``ridecalc --quiet check SETUP``: the global
-    flags are moved before the subcommand wherever they were typed (none of them takes a value,
-    and no subcommand has an option of the same name). After ``--`` nothing is moved."""
+    flags (and ``--scenario NAME``) are moved before the subcommand wherever they were typed (no
+    subcommand has an option of the same name). After ``--`` nothing is moved."""
     head = args[: args.index("--")] if "--" in args else args
-    flags = [a for a in head if a in GLOBAL_FLAGS]
+    flags, rest, i = [], [], 0
+    while i < len(head):
+        a = head[i]
+        if a in GLOBAL_FLAGS or a.startswith(tuple(o + "=" for o in GLOBAL_OPTIONS)):
+            flags.append(a)
+        elif a in GLOBAL_OPTIONS and i + 1 < len(head):
+            flags += [a, head[i + 1]]
+            i += 1
+        else:
+            rest.append(a)
+        i += 1
     if not flags:
         return args
-    rest = [a for a in head if a not in GLOBAL_FLAGS] + args[len(head):]
-    return flags + rest
+    return flags + rest + args[len(head):]
 
 
 def main(argv: Optional[list[str]] = None) -> int:

@@ -86,6 +86,7 @@ class SweepResult:
     sensitivity: list = field(default_factory=list)   # (figure, key, standardised coefficient)
     coverage_warning: str | None = None  # the time domain stopped short of what the rule needs
     min_clearance_mm: float = 0.0        # the floor must stay above this (0: no plank contact)
+    scenario_onsets: dict = field(default_factory=dict)   # candidate -> {scenario: onset [kph], NaN: none}
     min_rh_mm: np.ndarray | None = None  # (P, 2) lowest quasi-static FRH, RRH over the reference speeds
     laps_s: tuple | None = None          # the base's and the pick's quasi-static lap (the car names a track)
     ruled_out: list = field(default_factory=list)         # per point: why not the pick (a code; "" if not)
@@ -233,9 +234,10 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
     tick("candidates", 0.7)
     for n, cand in enumerate(order[:MAX_CANDIDATES]):
+        res.scenario_onsets[cand] = {}
         passed, why, spent, seeds, code = _holds(base, setups[cand], ref, speeds, maps, time_domain,
                                                  top_kph + margin_kph, tolerance_pct, base_bal, rh_tolerance_mm,
-                                                 min_clearance_mm)
+                                                 min_clearance_mm, res.scenario_onsets[cand])
         res.extra_runs += spent
         res.seeds = seeds
         res.checked.append((cand, passed, why))
@@ -373,12 +375,16 @@ def _short_of(onset_kph, clear_kph: float) -> np.ndarray:
     return np.nan_to_num(onset_kph, nan=np.inf) < clear_kph - 1e-9
 
 
-def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm=0.0):
-    """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way and
-    on every road of the seed ensemble? Returns (passed, why not, runs spent, roads).
+def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm=0.0,
+           onsets: dict | None = None):
+    """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way, in
+    each of the setup's scenarios (fuel loads, plank wear) and on every road of the seed ensemble?
+    Returns (passed, why not, runs spent, roads, code); ``onsets`` gets each scenario's onset.
 
-    Cheapest first: the neighbours' balance (quasi-static), then their linear stability, and only
-    when both hold the time domain of the candidate and its neighbours on every road."""
+    Cheapest first: the neighbours' and scenarios' balance and clearance (quasi-static), then their
+    linear stability, and only when those hold the time domain of all of them on every road."""
+    from ridecalc.analysis import scenarios
+
     f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
     offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
     if tol_mm <= 0:
@@ -386,37 +392,58 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     hood = [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs]
     if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
         return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1, "tolerance"
+    names = list(cand.scenarios)
+    scen = scenarios.all_of(cand)
 
     def where(i):
-        return "itself" if i == 0 else f"at {offs[i - 1][0]:+g}/{offs[i - 1][1]:+g} mm"
+        if i == 0:
+            return "itself"
+        if i <= len(offs):
+            return f"at {offs[i - 1][0]:+g}/{offs[i - 1][1]:+g} mm"
+        return f"in scenario {names[i - 1 - len(offs)]}"
 
-    group = [cand] + hood
+    def code(i):
+        return f"scenario:{names[i - 1 - len(offs)]}" if i > len(offs) else "tolerance"
+
+    others = hood + scen
+    group = [cand] + others
     onset = np.full(len(group), np.nan)
-    if hood:
-        qsres = _quasi_static(hood, ref, maps)
+    if others:
+        qsres = _quasi_static(others, ref, maps)
         shift = np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1)
         bad = np.flatnonzero(shift > tolerance_pct + 1e-12)
         if bad.size:
-            return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1, "tolerance"
-        hs = _stability(hood, speeds, maps)
+            return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1, code(bad[0] + 1)
+        low = np.where(qsres.plank_contact.any(axis=1), -np.inf,
+                       np.minimum(qsres["frh"].min(axis=1), qsres["rrh"].min(axis=1)) / 1e-3)
+        bad = np.flatnonzero(low <= clearance_mm)
+        if bad.size:
+            return (False, f"the floor comes down to {low[bad[0]]:.1f} mm {where(bad[0] + 1)} (quasi-static)", 0, 1,
+                    "clearance" if bad[0] < len(hood) else code(bad[0] + 1))
+        hs = _stability(others, speeds, maps)
         onset[1:] = np.fmin(hs[0], hs[3])
+        if onsets is not None:
+            onsets.update({n: float(o) for n, o in zip(names, onset[1 + len(hood):])})
         bad = np.flatnonzero(_short_of(onset, clear_kph))
         if bad.size:
-            return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1, "tolerance"
+            return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1, code(bad[0])
     if not time_domain:
         return True, "", 0, 1, ""
     seeds = len(runs.road_seeds(base))
     out = runs.simulate(group, maps)
     spent = len(out.runs) - 1  # the candidate's own seed was run with the grid
     td = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
+    if onsets is not None:
+        onsets.update({n: float(np.fmin(onsets.get(n, np.nan), o)) for n, o in zip(names, td[1 + len(hood):])})
     bad = np.flatnonzero(_short_of(td, clear_kph))
     if bad.size:
         # its own first road ran with the grid: failing itself is another road's doing
-        code = "seeds" if bad[0] == 0 else "tolerance"
-        return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds, code
+        why = "seeds" if bad[0] == 0 else code(bad[0])
+        return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds, why
     low = np.array([min(v.min_frh_mm, v.min_rrh_mm) for v in out.verdicts])
     bad = np.flatnonzero(low <= clearance_mm)
     if bad.size:
         return (False, f"the floor comes down to {low[bad[0]]:.1f} mm {where(bad[0])} (time domain, on one of "
-                f"{seeds} roads; --min-clearance-mm {clearance_mm:g})", spent, seeds, "clearance")
+                f"{seeds} roads; --min-clearance-mm {clearance_mm:g})", spent, seeds,
+                "clearance" if bad[0] <= len(hood) else code(bad[0]))
     return True, "", spent, seeds, ""

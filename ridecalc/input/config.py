@@ -377,6 +377,8 @@ class _Common(_Model):
     sweep: SweepCfg = SweepCfg()
     integration: Integration = Integration()
     description: str = ""
+    # named sets of key overrides (fuel loads, plank wear): see ridecalc.analysis.scenarios
+    scenarios: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]{0,39}$")], dict[str, Any]] = {}
 
     @model_validator(mode="after")
     def _reach(self):

@@ -525,6 +525,10 @@ def _pick_lines(res) -> list[str]:
         td = (f"; FRH {v.min_frh_mm:.1f}, RRH {v.min_rrh_mm:.1f} mm in the time domain" if v is not None else "")
         out.append(f"  lowest ride heights: FRH {lo[0]:.1f}, RRH {lo[1]:.1f} mm quasi-static ({res.ref_kph[0]:g}-"
                    f"{res.ref_kph[-1]:g} kph){td}; the floor must stay above {res.min_clearance_mm:g} mm")
+    held = res.scenario_onsets.get(b) or {}
+    if held:
+        out.append("  holds in every scenario: " + ", ".join(
+            f"{n} (onset {o:.0f} kph)" if np.isfinite(o) else f"{n} (no onset up to {reach:g})" for n, o in held.items()))
     out += _edge(res)
     return out
 
@@ -579,10 +583,10 @@ def _nearest_miss(res) -> list[str]:
 
 
 RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (onset within the margin above it), "
-                    "coverage (not analysed far enough), clearance (the floor comes down to --min-clearance-mm or touches), "
-                    "balance (shifts more than the tolerance), tolerance (fails "
-                    "with a static height moved by the height tolerance), seeds (fails on another road); empty: "
-                    "eligible")
+                    "coverage (not analysed far enough), clearance (the floor comes down to --min-clearance-mm "
+                    "or touches), balance (shifts more than the tolerance), tolerance (fails "
+                    "with a static height moved by the height tolerance), scenario:NAME (fails in that scenario), "
+                    "seeds (fails on another road); empty: eligible")
 
 
 def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
@@ -641,6 +645,9 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
         summary["grid"] = {"frh_static_mm": [float(v) for v in frh], "rrh_static_mm": [float(v) for v in rrh],
                            "onset_kph": [[_clean(v) for v in row] for row in res.onset_kph.reshape(nf, nr)],
                            "ruled_out": [list(res.ruled_out[a * nr:(a + 1) * nr]) for a in range(nf)]}
+    if res.scenario_onsets:  # each checked candidate's onset in each scenario (None: none found)
+        summary["scenario_onsets_kph"] = {str(c): {n: _clean(o) for n, o in on.items()}
+                                          for c, on in res.scenario_onsets.items() if on}
     if res.sensitivity:
         summary["sensitivity"] = {f"{f}:{k}": c for f, k, c in res.sensitivity}
     if wide:
