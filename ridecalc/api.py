@@ -339,3 +339,15 @@ def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | No
     s = carmod.require_half(_setup(setup), "target")
     t = targets.solve_target(s, float(at_kph), frh_mm, rrh_mm, balance_pct, list(by))
     return _result(report.target_report(t), "target", data=t, setup=t.setup)
+
+
+def scenario(setup, name: str) -> Setup:
+    """The setup in one of its ``scenarios:`` (``--scenario NAME``): its keys set, the static heights
+    moved by the scenario's changes, validated like a file.
+
+        full = ridecalc.scenario(s, "full_fuel")
+        ridecalc.solve(full).frh_mm
+    """
+    from ridecalc.analysis import scenarios
+
+    return scenarios.apply(_setup(setup), name)

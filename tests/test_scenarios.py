@@ -72,3 +72,12 @@ def test_the_pick_must_hold_in_every_scenario(tmp_path):
     row = doc["rows"][pick]
     assert row["ruled_out"] == "scenario:sagging" and "in scenario sagging" in row["ruled_out_detail"]
     assert doc["summary"]["recommended_point"] != pick
+
+
+def test_the_api_gives_a_setup_in_a_scenario():
+    import ridecalc
+
+    s = ridecalc.load_setup(S2)
+    full = ridecalc.scenario(s, "full_fuel")
+    assert full.mass.total_kg == 745 and "scenario" in ridecalc.__all__
+    assert ridecalc.solve(full, [250]).frh_mm[0] < ridecalc.solve(s, [250]).frh_mm[0]  # heavier: lower
