@@ -236,7 +236,7 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
           objective: str = "downforce", vary=None, samples: int | None = None, design: str = "lhs",
           design_seed: int = 0, seed: int | None = None, seeds: int | None = None, roughness: float | None = None,
           workers: int | None = None, scheduler: str | None = None, chunk_size: int = 1000,
-          progress=None, min_clearance_mm: float = 0.0) -> Result:
+          progress=None, min_clearance_mm: float = 0.0, scenario: str | None = None) -> Result:
     """Static ride-height sweep with its recommendation (``ridecalc sweep``); ``front_mm`` and
     ``rear_mm`` are (start, stop, step) offsets (or heights with ``absolute``), default the setup's.
     ``vary`` (a list of ``KEY=A:B:S`` or ``KEY=a,b,c``) makes it a design study over any numeric
@@ -270,6 +270,9 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
         if front_mm is not None or rear_mm is not None or absolute:
             raise InputError("sweep: --vary replaces the static-height grid; give the heights as --vary keys "
                              "(static_ride_height_mm.front=...) instead of --front/--rear")
+        if scenario is not None:
+            raise InputError("sweep --vary --scenario: a study runs the setup as given; write the scenario's keys "
+                             "into a setup of its own to study the car in it")
         factors = [study.parse_vary(v) for v in vary]
         study.check_keys(s, factors, time_domain)
         points = study.design(factors, samples, design, design_seed)
@@ -280,6 +283,7 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     else:
         if samples is not None:
             raise InputError("sweep: --samples needs --vary")
+        common["scenario"] = scenario
         grid = sweepmod.Grid(sweepmod.axis(cfg.front_mm if front_mm is None else front_mm, "front_mm"),
                              sweepmod.axis(cfg.rear_mm if rear_mm is None else rear_mm, "rear_mm"),
                              cfg.absolute if absolute is None else absolute)
@@ -324,7 +328,7 @@ def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:
 
 
 def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | None = None,
-           balance_pct: float | None = None, by=()) -> Result:
+           balance_pct: float | None = None, by=(), scenario: str | None = None) -> Result:
     """The static heights (and ``by`` keys) that give the dynamic FRH and RRH [mm] and front balance
     [%] asked at ``at_kph`` (``ridecalc target``): a row per unknown (before, after, change); the
     new setup in ``extra["setup"]``; the figures at that speed and top speed in ``summary``.
@@ -337,7 +341,7 @@ def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | No
     from ridecalc.physics import car as carmod
 
     s = carmod.require_half(_setup(setup), "target")
-    t = targets.solve_target(s, float(at_kph), frh_mm, rrh_mm, balance_pct, list(by))
+    t = targets.solve_target(s, float(at_kph), frh_mm, rrh_mm, balance_pct, list(by), scenario=scenario)
     return _result(report.target_report(t), "target", data=t, setup=t.setup)
 
 

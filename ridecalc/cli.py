@@ -269,20 +269,22 @@ def parse_speeds(text: Optional[str], setup) -> list[float]:
     return vals
 
 
-def _load(path: Path, *targets: Optional[Path], also: tuple = ()):
+def _load(path: Path, *targets: Optional[Path], also: tuple = (), in_scenario: bool = True):
     """The setup at ``path``; then, before any work, no output among ``targets`` may be one of its
-    inputs (the setup, its car: chain, every file it names, and the files in ``also``)."""
+    inputs (the setup, its car: chain, every file it names, and the files in ``also``). With
+    ``--scenario`` it is the setup in that scenario (``in_scenario=False``: the command applies it
+    itself, point by point: sweep, target)."""
     from ridecalc.input.config import input_paths, load_setup
     from ridecalc.output import outfile
 
     setup = load_setup(path)
     outfile.refuse_inputs(targets, [path, *input_paths(setup), *(a for a in also if a is not None)])
-    if STATE["scenario"] is not None:
+    if STATE["scenario"] is not None and in_scenario:
         from ridecalc.analysis import scenarios
 
         setup = scenarios.apply(setup, STATE["scenario"])
-        info(f"scenario {STATE['scenario']}: " + ", ".join(f"{k} = {v:g}" for k, v in scenarios.changes(
-            load_setup(path), STATE["scenario"])))
+        info(f"scenario {STATE['scenario']}: " + (", ".join(f"{k} = {v:g}" for k, v in scenarios.changes(
+            load_setup(path), STATE["scenario"])) or "no changes"))
     return setup
 
 
@@ -500,7 +502,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     _road_options(seed, roughness, seeds)
-    s = carmod.require_half(_load(setup, output, plot), "sweep")
+    s = carmod.require_half(_load(setup, output, plot, in_scenario=False), "sweep")
     cfg = s.sweep
     fa = _triple(front, "--front") if front else None
     ra = _triple(rear, "--rear") if rear else None
@@ -526,7 +528,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
                       min_clearance_mm=clearance,
                       objective=objective.value, vary=vary, samples=samples, design=design_kind.value,
                       design_seed=design_seed, seed=seed, seeds=seeds, roughness=roughness, workers=workers,
-                      scheduler=scheduler, chunk_size=chunk_size, progress=tick)
+                      scheduler=scheduler, chunk_size=chunk_size, progress=tick,
+                      scenario=STATE["scenario"])
     kind = _fmt(fmt, output)
     if output is not None and (kind == "csv" or output.suffix.lower() == ".parquet"):
         rep = report.sweep_report(r.data, rows=False)  # the notes; the rows are streamed to the file
@@ -661,12 +664,13 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
     for value, name in ((frh, "--frh"), (rrh, "--rrh")):
         bounded(value, name, -500.0, 500.0)
     bounded(balance, "--balance", 0.0, 100.0)
-    s = carmod.require_half(_load(setup, output), "target")
-    r = api.target(s, at, frh_mm=frh, rrh_mm=rrh, balance_pct=balance, by=by or [])
+    s = carmod.require_half(_load(setup, output, in_scenario=False), "target")
+    r = api.target(s, at, frh_mm=frh, rrh_mm=rrh, balance_pct=balance, by=by or [], scenario=STATE["scenario"])
     emit(r.report, fmt, None)
     if output is not None:
         t = r.data
-        setupfile.write_changes(output, setup, t.setup.model_copy(update={"name": f"{s.name}, target at {at:g} kph"}),
+        where = f" in scenario {STATE['scenario']}" if STATE["scenario"] else ""
+        setupfile.write_changes(output, setup, t.setup.model_copy(update={"name": f"{s.name}, target at {at:g} kph{where}"}),
                                 t.keys, f"ridecalc target {setup} --at {at:g}: {r.notes[0]}")
         info(f"wrote {output} (names {setup}, sets {', '.join(report.STATIC_LABELS.get(k, k) for k in t.keys)})")
 

@@ -38,13 +38,22 @@ def test_values_replace_static_heights_and_deltas_add(tmp_path):
     assert hot.conditions.air_density_kg_m3 == 1.1 and hot.mass.cg_height_m == pytest.approx(0.30)
 
 
-@pytest.mark.parametrize("spec, says", [("{mass.nothing_kg: 1}", "no such key"), ("{mass.total_kg: heavy}", "number"),
-                                        ("{mass.total_kg: -5}", "scenario bad")])
-def test_a_bad_scenario_is_named(tmp_path, spec, says):
-    s = load_setup(_setup(tmp_path, f"scenarios:\n  bad: {spec}\n"))
-    with pytest.raises(InputError, match=f"scenario|{says}") as e:
-        scenarios.apply(s, "bad")
-    assert "bad" in str(e.value)
+@pytest.mark.parametrize("spec, says", [("{mass.nothing_kg: 1}", "no such key"),
+                                        ("{mass.total_kg: heavy}", "expected a finite number"),
+                                        ("{mass.total_kg: {delta: .nan}}", "expected a finite number"),
+                                        ("{mass.total_kg: {delta: 1, extra: 2}}", "{delta: X} alone"),
+                                        ("{name: 3}", "not a number")])
+def test_a_bad_scenario_is_named_with_its_line_when_the_setup_loads(tmp_path, spec, says):
+    with pytest.raises(InputError) as e:
+        load_setup(_setup(tmp_path, f"scenarios:\n  bad: {spec}\n"))
+    text = " ".join(e.value.problems)
+    assert "s.yaml:3: scenarios.bad." in text and says in text, text
+
+
+def test_an_impossible_scenario_is_named_when_applied(tmp_path):
+    s = load_setup(_setup(tmp_path, "scenarios:\n  light: {mass.total_kg: 50}\n"))
+    with pytest.raises(InputError, match="scenario light"):
+        scenarios.apply(s, "light")
 
 
 def test_scenario_runs_any_command_as_the_same_setup_written_out(tmp_path, capsys):
@@ -81,3 +90,21 @@ def test_the_api_gives_a_setup_in_a_scenario():
     full = ridecalc.scenario(s, "full_fuel")
     assert full.mass.total_kg == 745 and "scenario" in ridecalc.__all__
     assert ridecalc.solve(full, [250]).frh_mm[0] < ridecalc.solve(s, [250]).frh_mm[0]  # heavier: lower
+
+
+def test_a_scenario_applies_to_each_grid_point_and_to_the_targets_unknowns(tmp_path, capsys):
+    """--scenario on sweep: each point in the scenario, reported at its own (pad) static heights;
+    on target: the static heights that give the targets once the scenario's changes are on top."""
+    from ridecalc import api
+
+    base = load_setup(S2)
+    full = api.sweep(base, front_mm=(0, 4, 4), rear_mm=(0, 8, 8), time_domain=False, scenario="full_fuel")
+    assert sorted(set(full.data.frh_mm)) == [14.0, 18.0] and full.data.base_index == 0
+    point = api.solve(scenarios.apply(base, "full_fuel"), [150.0, 250.0])
+    assert full.data.downforce_n[0, 1] == pytest.approx(point.downforce_n[1], rel=1e-9)
+    out = tmp_path / "t.yaml"
+    assert cli.main(["--scenario", "full_fuel", "target", str(S2), "--at", "250", "--frh", "8", "-o", str(out)]) == 0
+    capsys.readouterr()
+    written = load_setup(out)
+    assert api.solve(scenarios.apply(written, "full_fuel"), [0.0, 100.0, 200.0, 250.0]).frh_mm[-1] == \
+        pytest.approx(8.0, abs=1e-3)

@@ -171,7 +171,7 @@ def differences(setups) -> list[tuple[str, list]]:
         return repr([same(x) for x in v]) if isinstance(v, (list, tuple)) else repr(float(v))
 
     dumps = [dict(flat(s.model_dump(exclude_none=True))) for s in setups]
-    keys = list(dict.fromkeys(k for d in dumps for k in d if k != "name"))
+    keys = list(dict.fromkeys(k for d in dumps for k in d if k not in ("name", "car")))  # car: merged already
     return [(k, [d.get(k) for d in dumps]) for k in keys if len({same(d.get(k)) for d in dumps}) > 1]
 
 

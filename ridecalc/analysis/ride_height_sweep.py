@@ -159,8 +159,10 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
         decision_kph: float | None = None, time_domain: bool = True,
         progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
         rh_tolerance_mm: float = 1.0, objective: str = "downforce", engine=None,
-        chunk_size: int = STABILITY_CHUNK, min_clearance_mm: float = 0.0) -> SweepResult:
-    """Run the whole grid. ``progress(stage, fraction)`` is told how far it got."""
+        chunk_size: int = STABILITY_CHUNK, min_clearance_mm: float = 0.0, scenario: str | None = None) -> SweepResult:
+    """Run the whole grid. ``progress(stage, fraction)`` is told how far it got. With ``scenario``
+    each grid point runs in that scenario of the setup (its changes applied to the point's own
+    static heights), and the other scenarios are not checked."""
     f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
     ff, rr = np.meshgrid(grid.front_mm, grid.rear_mm, indexing="ij")
     frh = ff.ravel() if grid.absolute else f0 + ff.ravel()
@@ -170,6 +172,15 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
     setups = [carmod.with_static_heights(base, float(a), float(b)) for a, b in zip(frh, rrh)]
     # the grid point marked "base" is the one nearest to the base setup (on it with offset grids)
     base_index = int(np.argmin(np.hypot(frh - f0, rrh - r0)))
+    if scenario is not None:
+        from ridecalc.analysis import scenarios
+
+        def within(s):
+            return scenarios.apply(s, scenario).model_copy(update={"scenarios": {}})
+
+        setups = _AsSet([within(s) for s in setups], frh, rrh)
+        setups.base_statics = (f0, r0)
+        base = within(base)
     return evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, progress,
                     margin_kph, rh_tolerance_mm, objective, shape=ff.shape, engine=engine, chunk_size=chunk_size,
                     min_clearance_mm=min_clearance_mm)
@@ -184,8 +195,8 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     the points in chunks of ``chunk_size`` through ``engine`` (default: this process), then the
     candidates here."""
     tick = progress or (lambda stage, frac: None)
-    f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
-    if hasattr(setups, "static_heights"):  # a study's lazy setups
+    f0, r0 = getattr(setups, "base_statics", (base.static_ride_height_mm.front, base.static_ride_height_mm.rear))
+    if hasattr(setups, "static_heights"):  # a study's lazy setups, or a grid in a scenario
         frh, rrh = setups.static_heights()
     else:
         frh = np.array([s.static_ride_height_mm.front for s in setups], float)
@@ -319,6 +330,18 @@ def stability_speeds(top_kph: float, margin_kph: float) -> np.ndarray:
     hi = top_kph + max(margin_kph, 0.0) + STABILITY_STEP_KPH * 4
     speeds = np.arange(0.0, hi + 1e-9, STABILITY_STEP_KPH)
     return np.unique(np.concatenate([speeds, [top_kph, top_kph + margin_kph]]))
+
+
+class _AsSet(list):
+    """A grid's setups in a scenario, reported at the static heights they are set to (the pad's, at
+    the setup's own fuel and wear), not the scenario's."""
+
+    def __init__(self, setups, frh, rrh):
+        super().__init__(setups)
+        self.frh, self.rrh = frh, rrh
+
+    def static_heights(self):
+        return self.frh, self.rrh
 
 
 @dataclass

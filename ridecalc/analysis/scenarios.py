@@ -12,35 +12,45 @@ from __future__ import annotations
 from ridecalc.analysis import study
 from ridecalc.errors import InputError
 
-DELTA_KEYS = ("static_ride_height_mm.",)  # keys whose scenario value is a change, not a value
+DELTA_KEYS = ("static_ride_height_mm",)  # keys (and keys below them) whose scenario value is a change
+
+
+def _is_delta_key(key: str) -> bool:
+    return any(key == k or key.startswith(k + ".") for k in DELTA_KEYS)
 
 
 def _flat(spec: dict, prefix: str = ""):
     for k, v in spec.items():
         key = f"{prefix}{k}"
-        if isinstance(v, dict) and set(v) != {"delta"}:
+        if isinstance(v, dict) and "delta" not in v:
             yield from _flat(v, key + ".")
         else:
             yield key, v
 
 
 def changes(setup, name: str) -> list[tuple[str, float]]:
-    """The scenario ``name`` of ``setup`` as (dotted key, new value), checked against the setup."""
+    """The scenario ``name`` of ``setup`` as (dotted key, new value), checked against the setup;
+    an error names ``scenarios.NAME.KEY`` and what is wrong."""
+    import math
+
     if name not in setup.scenarios:
         known = ", ".join(setup.scenarios) or "none"
         raise InputError(f"{setup.name}: no scenario {name!r} (the setup's scenarios: {known})")
     data = setup.model_dump()
     out = []
     for key, v in _flat(setup.scenarios[name]):
-        old = study._get(data, key)
         where = f"scenarios.{name}.{key}"
+        if isinstance(v, dict) and set(v) != {"delta"}:
+            raise InputError(f"{where}: a change is written {{delta: X}} alone (found the keys {', '.join(map(str, v))})")
+        old = study._get(data, key)
         if old is KeyError:
-            raise InputError(f"{setup.name}: {where}: no such key in the setup or its car")
-        delta = isinstance(v, dict) or key.startswith(DELTA_KEYS)
+            raise InputError(f"{where}: no such key in the setup or its car")
+        if isinstance(old, bool) or not isinstance(old, (int, float)):
+            raise InputError(f"{where}: the setup's {key} is not a number ({old!r}); a scenario sets numbers")
         amount = v["delta"] if isinstance(v, dict) else v
-        if isinstance(amount, bool) or not isinstance(amount, (int, float)) or isinstance(old, bool) \
-                or not isinstance(old, (int, float)):
-            raise InputError(f"{setup.name}: {where}: expected a number for a numeric key (found {amount!r})")
+        if isinstance(amount, bool) or not isinstance(amount, (int, float)) or not math.isfinite(amount):
+            raise InputError(f"{where}: expected a finite number (found {amount!r})")
+        delta = isinstance(v, dict) or _is_delta_key(key)
         out.append((key, float(old) + float(amount) if delta else float(amount)))
     return out
 
@@ -56,10 +66,14 @@ def apply(setup, name: str):
     label = f"{setup.name} [{name}]"
     data = setup.model_dump()
     moved = False
-    for key, value in changes(setup, name):
+    try:
+        found = changes(setup, name)
+    except InputError as exc:
+        raise InputError(f"{setup.name}: {exc}") from None
+    for key, value in found:
         old = study._get(data, key)
         study._set(data, key, int(value) if isinstance(old, int) and float(value).is_integer() else value)
-        moved |= key.startswith(DELTA_KEYS)
+        moved |= _is_delta_key(key)
     decay = (data.get("aero") or {}).get("decay")
     if moved and isinstance(decay, dict) and decay.get("reference") == "static":
         sr = setup.static_ride_height_mm

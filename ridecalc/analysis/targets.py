@@ -75,9 +75,16 @@ def _check_keys(base: HalfCarSetup, keys: list[str]) -> None:
 
 
 def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | None = None,
-                 balance_pct: float | None = None, by: list[str] | tuple = ()) -> TargetResult:
-    """The setup that gives ``frh_mm``, ``rrh_mm`` and ``balance_pct`` (any of them) at ``at_kph``."""
+                 balance_pct: float | None = None, by: list[str] | tuple = (), scenario: str | None = None) -> TargetResult:
+    """The setup that gives ``frh_mm``, ``rrh_mm`` and ``balance_pct`` (any of them) at ``at_kph``;
+    with ``scenario``, gives them in that scenario of the setup (the values found are the setup's
+    own, what the pad shows: the scenario's changes come on top, as they would at the track)."""
     from scipy.optimize import root
+
+    from ridecalc.analysis import scenarios
+
+    def within(s):
+        return s if scenario is None else scenarios.apply(s, scenario)
 
     targets = {n: float(v) for n, v in (("frh", frh_mm), ("rrh", rrh_mm), ("balance", balance_pct)) if v is not None}
     if not targets:
@@ -93,6 +100,11 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
     _check_keys(base, keys)
     names = list(targets)
     maps = None if _maps_vary(keys) else runs.car_batch([base]).maps
+    x0_, x1_, y0_, y1_ = (maps or runs.car_batch([base]).maps).czs.domain
+    for n, lo, hi in (("frh", x0_, x1_), ("rrh", y0_, y1_)):
+        if n in targets and not lo <= targets[n] <= hi:
+            raise InputError(f"target: {n.upper()} {targets[n]:g} mm lies outside the aero map ({n.upper()} {lo:g}-"
+                             f"{hi:g} mm): the maps cannot tell what the car does there")
     speeds = _speeds(at_kph, base.top_speed_kph)
     k_at = speeds.index(at_kph)
     data = base.model_dump()
@@ -103,7 +115,7 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
     def solve(points):
         """The quasi-static results of the base at each row of ``points`` (one batch where the maps
         are shared)."""
-        setups = [study.point_setup(base, keys, p, f"{base.name} [target]") for p in points]
+        setups = [within(study.point_setup(base, keys, p, f"{base.name} [target]")) for p in points]
         count[0] += len(setups)
         if maps is not None:
             return [runs.solve(setups, speeds, maps)[1]], [(0, b) for b in range(len(setups))]
@@ -128,6 +140,14 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
         return r[0], ((r[1:] - r[0]) / steps[:, None]).T
 
     try:
+        _, j0 = fun(x0)
+    except (InputError, ConvergenceError) as exc:
+        raise InputError(f"target: the setup itself cannot be solved at {at_kph:g} kph ({exc})") from None
+    for k, col in zip(keys, j0.T):
+        if not np.any(np.abs(col) > 1e-9):
+            raise InputError(f"target: {', '.join(names)} at {at_kph:g} kph do not depend on {k} (the quasi-static "
+                             "model does not use it there): name another --by key")
+    try:
         sol = root(fun, x0, jac=True, method="hybr", options={"xtol": 1e-12})
     except (InputError, ConvergenceError) as exc:
         why = str(exc).replace("--vary at ", "at ")
@@ -136,12 +156,12 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
     r = residuals(sol.x[None, :])[0]
     bad = [n for n, v in zip(names, r) if abs(v) > TOLERANCE[n]]
     if bad:
-        raise InputError(f"target: no solution found from {base.name} ({sol.message.strip()}; still "
+        raise InputError(f"target: no solution found from {base.name} ({' '.join(sol.message.split())}; still "
                          + ", ".join(f"{n} {v:+.3g}" for n, v in zip(names, r)) + " off): " + _advice(names, keys))
     new = study.point_setup(base, keys, sol.x, base.name)
     out = TargetResult(base, new, at_kph, keys, list(x0), [float(v) for v in sol.x], targets, {}, evaluations=count[0])
     for which, s in (("base", base), ("new", new)):
-        _, q = runs.solve([s], speeds)
+        _, q = runs.solve([within(s)], speeds)
         for v in (at_kph, base.top_speed_kph):
             out.figures[(which, v)] = _figures(q, speeds.index(v))
         if which == "new":

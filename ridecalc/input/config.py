@@ -638,6 +638,13 @@ def load_setup(path: str | Path) -> Setup:
     from ridecalc.physics.car import static_problems  # the element laws decide what is impossible
 
     problems = [f"{_where(locs, key, file)}: {'.'.join(key)}: {msg}" for key, msg in static_problems(setup)]
+    from ridecalc.analysis import scenarios  # a scenario's keys are the setup's: checked with it
+
+    for name in setup.scenarios:
+        try:
+            scenarios.changes(setup, name)
+        except InputError as exc:
+            problems.append(f"{_where(locs, ('scenarios', name), file)}: {exc}")
     if problems:
         raise InputError(f"{file}: {len(problems)} problem(s)", problems)
     return setup

@@ -499,8 +499,10 @@ def _pick_lines(res) -> list[str]:
             out = [f"recommended: none: the time domain was not run up to {clear:g} kph, so no point is known "
                    "to clear it"]
         else:
-            out = [f"recommended: none: no point clears {clear:g} kph in both analyses with its balance within "
-                   "the tolerance" + (" and holds it within the height tolerance" if res.checked else "")]
+            both = "both analyses" if res.td and res.td[0] is not None else "the stability analysis"
+            out = [f"recommended: none: no point clears {clear:g} kph in {both} with its balance within the "
+                   f"tolerance and the floor above {res.min_clearance_mm:g} mm"
+                   + (", and holds it within the height tolerance" if res.checked else "")]
         return out + _nearest_miss(res)
     what = (", ".join(f"{key} = {v:g}" for key, v in zip(keys, res.varied[b])) if keys else
             f"static FRH {res.frh_mm[b]:g} mm, RRH {res.rrh_mm[b]:g} mm "
@@ -574,7 +576,7 @@ def _nearest_miss(res) -> list[str]:
                 lo, hi = max(idx - 1, 0), min(idx + 1, n - 1)
                 sl = (grid[hi, c] - grid[lo, c]) if along == 0 else (grid[a, hi] - grid[a, lo])
                 slopes.append((sl / (axis[hi] - axis[lo]), name))
-        if slopes:
+        if slopes and res.ruled_out and res.ruled_out[i] in ("onset", "margin", "tolerance", "seeds"):
             g, name = max(slopes, key=lambda x: abs(x[0]))
             if g != 0:
                 out.append(f"  what would move it: {'raising' if g > 0 else 'lowering'} the static {name} gains most, "
@@ -586,7 +588,8 @@ RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (o
                     "coverage (not analysed far enough), clearance (the floor comes down to --min-clearance-mm "
                     "or touches), balance (shifts more than the tolerance), tolerance (fails "
                     "with a static height moved by the height tolerance), scenario:NAME (fails in that scenario), "
-                    "seeds (fails on another road); empty: eligible")
+                    "seeds (fails on another road); empty: the pick, or a point the rule lets through that was not "
+                    "reached (column eligible: passes the grid's figures, before the candidates' checks)")
 
 
 def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
@@ -807,7 +810,8 @@ def lap_report(o) -> Report:
         if not o.stretches:
             notes.append("no porpoising on the lap")
     if touch:
-        shown = ", ".join(f"{a:.0f}-{b:.0f} m" for a, b in touch[:6]) + (" ..." if len(touch) > 6 else "")
+        shown = ", ".join(f"{a:.0f}-{b:.0f} m" if b - a >= 1 else f"{a:.0f} m" for a, b in touch[:6]) + (
+            " ..." if len(touch) > 6 else "")
         notes.append(f"the plank touches {len(touch)} time{'s' if len(touch) != 1 else ''}, "
                      f"{sum(b - a for a, b in touch):.1f} m in all: {shown}")
     elif touch is not None:
