@@ -46,9 +46,24 @@ def track_of(setup: HalfCarSetup, path: str | Path | None = None) -> lapmod.Trac
         raise InputError(f"{setup.name}: no track: give --track FILE or lap.track.file in the car or setup")
     kind, a, b = read_track(path if path is not None else ref.file)
     sectors = ref.sectors if ref is not None else 3
-    if kind == "xy":
-        return lapmod.track_from_xy(a, b, step_m=setup.lap.step_m, sectors=sectors)
-    return lapmod.track_from_curvature(a, b, step_m=setup.lap.step_m, sectors=sectors)
+    step = setup.lap.step_m
+
+    def build():
+        if kind == "xy":
+            t = lapmod.track_from_xy(a, b, step_m=step, sectors=sectors)
+        else:
+            t = lapmod.track_from_curvature(a, b, step_m=step, sectors=sectors)
+        return [t.s_m.tolist(), t.curvature_1_m.tolist(), t.length_m, list(t.sector_ends_m)]
+
+    # the race line's spline fit (and scipy.interpolate's import) once per line and step, kept with
+    # the kernels: JSON floats come back exactly, so the lap is the same to the bit
+    import hashlib
+
+    from ridecalc import kernel_cache
+
+    digest = hashlib.sha256(kind.encode() + a.tobytes() + b.tobytes()).hexdigest()[:20]
+    s_m, kappa, length, ends = kernel_cache.remembered(f"track {digest} {step!r} {sectors} {lapmod.KNOT_M!r}", build)
+    return lapmod.Track(np.asarray(s_m, float), np.asarray(kappa, float), float(length), tuple(ends))
 
 
 def lap_car(setup: HalfCarSetup, maps=None) -> lapmod.LapCar:

@@ -1,4 +1,4 @@
-"""Compiling the time-domain kernels in a second process while a first command compiles the rest.
+"""Compiling the time-domain (and lap) kernels in a second process while a first command compiles the rest.
 
 On an empty kernel cache a time-domain command compiles, one after the other, the quasi-static
 solver, the linearisation and then the integrator and the detection kernels; numba compiles on
@@ -35,6 +35,16 @@ def time_domain_kernels() -> None:
     porpoising._upward_crossings(np.zeros(0), 0.0)
     porpoising._cycle_extremes(*(np.zeros(1) for _ in range(4)), np.zeros(1, np.int64))
     porpoising._max_running_mean(np.zeros((0, 1)), 1)
+    lap_kernels()  # last: a sweep laps its pick at the end
+
+
+def lap_kernels() -> None:
+    """Compile (or load) the point-mass lap's kernels on a 16-point straight (a sweep laps its pick)."""
+    from ridecalc.analysis import point_mass_lap as lapmod
+
+    v = np.linspace(0.0, 120.0, 5)
+    car = lapmod.LapCar(700.0, 4e5, 0.9, 1.5, 0.1, 4.0, 0.015, v, 0.5 * v ** 2, 0.3 * v ** 2)
+    lapmod.lap(lapmod.Track(np.arange(16.0), np.zeros(16), 16.0, (16.0,)), car)
 
 
 if __name__ == "__main__":
