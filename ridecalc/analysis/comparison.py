@@ -179,7 +179,8 @@ def parse_condition(text: str) -> tuple[str, str, str, float]:
     m = _COND.match(text)
     if not m:
         raise InputError(f"--fail-if {text!r}: expected WHICH.NAME OP NUMBER, e.g. 'delta.downforce_250kph_n < -100' "
-                         "(WHICH: a, b or delta; OP: < <= > >= == !=)")
+                         "(WHICH: a setup's letter a, b, c, ..., delta = b - a or delta_c = c - a, ...; "
+                         "OP: < <= > >= == !=)")
     return m.group(1), m.group(2), m.group(3), float(m.group(4))
 
 
