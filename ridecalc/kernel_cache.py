@@ -141,17 +141,22 @@ def install(version: str) -> Path:
 
 
 def compile_aside() -> None:
-    """Compile the time-domain kernels in a second process while this one compiles the rest (see
-    ridecalc.analysis.precompile); it is stopped when this process ends."""
+    """Compile the time-domain kernels in a second process, and the lap's in a third, while this one
+    compiles the rest (see ridecalc.analysis.precompile); they are stopped when this process ends.
+    The lap's beside the others, not after them: a sweep laps its pick last, and the time-domain
+    kernels take longer than the command takes to get there."""
     import atexit
     import subprocess
 
-    try:
-        proc = subprocess.Popen([sys.executable, "-m", "ridecalc.analysis.precompile"], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except OSError:
-        return  # the command compiles them itself
-    atexit.register(lambda: proc.poll() is None and proc.terminate())
+    procs = []
+    for what in ("time_domain_kernels", "lap_kernels"):  # the lap's few seconds beside, not after, the rest
+        try:
+            procs.append(subprocess.Popen([sys.executable, "-c", f"from ridecalc.analysis import precompile; "
+                                           f"precompile.{what}()"], stdin=subprocess.DEVNULL,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        except OSError:
+            return  # the command compiles them itself
+    atexit.register(lambda: [p.terminate() for p in procs if p.poll() is None])
 
 
 def is_cold(folder: Path) -> bool:

@@ -117,6 +117,18 @@ def test_the_compile_aside_process_compiles_the_signatures_a_run_uses():
         assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
 
 
+def test_the_lap_kernels_compiled_aside_are_the_ones_a_lap_uses():
+    from ridecalc.analysis import lap_time, precompile
+    from ridecalc.analysis import point_mass_lap as lapmod
+    from ridecalc.input.config import load_setup
+
+    precompile.lap_kernels()
+    s = load_setup(ROOT / "configs" / "setup1_baseline.yaml")
+    lapmod.lap(lap_time.track_of(s), lap_time.lap_car(s))
+    for kernel in (lapmod._corner_limits, lapmod._passes):
+        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+
+
 def test_a_cold_time_domain_command_compiles_aside(monkeypatch):
     calls = []
     monkeypatch.setattr(kernel_cache, "is_cold", lambda folder: True)

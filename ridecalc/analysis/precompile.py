@@ -35,7 +35,6 @@ def time_domain_kernels() -> None:
     porpoising._upward_crossings(np.zeros(0), 0.0)
     porpoising._cycle_extremes(*(np.zeros(1) for _ in range(4)), np.zeros(1, np.int64))
     porpoising._max_running_mean(np.zeros((0, 1)), 1)
-    lap_kernels()  # last: a sweep laps its pick at the end
 
 
 def lap_kernels() -> None:
@@ -49,3 +48,4 @@ def lap_kernels() -> None:
 
 if __name__ == "__main__":
     time_domain_kernels()
+    lap_kernels()
