@@ -282,9 +282,10 @@ def _load(path: Path, *targets: Optional[Path], also: tuple = (), in_scenario: b
     if STATE["scenario"] is not None and in_scenario:
         from ridecalc.analysis import scenarios
 
-        setup = scenarios.apply(setup, STATE["scenario"])
-        info(f"scenario {STATE['scenario']}: " + (", ".join(f"{k} = {v:g}" for k, v in scenarios.changes(
-            load_setup(path), STATE["scenario"])) or "no changes"))
+        name = STATE["scenario"]
+        changed = scenarios.changes(setup, name) if name in setup.scenarios else []
+        setup = scenarios.apply(setup, name)  # says which scenarios there are when there is no such one
+        info(f"scenario {name}: " + (", ".join(f"{k} = {v:g}" for k, v in changed) or "no changes"))
     return setup
 
 

@@ -42,11 +42,7 @@ def changes(setup, name: str) -> list[tuple[str, float]]:
         where = f"scenarios.{name}.{key}"
         if isinstance(v, dict) and set(v) != {"delta"}:
             raise InputError(f"{where}: a change is written {{delta: X}} alone (found the keys {', '.join(map(str, v))})")
-        old = study._get(data, key)
-        if old is KeyError:
-            raise InputError(f"{where}: no such key in the setup or its car")
-        if isinstance(old, bool) or not isinstance(old, (int, float)):
-            raise InputError(f"{where}: the setup's {key} is not a number ({old!r}); a scenario sets numbers")
+        old = study.number_at(data, key, where)
         amount = v["delta"] if isinstance(v, dict) else v
         if isinstance(amount, bool) or not isinstance(amount, (int, float)) or not math.isfinite(amount):
             raise InputError(f"{where}: expected a finite number (found {amount!r})")

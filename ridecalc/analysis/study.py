@@ -107,15 +107,22 @@ def check_keys(base: HalfCarSetup, factors: list[Factor], time_domain: bool) -> 
         if f.key == "wheelbase_m" and time_domain:
             raise InputError("--vary wheelbase_m: a time-domain batch shares one road and so one wheelbase; "
                              "add --no-time-domain")
-        v = _get(data, f.key)
-        if v is KeyError:
-            parent = f.key.rpartition(".")[0]
-            node = _get(data, parent) if parent else data
-            near = sorted(node)[:12] if isinstance(node, dict) else []
-            hint = f" (keys there: {', '.join(near)})" if near else ""
-            raise InputError(f"--vary {f.key}: no such key in the setup or its car{hint}")
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputError(f"--vary {f.key}: not a number in the setup (it is {v!r})")
+        number_at(data, f.key, f"--vary {f.key}")
+
+
+def number_at(data: dict, key: str, where: str, hint: str = "") -> float:
+    """The number at the dotted ``key`` of a setup's data (``model_dump()``), or an InputError
+    starting with ``where``: no such key (the keys there listed, else ``hint``), or not a number."""
+    v = _get(data, key)
+    if v is KeyError:
+        parent = key.rpartition(".")[0]
+        node = _get(data, parent) if parent else data
+        near = sorted(node)[:12] if isinstance(node, dict) else []
+        there = f" (keys there: {', '.join(near)})" if near else hint
+        raise InputError(f"{where}: no such key in the setup or its car{there}")
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(f"{where}: not a number in the setup (it is {v!r})")
+    return v
 
 
 def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked: bool = False) -> HalfCarSetup:

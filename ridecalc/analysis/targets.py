@@ -61,17 +61,13 @@ def _maps_vary(keys: list[str]) -> bool:
     return any(k == m or k.startswith(m + ".") for k in keys for m in study.MAP_KEYS)
 
 
-def _check_keys(base: HalfCarSetup, keys: list[str]) -> None:
-    data = base.model_dump()
+def _values(base: HalfCarSetup, keys: list[str]) -> np.ndarray:
+    """The setup's value of each unknown, every key checked (once each, there, a number)."""
     if len(set(keys)) != len(keys):
         raise InputError("target: each --by key once")
-    for k in keys:
-        v = study._get(data, k)
-        if v is KeyError:
-            raise InputError(f"--by {k}: no such key in the setup or its car (a wing's angle is "
-                             "aero.wings.N.angle_deg)")
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputError(f"--by {k}: not a number in the setup (it is {v!r})")
+    data = base.model_dump()
+    return np.array([float(study.number_at(data, k, f"--by {k}", " (a wing's angle is aero.wings.N.angle_deg)"))
+                     for k in keys])
 
 
 def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | None = None,
@@ -97,7 +93,7 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
         raise InputError(f"target: {len(by)} --by keys for {len(targets)} target(s): one unknown per target")
     rest = [STATIC[n] for n in ("frh", "rrh") if n in targets][: len(targets) - len(by)]
     keys = by + rest
-    _check_keys(base, keys)
+    x0 = _values(base, keys)
     names = list(targets)
     maps = None if _maps_vary(keys) else runs.car_batch([base]).maps
     x0_, x1_, y0_, y1_ = (maps or runs.car_batch([base]).maps).czs.domain
@@ -107,8 +103,6 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
                              f"{hi:g} mm): the maps cannot tell what the car does there")
     speeds = _speeds(at_kph, base.top_speed_kph)
     k_at = speeds.index(at_kph)
-    data = base.model_dump()
-    x0 = np.array([float(study._get(data, k)) for k in keys])
     steps = np.array([STEP_MM if k in STATIC.values() else STEP_REL * max(abs(v), 1.0) for k, v in zip(keys, x0)])
     count = [0]
 

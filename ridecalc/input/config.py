@@ -704,43 +704,34 @@ def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
         raise InputError(f"{file}: {len(problems)} problem(s)", problems)
 
 
+def _file_keys(node: Any, path: tuple = ()):
+    """Each ``file:`` value under ``node`` (a setup's data) and its key path."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            if k == "file" and isinstance(v, str):
+                yield path + (k,), v
+            else:
+                yield from _file_keys(v, path + (k,))
+    elif isinstance(node, (list, tuple)):
+        for i, v in enumerate(node):
+            yield from _file_keys(v, path + (i,))
+
+
 def input_paths(setup: Setup) -> list[str]:
     """Every file a setup names (``file:`` keys: maps, run lists, ``.aer``, track, log, road)."""
-    found: list[str] = []
-
-    def walk(node):
-        if isinstance(node, dict):
-            for k, v in node.items():
-                if k == "file" and isinstance(v, str):
-                    found.append(v)
-                else:
-                    walk(v)
-        elif isinstance(node, (list, tuple)):
-            for v in node:
-                walk(v)
-
-    walk(setup.model_dump())
-    return found
+    return [v for _, v in _file_keys(setup.model_dump())]
 
 
-def _check_files(data: Any, locs: Locations, file: str, path: tuple = ()) -> list[str]:
+def _check_files(data: Any, locs: Locations, file: str) -> list[str]:
     """Each ``file:`` a setup names is a regular file of bounded size (a FIFO or a device is named
     with its key before anything is read from it)."""
     from ridecalc.input import safefile
 
     problems = []
-    if isinstance(data, dict):
-        for k, v in data.items():
-            if k == "file" and isinstance(v, str):
-                why = safefile.problem(v)
-                if why is not None:
-                    key = path + (k,)
-                    problems.append(f"{_where(locs, key, file)}: {'.'.join(map(str, key))}: {v} {why}")
-            else:
-                problems += _check_files(v, locs, file, path + (k,))
-    elif isinstance(data, list):
-        for i, v in enumerate(data):
-            problems += _check_files(v, locs, file, path + (i,))
+    for key, v in _file_keys(data):
+        why = safefile.problem(v)
+        if why is not None:
+            problems.append(f"{_where(locs, key, file)}: {'.'.join(map(str, key))}: {v} {why}")
     return problems
 
 

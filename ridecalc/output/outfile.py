@@ -162,8 +162,7 @@ def atomic(path: str | Path) -> Iterator[str]:
         except OSError as exc:
             raise InputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
         return
-    refuse_inputs([real])
-    path = real  # a link is written through to its target
+    path = real  # a link is written through to its target (check_target refused it if it is an input)
     folder = path.parent
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=folder)
