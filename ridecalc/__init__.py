@@ -23,7 +23,8 @@ except KeyboardInterrupt:
     _interrupted_at_start()
     raise
 
-_API = ("load_setup", "solve", "stability", "simulate", "sweep", "lap", "compare", "target", "scenario", "Result")
+_API = ("load_setup", "solve", "stability", "simulate", "sweep", "lap", "compare", "target", "optimise", "scenario",
+        "Result")
 __all__ = ["__version__", *_API]
 
 
@@ -34,3 +35,7 @@ def __getattr__(name: str):
 
         return getattr(api, name)
     raise AttributeError(f"module 'ridecalc' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))

@@ -239,8 +239,9 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
           progress=None, min_clearance_mm: float = 0.0, scenario: str | None = None) -> Result:
     """Static ride-height sweep with its recommendation (``ridecalc sweep``); ``front_mm`` and
     ``rear_mm`` are (start, stop, step) offsets (or heights with ``absolute``), default the setup's.
-    ``vary`` (a list of ``KEY=A:B:S`` or ``KEY=a,b,c``) makes it a design study over any numeric
-    keys (``samples``: a Latin-hypercube or random design); ``workers`` or ``scheduler`` run the
+    ``vary`` (a list of ``KEY=A:B:S`` or ``KEY=a,b,c``, or a dict ``{key: [a, b, c] | (lo, hi) |
+    (lo, hi, step)}``) makes it a design study over any numeric keys (``samples``: a Latin-hypercube
+    or random design; stepped and listed keys are sampled among their values); ``workers`` or ``scheduler`` run the
     points on a Dask cluster. ``progress(stage, fraction)`` is told how far it got."""
     from ridecalc.analysis import engines
     from ridecalc.analysis import ride_height_sweep as sweepmod
@@ -248,16 +249,7 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     from ridecalc.output import report
     from ridecalc.physics import car as carmod
 
-    s = with_road(carmod.require_half(_setup(setup), "sweep"), seed, roughness, seeds)
-    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
-    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < top + margin_kph:
-        from ridecalc.input.config import MAX_KPH, default_manoeuvre
-
-        # the default ramp reaches what the rule needs, whatever --top-speed or --margin-kph say
-        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(top + margin_kph, MAX_KPH))})
-    if objective == "laptime" and s.lap.track is None:
-        raise InputError(f"{s.name}: objective laptime (--objective laptime) needs a track (lap.track.file in the "
-                         "car or setup)")
+    s, top = _ruled(setup, "sweep", seed, roughness, seeds, top_speed_kph, margin_kph, objective)
     cfg = s.sweep
     refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
     tol = cfg.balance_tolerance_pct if balance_tolerance_pct is None else balance_tolerance_pct
@@ -273,7 +265,7 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
         if scenario is not None:
             raise InputError("sweep --vary --scenario: a study runs the setup as given; write the scenario's keys "
                              "into a setup of its own to study the car in it")
-        factors = [study.parse_vary(v) for v in vary]
+        factors = study.factors_from(vary)
         study.check_keys(s, factors, time_domain)
         points = study.design(factors, samples, design, design_seed)
         study.validate(s, factors, points)  # before a cluster starts
@@ -297,6 +289,71 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
         eng.close()
     picture = ("study_plot" if res.varied_keys else "sweep_plot", (res,), {})
     return _result(report.sweep_report(res), "sweep", picture, data=res)
+
+
+def _ruled(setup, what: str, seed, roughness, seeds, top_speed_kph, margin_kph: float, objective: str):
+    """A half car for the sweep's rule: its road options, the top speed, a default ramp that reaches
+    the top speed plus the margin; a track when the objective is the lap time."""
+    from ridecalc.errors import InputError
+    from ridecalc.physics import car as carmod
+
+    s = with_road(carmod.require_half(_setup(setup), what), seed, roughness, seeds)
+    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
+    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < top + margin_kph:
+        from ridecalc.input.config import MAX_KPH, default_manoeuvre
+
+        # the default ramp reaches what the rule needs, whatever --top-speed or --margin-kph say
+        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(top + margin_kph, MAX_KPH))})
+    if objective not in ("downforce", "laptime"):
+        raise InputError(f"objective {objective!r}: expected downforce or laptime")
+    if objective == "laptime" and s.lap.track is None:
+        raise InputError(f"{s.name}: objective laptime (--objective laptime) needs a track (lap.track.file in the "
+                         "car or setup)")
+    return s, top
+
+
+def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed: int = 0,
+             decision_kph: float | None = None, ref_speeds_kph=None, top_speed_kph: float | None = None,
+             balance_tolerance_pct: float | None = None, margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0,
+             min_clearance_mm: float = 0.0, time_domain: bool = True, road_seed: int | None = None,
+             seeds: int | None = None, roughness: float | None = None, workers: int | None = None,
+             scheduler: str | None = None, progress=None) -> Result:
+    """The best setup over many keys under the sweep's rule (``ridecalc optimise``): scipy's
+    differential evolution, each generation one batch, stepped and listed keys as integers.
+
+    ``vary``: ``{key: [a, b, c] | (lo, hi) | (lo, hi, step)}`` (a list is a catalogue) or strings
+    ``"KEY=A:B:S"``; ``objective``: ``"downforce"`` (most at ``decision_kph``, default the last
+    reference speed) or ``"laptime"`` (the setup's lap.track); ``budget``: about how many points
+    the search evaluates; ``seed``: the search's (same seed, same answer). The rule's figures
+    (``margin_kph``, ``balance_tolerance_pct``, ``rh_tolerance_mm``, ``min_clearance_mm``) are the
+    sweep's. Rows: each key's base and best value; ``summary``: the figures, the history
+    (``summary["history"]``), what binds; ``extra["setup"]`` the best setup (None if none held).
+
+        r = ridecalc.optimise(s, vary={"static_ride_height_mm.front": (10, 30, 1),
+                                       "suspension.rear.spring_n_per_mm": [400, 450, 500, 550]}, budget=400)
+        r.summary["best"]["changes"]      # {"static_ride_height_mm.front": +6.0, ...}
+    """
+    from ridecalc.analysis import engines, optimiser, study
+    from ridecalc.output import report
+
+    s, top = _ruled(setup, "optimise", road_seed, roughness, seeds, top_speed_kph, margin_kph, objective)
+    cfg = s.sweep
+    refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
+    tol = cfg.balance_tolerance_pct if balance_tolerance_pct is None else balance_tolerance_pct
+    factors = study.factors_from(vary)
+    if not factors:
+        from ridecalc.errors import InputError
+
+        raise InputError("optimise: give at least one key to vary (--vary KEY=LO:HI[:STEP] or KEY=a,b,c)")
+    study.check_keys(s, factors, time_domain)
+    eng = engines.engine(workers, scheduler)
+    try:
+        o = optimiser.optimise(s, factors, refs, top, tol, decision_kph, objective, budget, seed, margin_kph,
+                               rh_tolerance_mm, min_clearance_mm, time_domain, engine=eng, workers=workers or 1,
+                               progress=progress)
+    finally:
+        eng.close()
+    return _result(report.optimise_report(o), "optimise", ("optimise_plot", (o,), {}), data=o, setup=o.setup())
 
 
 def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, seeds: int | None = None,

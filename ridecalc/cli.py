@@ -295,6 +295,28 @@ SeedsOpt = typer.Option(None, "--seeds", metavar="N",
 RoughOpt = typer.Option(None, "--roughness", help="Road roughness scale on its ISO 8608 class (0 = smooth).")
 
 
+
+# the sweep's rule, shared by sweep and optimise
+RefOpt = typer.Option(None, "--ref-speeds", metavar="LIST", help="Reference speeds, kph, comma-separated.")
+TopOpt = typer.Option(None, "--top-speed", help="Top speed, kph (default: the setup's).")
+AtOpt = typer.Option(None, "--at", metavar="KPH", help="Decision speed, kph (default: last reference).")
+ToleranceOpt = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points.")
+NoTimeDomainOpt = typer.Option(False, "--no-time-domain", help="Stability only (fast).")
+MarginOpt = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph.")
+RhToleranceOpt = typer.Option(1.0, "--rh-tolerance-mm",
+    help="The pick must hold with both static heights this far either way, mm.")
+ClearanceOpt = typer.Option(0.0, "--min-clearance-mm",
+    help="The floor must stay above this, quasi-static and in the time domain, "
+    "mm (0: no plank contact).")
+ObjectiveOpt = typer.Option("downforce", "--objective",
+    help="Best point: most downforce at --at, or shortest lap (lap.track).")
+WorkersOpt = typer.Option(None, "--workers", metavar="N",
+    help="Run the points on a local Dask cluster of N worker processes "
+    "(pip install -e \".[cluster]\").")
+SchedulerOpt = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT",
+    help="Run the points on an existing dask.distributed cluster.")
+
+
 def _road_options(seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None) -> None:
     """--seed, --roughness and --seeds checked before any work (the API applies them)."""
     bounded(scale, "--roughness", 0.0, 1000.0)
@@ -455,17 +477,14 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           front: Optional[str] = typer.Option(None, "--front", metavar="A:B:S", help="Front offsets START:STOP:STEP, mm."),
           rear: Optional[str] = typer.Option(None, "--rear", metavar="A:B:S", help="Rear offsets START:STOP:STEP, mm."),
           absolute: bool = typer.Option(False, "--absolute", help="--front/--rear are static heights, not offsets."),
-          ref: Optional[str] = typer.Option(None, "--ref-speeds", metavar="LIST", help="Reference speeds, kph, comma-separated."),
-          top: Optional[float] = typer.Option(None, "--top-speed", help="Top speed, kph (default: the setup's)."),
-          at: Optional[float] = typer.Option(None, "--at", metavar="KPH", help="Decision speed, kph (default: last reference)."),
-          tolerance: Optional[float] = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points."),
-          no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Stability only (fast)."),
-          margin: float = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph."),
-          rh_tolerance: float = typer.Option(1.0, "--rh-tolerance-mm",
-                                             help="The pick must hold with both static heights this far either way, mm."),
-          clearance: float = typer.Option(0.0, "--min-clearance-mm",
-                                          help="The floor must stay above this, quasi-static and in the time domain, "
-                                               "mm (0: no plank contact)."),
+          ref: Optional[str] = RefOpt,
+          top: Optional[float] = TopOpt,
+          at: Optional[float] = AtOpt,
+          tolerance: Optional[float] = ToleranceOpt,
+          no_time_domain: bool = NoTimeDomainOpt,
+          margin: float = MarginOpt,
+          rh_tolerance: float = RhToleranceOpt,
+          clearance: float = ClearanceOpt,
           vary: Optional[list[str]] = typer.Option(None, "--vary", metavar="KEY=A:B:S|KEY=a,b,c",
                                                    help="Vary any numeric key instead of the static heights "
                                                         "(repeatable; dotted as in the YAML)."),
@@ -473,13 +492,9 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
                                                 help="With --vary: N sampled points instead of the full grid."),
           design_kind: DesignKind = typer.Option("lhs", "--design", help="With --samples: lhs | random."),
           design_seed: int = typer.Option(0, "--design-seed", help="With --samples: the design's seed."),
-          objective: Objective = typer.Option("downforce", "--objective",
-                                              help="Best point: most downforce at --at, or shortest lap (lap.track)."),
-          workers: Optional[int] = typer.Option(None, "--workers", metavar="N",
-                                                help="Run the points on a local Dask cluster of N worker processes "
-                                                     "(pip install -e \".[cluster]\")."),
-          scheduler: Optional[str] = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT",
-                                                  help="Run the points on an existing dask.distributed cluster."),
+          objective: Objective = ObjectiveOpt,
+          workers: Optional[int] = WorkersOpt,
+          scheduler: Optional[str] = SchedulerOpt,
           chunk_size: int = typer.Option(1000, "--chunk-size", metavar="N",
                                          help="Points per chunk (a task on a cluster)."),
           seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
@@ -495,11 +510,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     from ridecalc.physics import car as carmod
 
     outputs(fmt, output, plot, TABLE_SUFFIXES + (".parquet",))
-    for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
-        bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
-    bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
-    bounded(rh_tolerance, "--rh-tolerance-mm", 0.0, 50.0)
-    bounded(clearance, "--min-clearance-mm", -50.0, 100.0)
+    _rule_options(top, at, tolerance, margin, rh_tolerance, clearance)
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     _road_options(seed, roughness, seeds)
@@ -516,12 +527,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     if top_kph <= 0 or tol < 0 or any(v <= 0 for v in (refs or cfg.reference_speeds_kph)) or (at is not None and at <= 0):
         raise InputError("sweep: speeds must be > 0 kph and the balance tolerance >= 0")
     what = f"study of {_study_size(s, vary, samples, not no_time_domain)} setups" if vary else f"sweep of {size} setups"
-    if workers is not None or scheduler is not None:
-        from ridecalc.analysis import engines
-
-        engines.check(workers, scheduler)  # options and dask checked before any work
-        info("running the points on " + (f"a local dask cluster of {workers} workers" if workers is not None
-                                         else f"the dask scheduler {scheduler}"))
+    _cluster_note(workers, scheduler)
     with _progress(what) as tick:
         r = api.sweep(s, front_mm=fa, rear_mm=ra, absolute=True if absolute else (None if vary else cfg.absolute),
                       time_domain=not no_time_domain, ref_speeds_kph=refs, top_speed_kph=top, decision_kph=at,
@@ -547,6 +553,98 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         draw_result(r, plot)
 
 
+def _rule_options(top, at, tolerance, margin, rh_tolerance, clearance) -> None:
+    """The sweep's rule options checked before any work."""
+    from ridecalc.input.config import MAX_KPH
+
+    for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
+        bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
+    bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
+    bounded(rh_tolerance, "--rh-tolerance-mm", 0.0, 50.0)
+    bounded(clearance, "--min-clearance-mm", -50.0, 100.0)
+
+
+def _cluster_note(workers, scheduler) -> None:
+    """Options and dask checked before any work, and the engine said."""
+    if workers is not None or scheduler is not None:
+        from ridecalc.analysis import engines
+
+        engines.check(workers, scheduler)
+        info("running the points on " + (f"a local dask cluster of {workers} workers" if workers is not None
+                                         else f"the dask scheduler {scheduler}"))
+
+
+@app.command(short_help="The best setup over many keys under the sweep's rule.")
+@guarded
+def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car; its sweep: section "
+                                                                    "gives the defaults)."),
+             vary: list[str] = typer.Option(..., "--vary", metavar="KEY=LO:HI[:STEP]|KEY=a,b,c",
+                                            help="A key to choose (repeatable; dotted as in the YAML): a range with "
+                                                 "or without a step, or a catalogue of values."),
+             objective: Objective = ObjectiveOpt, at: Optional[float] = AtOpt,
+             budget: int = typer.Option(2000, "--budget", metavar="N", help="About how many points to evaluate."),
+             search_seed: int = typer.Option(0, "--seed", metavar="S", help="The search's seed (same seed, same "
+                                                                            "answer)."),
+             ref: Optional[str] = RefOpt, top: Optional[float] = TopOpt, tolerance: Optional[float] = ToleranceOpt,
+             no_time_domain: bool = NoTimeDomainOpt, margin: float = MarginOpt,
+             rh_tolerance: float = RhToleranceOpt, clearance: float = ClearanceOpt,
+             workers: Optional[int] = WorkersOpt, scheduler: Optional[str] = SchedulerOpt,
+             road_seed: Optional[int] = typer.Option(None, "--road-seed", help="Road roughness seed (default: the "
+                                                                              "setup's)."),
+             seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
+             fmt: Optional[Format] = FormatOpt,
+             output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="BEST.yaml",
+                                                   help="Write the best setup: it names SETUP and sets only what "
+                                                        "changed."),
+             plot: Optional[Path] = PlotOpt):
+    """Search many keys at once (scipy's differential evolution, stepped and listed values as
+    catalogues) for the most downforce or the shortest lap under the sweep's rule; the time
+    domain, the height tolerance, the scenarios and the road seeds on the finalists."""
+    from ridecalc import api
+    from ridecalc.analysis import optimiser
+    from ridecalc.input.config import MAX_KPH
+    from ridecalc.output import outfile, report, setupfile
+    from ridecalc.physics import car as carmod
+
+    if output is not None:
+        outfile.check_target(output, (".yaml", ".yml"), "the best setup")
+    outputs(fmt, None, plot)
+    _rule_options(top, at, tolerance, margin, rh_tolerance, clearance)
+    if not optimiser.MIN_BUDGET <= budget <= optimiser.MAX_BUDGET:
+        raise InputError(f"--budget {budget}: expected {optimiser.MIN_BUDGET} to {optimiser.MAX_BUDGET} evaluations")
+    if not 0 <= search_seed <= 2**32 - 1:
+        raise InputError(f"--seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")
+    _road_options(road_seed, roughness, seeds)
+    s = carmod.require_half(_load(setup, output, plot, in_scenario=False), "optimise")
+    if STATE["scenario"]:
+        raise InputError("optimise --scenario: the pick must hold in every scenario of the setup already; write "
+                         "the scenario's keys into a setup of its own to optimise the car in it")
+    refs = None if ref is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
+                                     for v in _floats(ref, "--ref-speeds")]
+    _study_size(s, vary, budget, not no_time_domain)  # the keys checked before a cluster is announced
+    _cluster_note(workers, scheduler)
+    with _progress(f"optimising {len(vary)} keys") as tick:
+        r = api.optimise(s, vary, objective=objective.value, budget=budget, seed=search_seed, decision_kph=at,
+                         ref_speeds_kph=refs, top_speed_kph=top, balance_tolerance_pct=tolerance, margin_kph=margin,
+                         rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance, time_domain=not no_time_domain,
+                         road_seed=road_seed, seeds=seeds, roughness=roughness, workers=workers, scheduler=scheduler,
+                         progress=tick)
+    emit(r.report, fmt, None)
+    o = r.data
+    if plot is not None:
+        draw_result(r, plot)
+    if output is not None:
+        if o.best < 0:
+            info(f"not written: {output} (no setup held the rule)")
+            raise CheckFailed("no setup found holds the rule")
+        keys = o.changed()
+        setupfile.write_changes(output, setup, r.extra["setup"].model_copy(update={"name": f"{s.name}, optimised"}),
+                                keys, f"ridecalc optimise {setup} " + " ".join(f"--vary {v}" for v in vary)
+                                + f" --objective {objective.value} --budget {budget} --seed {search_seed}: "
+                                + r.notes[0])
+        info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: the base is the best'})")
+
+
 def _study_size(s, vary, samples, time_domain: bool) -> int:
     """The points of a study, for the progress bar; its keys checked first, so that a bad key is
     told before the cluster is announced (the API checks keys and values again before it starts one)."""
@@ -554,7 +652,7 @@ def _study_size(s, vary, samples, time_domain: bool) -> int:
 
     from ridecalc.analysis import study
 
-    factors = [study.parse_vary(v) for v in vary]
+    factors = study.factors_from(vary)
     study.check_keys(s, factors, time_domain)
     return int(samples) if samples is not None else math.prod(len(f.values) for f in factors)
 

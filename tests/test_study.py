@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from ridecalc.analysis import runs, study
 from ridecalc.cli import app
+from ridecalc.errors import InputError
 from ridecalc.input.config import load_setup
 
 S2 = str(CONFIGS / "setup2_porpoising.yaml")
@@ -50,13 +51,34 @@ def test_study_points_equal_single_runs_and_the_sensitivity_has_the_physics_sign
 
 
 def test_sampled_designs_stay_in_their_ranges():
-    f = [study.parse_vary("a.b=1:3:0.5"), study.parse_vary("c=5,7,9")]
+    f = [study.parse_vary("a.b=1:3"), study.parse_vary("c=5,7,9"), study.parse_vary("d=300:700:100")]
     pts = study.design(f, samples=200, kind="lhs", seed=3)
-    assert pts.shape == (200, 2) and pts[:, 0].min() >= 1 and pts[:, 0].max() <= 3
-    assert set(np.unique(pts[:, 1])) <= {5.0, 7.0, 9.0}
-    # a Latin hypercube puts one point in each of the 200 strata of each range
+    assert pts.shape == (200, 3) and pts[:, 0].min() >= 1 and pts[:, 0].max() <= 3
+    assert set(np.unique(pts[:, 1])) == {5.0, 7.0, 9.0}
+    # a stepped key is sampled among its values: a 304.7 N/mm spring cannot be bought
+    assert set(np.unique(pts[:, 2])) == {300.0, 400.0, 500.0, 600.0, 700.0}
+    # ... each as often as the others in a Latin hypercube (200 strata over 5 values: 40 each)
+    assert np.unique(pts[:, 2], return_counts=True)[1].tolist() == [40] * 5
+    # a continuous range (LO:HI): one point in each of the 200 strata
     assert len(np.unique(np.floor((pts[:, 0] - 1) / 2 * 200))) == 200
     again = study.design(f, samples=200, kind="lhs", seed=3)
     np.testing.assert_array_equal(pts, again)
-    grid = study.design(f)
-    assert grid.shape == (5 * 3, 2)
+    rand = study.design(f, samples=200, kind="random", seed=3)
+    assert set(np.unique(rand[:, 2])) <= {300.0, 400.0, 500.0, 600.0, 700.0}
+    grid = study.design(f[1:])
+    assert grid.shape == (3 * 5, 2)
+    with pytest.raises(InputError, match="LO:HI has no grid"):
+        study.design(f)
+
+
+def test_vary_as_a_mapping():
+    """The API's vary: a list is a catalogue, a tuple a range (with or without a step)."""
+    f = study.factors_from({"a": [250, 275, 300], "b": (1.0, 2.0, 0.5), "c": (0, 1), "d": "1:2:1"})
+    assert [x.listed for x in f] == [True, False, False, False]
+    assert f[1].values == (1.0, 1.5, 2.0) and f[2].continuous and f[3].values == (1.0, 2.0)
+    assert f == study.factors_from(["a=250,275,300", "b=1:2:0.5", "c=0:1", "d=1:2:1"])
+    for bad in ({"a": (1,)}, {"a": []}, {"a": (2, 1)}, {"a": "x"}, {"a": [float("nan")]}, {"a": None}):
+        with pytest.raises(InputError, match="vary|--vary"):
+            study.factors_from(bad)
+    with pytest.raises(InputError, match="expected strings"):
+        study.factors_from([("a", 1)])

@@ -398,6 +398,100 @@ def _short_of(onset_kph, clear_kph: float) -> np.ndarray:
     return np.nan_to_num(onset_kph, nan=np.inf) < clear_kph - 1e-9
 
 
+@dataclass
+class LinearCheck:
+    """One candidate's neighbours (+-tolerance) and scenarios, checked without the time domain."""
+
+    passed: bool
+    why: str
+    code: str
+    group: list           # the candidate, its neighbours, its scenarios
+    hood: list
+    offs: list
+    names: list
+    onsets: dict          # scenario -> linear onset [kph] (NaN: none)
+
+    def where(self, i: int) -> str:
+        if i == 0:
+            return "itself"
+        if i <= len(self.offs):
+            return f"at {self.offs[i - 1][0]:+g}/{self.offs[i - 1][1]:+g} mm"
+        return f"in scenario {self.names[i - 1 - len(self.offs)]}"
+
+    def code_of(self, i: int) -> str:
+        return f"scenario:{self.names[i - 1 - len(self.offs)]}" if i > len(self.offs) else "tolerance"
+
+
+def linear_holds(cands: list, ref, speeds, maps, clear_kph, tolerance_pct, base_bal, tol_mm,
+                 clearance_mm=0.0, strict: bool = True) -> list[LinearCheck]:
+    """The quasi-static and linear part of :func:`_holds` for many candidates in one batch: the
+    balance and clearance of each one's neighbours and scenarios, then their stability. A
+    neighbour without an equilibrium at a reference speed is an error (``strict``), else rules
+    its candidate out."""
+    from ridecalc.analysis import scenarios
+
+    offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
+    if tol_mm <= 0:
+        offs = []
+    out, others, span = [], [], []
+    for cand in cands:
+        f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
+        hood = [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs]
+        c = LinearCheck(True, "", "", [], hood, offs, list(cand.scenarios), {})
+        c.group = [cand] + hood + scenarios.all_of(cand)
+        if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
+            c.passed, c.why, c.code = False, f"a static height {tol_mm:g} mm lower is <= 0 mm", "tolerance"
+        elif len(c.group) > 1:
+            span.append((len(out), len(others), len(c.group) - 1))
+            others += c.group[1:]
+        out.append(c)
+    if not others:
+        return out
+    if strict:
+        qsres = _quasi_static(others, ref, maps)
+        good = np.ones(len(others), bool)
+    else:
+        _, qsres = runs.solve(others, ref, maps)
+        good = runs.usable(qsres).all(axis=1)
+    shift = np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1)
+    low = np.where(qsres.plank_contact.any(axis=1), -np.inf,
+                   np.minimum(qsres["frh"].min(axis=1), qsres["rrh"].min(axis=1)) / 1e-3)
+    for c, a, n in span:
+        chk = out[c]
+        bad = np.flatnonzero(~good[a:a + n])
+        if bad.size:
+            chk.passed, chk.code = False, chk.code_of(bad[0] + 1)
+            chk.why = f"no quasi-static equilibrium at a reference speed {chk.where(bad[0] + 1)}"
+            continue
+        bad = np.flatnonzero(shift[a:a + n] > tolerance_pct + 1e-12)
+        if bad.size:
+            chk.passed, chk.code = False, chk.code_of(bad[0] + 1)
+            chk.why = f"balance moves {shift[a + bad[0]]:.2f} %-points {chk.where(bad[0] + 1)}"
+            continue
+        bad = np.flatnonzero(low[a:a + n] <= clearance_mm)
+        if bad.size:
+            chk.passed = False
+            chk.code = "clearance" if bad[0] < len(chk.hood) else chk.code_of(bad[0] + 1)
+            chk.why = f"the floor comes down to {low[a + bad[0]]:.1f} mm {chk.where(bad[0] + 1)} (quasi-static)"
+    need = [(c, a, n) for c, a, n in span if out[c].passed]
+    if not need:
+        return out
+    pick = np.concatenate([np.arange(a, a + n) for _, a, n in need])
+    hs = _stability([others[i] for i in pick], speeds, maps)
+    lin = np.fmin(hs[0], hs[3])
+    at = 0
+    for c, a, n in need:
+        chk = out[c]
+        onset = np.concatenate([[np.nan], lin[at:at + n]])
+        at += n
+        chk.onsets = {nm: float(o) for nm, o in zip(chk.names, onset[1 + len(chk.hood):])}
+        bad = np.flatnonzero(_short_of(onset, clear_kph))
+        if bad.size:
+            chk.passed, chk.code = False, chk.code_of(bad[0])
+            chk.why = f"porpoises from {onset[bad[0]]:.0f} kph {chk.where(bad[0])} (linear)"
+    return out
+
+
 def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm=0.0,
            onsets: dict | None = None):
     """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way, in
@@ -405,51 +499,14 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     Returns (passed, why not, runs spent, roads, code); ``onsets`` gets each scenario's onset.
 
     Cheapest first: the neighbours' and scenarios' balance and clearance (quasi-static), then their
-    linear stability, and only when those hold the time domain of all of them on every road."""
-    from ridecalc.analysis import scenarios
-
-    f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
-    offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
-    if tol_mm <= 0:
-        offs = []
-    hood = [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs]
-    if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
-        return False, f"a static height {tol_mm:g} mm lower is <= 0 mm", 0, 1, "tolerance"
-    names = list(cand.scenarios)
-    scen = scenarios.all_of(cand)
-
-    def where(i):
-        if i == 0:
-            return "itself"
-        if i <= len(offs):
-            return f"at {offs[i - 1][0]:+g}/{offs[i - 1][1]:+g} mm"
-        return f"in scenario {names[i - 1 - len(offs)]}"
-
-    def code(i):
-        return f"scenario:{names[i - 1 - len(offs)]}" if i > len(offs) else "tolerance"
-
-    others = hood + scen
-    group = [cand] + others
-    onset = np.full(len(group), np.nan)
-    if others:
-        qsres = _quasi_static(others, ref, maps)
-        shift = np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1)
-        bad = np.flatnonzero(shift > tolerance_pct + 1e-12)
-        if bad.size:
-            return False, f"balance moves {shift[bad[0]]:.2f} %-points {where(bad[0] + 1)}", 0, 1, code(bad[0] + 1)
-        low = np.where(qsres.plank_contact.any(axis=1), -np.inf,
-                       np.minimum(qsres["frh"].min(axis=1), qsres["rrh"].min(axis=1)) / 1e-3)
-        bad = np.flatnonzero(low <= clearance_mm)
-        if bad.size:
-            return (False, f"the floor comes down to {low[bad[0]]:.1f} mm {where(bad[0] + 1)} (quasi-static)", 0, 1,
-                    "clearance" if bad[0] < len(hood) else code(bad[0] + 1))
-        hs = _stability(others, speeds, maps)
-        onset[1:] = np.fmin(hs[0], hs[3])
-        if onsets is not None:
-            onsets.update({n: float(o) for n, o in zip(names, onset[1 + len(hood):])})
-        bad = np.flatnonzero(_short_of(onset, clear_kph))
-        if bad.size:
-            return False, f"porpoises from {onset[bad[0]]:.0f} kph {where(bad[0])} (linear)", 0, 1, code(bad[0])
+    linear stability (:func:`linear_holds`), and only when those hold the time domain of all of them
+    on every road."""
+    check = linear_holds([cand], ref, speeds, maps, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm)[0]
+    if onsets is not None:
+        onsets.update(check.onsets)
+    if not check.passed:
+        return False, check.why, 0, 1, check.code
+    group, names, hood, where, code = check.group, list(cand.scenarios), check.hood, check.where, check.code_of
     if not time_domain:
         return True, "", 0, 1, ""
     seeds = len(runs.road_seeds(base))

@@ -2,10 +2,11 @@
 rule (:func:`ridecalc.analysis.ride_height_sweep.evaluate`), and which key moves the onset and the
 downforce most.
 
-A factor is ``KEY=START:STOP:STEP`` (inclusive) or ``KEY=a,b,c``, KEY dotted as in the YAML
-(``suspension.rear.spring_n_per_mm``; list items by index). The design is the full grid of the
-factors, or ``samples`` points of a Latin hypercube or of uniform random draws over the same
-ranges (a listed factor draws among its values). Every point is validated like a file before any
+A factor is ``KEY=START:STOP:STEP`` (inclusive) or ``KEY=a,b,c`` (a catalogue), KEY dotted as in
+the YAML (``suspension.rear.spring_n_per_mm``; list items by index); ``KEY=LO:HI`` (any value in
+between) is for sampled designs and the optimiser. The design is the full grid of the factors, or
+``samples`` points of a Latin hypercube or of uniform random draws: a stepped or listed factor
+draws among its values (a 304.7 N/mm spring cannot be bought), a ``LO:HI`` one anywhere in it. Every point is validated like a file before any
 work. The aero maps (``aero.czs``, ``aero.cds``, ``aero.balance``, ``aero.wings``, ``aero.fit``)
 cannot vary: a batch shares one set of maps.
 """
@@ -30,8 +31,9 @@ MAX_POINTS = 100_000
 @dataclass(frozen=True)
 class Factor:
     key: str
-    values: tuple[float, ...]     # the grid's values (START:STOP:STEP expanded, or the list)
-    listed: bool                  # given as a list: a sampled design draws among the values
+    values: tuple[float, ...]     # the grid's values (START:STOP:STEP expanded, or the list); LO, HI if continuous
+    listed: bool                  # given as a list (a catalogue)
+    continuous: bool = False      # LO:HI: any value in the range (sampled designs and the optimiser only)
 
     @property
     def low(self) -> float:
@@ -46,20 +48,10 @@ def parse_vary(text: str) -> Factor:
     key, eq, spec = text.partition("=")
     key = key.strip()
     if not eq or not key or not spec.strip():
-        raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP or KEY=a,b,c")
+        raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP, KEY=LO:HI or KEY=a,b,c")
     try:
         if ":" in spec:
-            start, stop, step = (float(x) for x in spec.split(":"))
-            if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start):
-                raise ValueError
-            count = (stop - start) / step
-            if not np.isfinite(count) or count + 1 > MAX_POINTS:
-                raise InputError(f"--vary {text!r}: {'too many' if not np.isfinite(count) else f'{count + 1:.0f}'} "
-                                 f"values, more than a study's {MAX_POINTS} points: take a larger STEP")
-            n = int(np.floor(count + 1e-9)) + 1
-            if n > MAX_POINTS:
-                raise InputError(f"--vary {text!r}: {n} values is more than a study's {MAX_POINTS} points")
-            return Factor(key, tuple(float(v) for v in start + step * np.arange(n)), False)
+            return _ranged(key, [float(x) for x in spec.split(":")], f"--vary {text!r}")
         vals = tuple(float(x) for x in spec.split(","))
         if not np.isfinite(vals).all():
             raise ValueError
@@ -67,8 +59,58 @@ def parse_vary(text: str) -> Factor:
     except InputError:
         raise
     except ValueError:
-        raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP (STEP > 0, STOP >= START) or KEY=a,b,c "
-                         "with finite numbers") from None
+        raise InputError(f"--vary {text!r}: expected KEY=START:STOP:STEP (STEP > 0, STOP >= START), KEY=LO:HI "
+                         "(HI > LO) or KEY=a,b,c with finite numbers") from None
+
+
+def _ranged(key: str, nums: list[float], where: str) -> Factor:
+    """``START:STOP:STEP`` (its values) or ``LO:HI`` (continuous); ValueError when malformed."""
+    if len(nums) == 2:
+        lo, hi = nums
+        if not (np.isfinite([lo, hi]).all() and hi > lo):
+            raise ValueError
+        return Factor(key, (float(lo), float(hi)), False, continuous=True)
+    start, stop, step = nums  # a ValueError for any other count
+    if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start):
+        raise ValueError
+    count = (stop - start) / step
+    if not np.isfinite(count) or count + 1 > MAX_POINTS:
+        raise InputError(f"{where}: {'too many' if not np.isfinite(count) else f'{count + 1:.0f}'} "
+                         f"values, more than a study's {MAX_POINTS} points: take a larger STEP")
+    n = int(np.floor(count + 1e-9)) + 1
+    return Factor(key, tuple(float(v) for v in start + step * np.arange(n)), False)
+
+
+def factors_from(vary) -> list[Factor]:
+    """The factors of ``vary``: strings ``KEY=...`` as on the command line, or a mapping ``{key:
+    [a, b, c] | (lo, hi) | (lo, hi, step) | "A:B:S"}`` (a list is a catalogue, a tuple a range)."""
+    if isinstance(vary, str):
+        vary = [vary]
+    if isinstance(vary, dict):
+        out = []
+        for key, spec in vary.items():
+            where = f"vary[{key!r}]"
+            if isinstance(spec, str):
+                out.append(parse_vary(f"{key}={spec}"))
+                continue
+            try:
+                if isinstance(spec, tuple):
+                    out.append(_ranged(str(key), [float(x) for x in spec], where))
+                elif isinstance(spec, (list, np.ndarray, range)) and len(spec):
+                    vals = tuple(float(x) for x in spec)
+                    if not np.isfinite(vals).all():
+                        raise ValueError
+                    out.append(Factor(str(key), vals, True))
+                else:
+                    raise ValueError
+            except (TypeError, ValueError):
+                raise InputError(f"{where} = {spec!r}: expected a list of values, (lo, hi), (lo, hi, step) or "
+                                 "'START:STOP:STEP' with finite numbers") from None
+        return out
+    try:
+        return [parse_vary(v) for v in vary]
+    except AttributeError:
+        raise InputError(f"vary: expected strings 'KEY=A:B:S' or a mapping {{key: values}}, not {vary!r}") from None
 
 
 def _get(data, key: str):
@@ -151,6 +193,9 @@ def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked:
 def design(factors: list[Factor], samples: int | None = None, kind: str = "grid", seed: int = 0) -> np.ndarray:
     """The points (P, F): the full grid, or ``samples`` of a Latin hypercube / random design."""
     if samples is None:
+        loose = [f.key for f in factors if f.continuous]
+        if loose:
+            raise InputError(f"--vary {loose[0]}: LO:HI has no grid; give START:STOP:STEP, or --samples N")
         n = math.prod(len(f.values) for f in factors)  # Python's integers: no wrap-around past 2**63
         if n > MAX_POINTS:
             raise InputError(f"--vary: the full grid has {n} points, more than {MAX_POINTS}: take larger steps "
@@ -166,11 +211,11 @@ def design(factors: list[Factor], samples: int | None = None, kind: str = "grid"
         u = np.random.default_rng(seed).random((samples, len(factors)))
     cols = []
     for j, f in enumerate(factors):
-        if f.listed:
+        if f.continuous:
+            cols.append(f.low + u[:, j] * (f.high - f.low))
+        else:  # a step's or a catalogue's values: each drawn with the same chance
             idx = np.minimum((u[:, j] * len(f.values)).astype(int), len(f.values) - 1)
             cols.append(np.asarray(f.values)[idx])
-        else:
-            cols.append(f.low + u[:, j] * (f.high - f.low))
     return np.column_stack(cols)
 
 

@@ -331,3 +331,36 @@ def study_plot(res, path: Path) -> None:
                  f"solid line: top speed, dashed: + margin; square: base; star: recommended", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
+
+
+def optimise_plot(o, path: Path) -> None:
+    """The search's convergence: the best feasible objective against the evaluations, and each
+    generation's feasible share; the base's figure and the pick's (after the final checks) marked."""
+    plt = _pyplot()
+    res = o.final
+    k = res.ref_kph.index(res.decision_kph)
+    n = np.array([g.evaluations for g in o.history], float)
+    best = np.array([g.best for g in o.history], float)
+    share = np.array([g.feasible_share for g in o.history], float)
+    laps = o.objective == "laptime"
+    label = "best quasi-static lap [s]" if laps else f"best downforce at {res.decision_kph:g} kph [N]"
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    a = ax[0]
+    a.step(n, best, where="post", color="tab:blue", label="best feasible in the search")
+    base = res.laps_s[0] if laps and res.laps_s is not None else (None if laps else res.downforce_n[0, k])
+    if base is not None and np.isfinite(base):
+        a.axhline(base, color="k", lw=0.8, ls="--", label="base setup")
+    if o.best >= 0:
+        pick = res.laps_s[1] if laps and res.laps_s is not None else res.downforce_n[o.best, k]
+        a.plot(n[-1], pick, "w*", ms=15, mec="k", label="pick (after the final checks)")
+    a.set(xlabel="points evaluated", ylabel=label, title="convergence")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8, loc="best")
+    b = ax[1]
+    b.bar(np.arange(len(share)), 100 * share, color="tab:green", width=0.8)
+    b.set(xlabel="generation (0: the initial population)", ylabel="feasible share [%]", ylim=(0, 100),
+          title="points meeting the rule's constraints")
+    b.grid(alpha=0.3, axis="y")
+    fig.suptitle(f"{o.base.name}: optimised over {', '.join(o.keys)}", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)

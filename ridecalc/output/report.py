@@ -845,3 +845,90 @@ def log_comparison_report(name: str, cmp, run, what: str) -> Report:
     summary.update({"samples": cmp.used, "log": run.file, "log_format": run.kind})
     return Report(f"{name}: {what} model vs the {run.kind} log {run.file} (diff = model - log)", cols,
                   [list(r) for r in zip(*data)], notes, summary, digits={"speed_kph": 0})
+
+
+def _values_text(f) -> str:
+    """A factor's values as given: a range, its steps, or the catalogue."""
+    if f.continuous:
+        return f"{f.low:g} to {f.high:g}"
+    if f.listed:
+        vals = ",".join(f"{v:g}" for v in sorted(f.values))
+        return vals if len(vals) <= 30 else f"{len(f.values)} values, {f.low:g} to {f.high:g}"
+    step = f.values[1] - f.values[0] if len(f.values) > 1 else 0.0
+    return f"{f.low:g} to {f.high:g} step {step:.6g}"
+
+
+def optimise_report(o) -> Report:
+    """``ridecalc optimise``: the pick and what it buys against the base (as the sweep says it), the
+    keys before and after, what binds, the search's convergence and its cost."""
+    res = o.final
+    b = o.best
+    rows = []
+    for j, f in enumerate(o.factors):
+        before = float(res.varied[0, j])
+        after = float(res.varied[b, j]) if b >= 0 else float("nan")
+        rows.append([f.key, before, after, after - before, _values_text(f)])
+    notes = _pick_lines(res)
+    if b >= 0:
+        changed = o.changed()
+        notes[0] = ("best found: " + "; ".join(f"{STATIC_LABELS.get(k, k)} {res.varied[0, j]:g} -> {res.varied[b, j]:g}"
+                                              for j, k in enumerate(o.keys) if k in changed) if changed else
+                    "best found: the base setup itself (no change of the keys scores higher and holds)")
+    for i, passed, why in res.checked:
+        if not passed:
+            notes.append(f"  finalist {i} ruled out: {why}")
+    if o.binding:
+        by = {}
+        for name, key, value, said in o.binding:
+            by.setdefault(name, []).append(f"{key} = {value:g}: {said}")
+        notes.append("what binds: " + "; ".join(f"{name} ({', '.join(v)})" for name, v in by.items()))
+    elif b >= 0:
+        notes.append("what binds: nothing one step away scores higher (the best of the ranges' own values)")
+    first = len(notes)
+    gens = len(o.history) - 1
+    unit, fmt = ("s", "{:.3f}") if o.objective == "laptime" else ("N", "{:.0f}")
+    seen, held = o.screened
+    stop = ("the budget was spent" if "Maximum number" in o.message else
+            "the population settled on one point" if "successfully" in o.message else o.message.rstrip("."))
+    notes.append(f"search: scipy's differential evolution (seed {o.seed}), {o.evaluations} distinct points evaluated "
+                 f"of {o.proposed} proposed in {gens} generations (budget {o.budget}); stopped: {stop}")
+    notes.append(f"final checks: {seen} of the best feasible points screened with their +-{res.rh_tolerance_mm:g} mm "
+                 f"neighbours and scenarios (linear), {held} held; {res.frh_mm.size - 1} finalists and the base "
+                 "through the sweep's checks"
+                 + (f" ({res.extra_runs} extra time-domain runs on {res.seeds} roads)" if res.extra_runs else ""))
+    step = max(1, -(-len(o.history) // 8))
+    shown = o.history[::step] + ([o.history[-1]] if (len(o.history) - 1) % step else [])
+    what = "shortest quasi-static lap" if o.objective == "laptime" else f"most downforce at {res.decision_kph:g} kph"
+    notes.append(f"convergence ({what} among feasible points; generation: evaluations, best, feasible share): "
+                 + "; ".join(f"{o.history.index(g)}: {g.evaluations}, "
+                             + (fmt.format(g.best) + f" {unit}" if np.isfinite(g.best) else "none")
+                             + f", {100 * g.feasible_share:.0f} %" for g in shown))
+    by = "stability in the search; the time domain on the finalists" if res.td and res.td[0] is not None else \
+        "stability only: --no-time-domain"
+    notes.append(f"rule: {what}, onset ({by}) at least {res.margin_kph:g} kph over the top speed {res.top_kph:g} kph, "
+                 f"balance within {res.tolerance_pct:g} %-points of the base at {', '.join(f'{v:g}' for v in res.ref_kph)} kph, "
+                 f"the floor above {res.min_clearance_mm:g} mm, all still so with both static heights "
+                 f"{res.rh_tolerance_mm:g} mm either way, in every scenario"
+                 + (f" and on {res.seeds} road seeds" if res.seeds > 1 else ""))
+    k = res.ref_kph.index(res.decision_kph)
+    summary = {"setup": o.base.name, "objective": o.objective, "seed": o.seed, "budget": o.budget,
+               "evaluations": o.evaluations, "proposed": o.proposed, "generations": gens, "message": o.message,
+               "decision_kph": res.decision_kph, "top_kph": res.top_kph, "margin_kph": res.margin_kph,
+               "found": b >= 0,
+               "base": {"downforce_n": float(res.downforce_n[0, k]), "onset_kph": _clean(res.onset_kph[0])},
+               "history": [{"generation": i, "evaluations": g.evaluations, "best": _clean(g.best),
+                            "feasible_share": g.feasible_share} for i, g in enumerate(o.history)],
+               "binding": [{"constraint": n, "key": key, "value": v, "what": w} for n, key, v, w in o.binding]}
+    if b >= 0:
+        summary["best"] = {"downforce_n": float(res.downforce_n[b, k]), "onset_kph": _clean(res.onset_kph[b]),
+                           "balance_shift_max_pct": float(np.abs(res.balance_shift_pct[b]).max()),
+                           "lowest_mm": _clean(float(res.lowest_mm()[b])),
+                           "values": {key: float(v) for key, v in zip(o.keys, res.varied[b])},
+                           "changes": {key: float(res.varied[b, j] - res.varied[0, j]) for j, key in enumerate(o.keys)
+                                       if key in o.changed()}}
+        if res.laps_s is not None:
+            summary["base"]["lap_time_s"], summary["best"]["lap_time_s"] = res.laps_s
+    return Report(f"{o.base.name}: optimised over {len(o.factors)} keys", ["key", "base", "best", "change", "values"],
+                  rows, notes, summary, digits={"base": SIGNIFICANT_4, "best": SIGNIFICANT_4, "change": SIGNIFICANT_4},
+                  notes_first=first, note_width=118,
+                  warnings=[res.coverage_warning] if res.coverage_warning else [])

@@ -1,0 +1,399 @@
+"""The best setup over many keys at once: scipy's differential evolution under the sweep's rule.
+
+The search: each generation is one batch through the batched kernels (``vectorized=True``): the
+quasi-static solve at the reference speeds (downforce at the decision speed, balance against the
+base's at every reference speed, the lowest ride height) and the linear stability from 0 kph to
+past the top speed plus the margin (flutter onset and static divergence). The rule enters as
+constraints, handled by scipy's feasibility rules (a feasible point beats an infeasible one; two
+infeasible points compare by how far they miss), never as NaN:
+
+- margin: the onset (the earlier of flutter and divergence; none found counts as the highest
+  speed analysed) at least ``margin_kph`` over the top speed;
+- balance: within ``tolerance_pct`` of the base's at every reference speed;
+- clearance: the lowest quasi-static ride height above ``min_clearance_mm`` (no plank contact);
+- a quasi-static solve that converges at every reference speed.
+
+A stepped key (``START:STOP:STEP``) or a listed one (a catalogue) is an integer index into its
+values (``integrality``), so only values that can be bought are evaluated; ``LO:HI`` is
+continuous. Points already evaluated are not evaluated again (the search revisits them often).
+
+Then the final checks, as the sweep makes them: the best feasible points found (and the base)
+through :func:`ridecalc.analysis.study.run`: the time domain on the setup's road, and on the
+candidates, best first, the +-tolerance neighbours, the scenarios and the road seeds, until one
+holds. That one is the pick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ridecalc.analysis import ride_height_sweep as sweepmod
+from ridecalc.analysis import runs, study
+from ridecalc.analysis.engines import InProcess, run_chunks
+from ridecalc.errors import InputError
+from ridecalc.physics import car as carmod
+
+FINALISTS = 12          # best feasible points of the search taken to the final checks
+CONSTRAINTS = ("margin", "balance", "clearance", "solve")
+MIN_BUDGET = 20
+MAX_BUDGET = 100_000
+
+
+@dataclass
+class Generation:
+    evaluations: int          # model evaluations so far (distinct points)
+    best: float               # best feasible objective so far (N of downforce, or s of lap), NaN if none
+    feasible_share: float     # of this generation's points
+
+
+@dataclass
+class OptimiseResult:
+    base: object
+    factors: list
+    objective: str
+    final: sweepmod.SweepResult      # the finalists; point 0 is the base
+    history: list[Generation]
+    evaluations: int                 # distinct points evaluated in the search
+    proposed: int                    # points the optimiser proposed (repeats included)
+    seed: int
+    message: str                     # scipy's reason for stopping
+    binding: list = field(default_factory=list)  # (constraint, key, value tried, what it gave)
+    budget: int = 0
+    screened: tuple = (0, 0)         # feasible points screened for the final checks, and how many held
+
+    @property
+    def best(self) -> int:
+        """Index of the pick in ``final`` (-1: no finalist held)."""
+        return self.final.best
+
+    @property
+    def keys(self) -> list[str]:
+        return [f.key for f in self.factors]
+
+    def values(self, i: int) -> np.ndarray:
+        return self.final.varied[i]
+
+    def changed(self) -> list[str]:
+        """The keys whose value at the pick differs from the base's."""
+        if self.best < 0:
+            return []
+        return [k for k, a, b in zip(self.keys, self.values(0), self.values(self.best)) if a != b]
+
+    def setup(self):
+        """The pick as a setup (None without one)."""
+        if self.best < 0:
+            return None
+        return study.point_setup(self.base, self.keys, self.values(self.best), f"{self.base.name}, optimised")
+
+
+class _Variables:
+    """The optimiser's coordinates: an index into a key's values (stepped, listed) or the value."""
+
+    def __init__(self, factors: list[study.Factor]):
+        self.factors = factors
+        self.values = [np.sort(np.asarray(f.values, float)) for f in factors]
+        for f, v in zip(factors, self.values):
+            if not f.continuous and v.size < 2:
+                raise InputError(f"--vary {f.key}: one value; set it in the setup instead")
+        self.integral = np.array([not f.continuous for f in factors])
+        self.bounds = [(f.low, f.high) if f.continuous else (0, v.size - 1) for f, v in zip(factors, self.values)]
+
+    def decode(self, x: np.ndarray) -> np.ndarray:
+        """(S, N) coordinates -> (S, N) values."""
+        out = np.array(x, float, copy=True)
+        for j, f in enumerate(self.factors):
+            if not f.continuous:
+                idx = np.clip(np.rint(x[:, j]).astype(int), 0, self.values[j].size - 1)
+                out[:, j] = self.values[j][idx]
+        return out
+
+    def encode(self, values: np.ndarray) -> np.ndarray:
+        """Values -> coordinates (a value off the catalogue: the nearest one's index)."""
+        x = np.array(values, float, copy=True)
+        for j, f in enumerate(self.factors):
+            if f.continuous:
+                x[j] = np.clip(x[j], f.low, f.high)
+            else:
+                x[j] = float(np.argmin(np.abs(self.values[j] - values[j])))
+        return x
+
+    def step(self, j: int) -> float:
+        """One step of key j for the neighbours of the pick (a continuous key: 2 % of its range)."""
+        f = self.factors[j]
+        return 0.02 * (f.high - f.low) if f.continuous else 1.0
+
+
+def _others(cand, tol_mm: float) -> list:
+    """A point's +-tolerance neighbours (both static heights, eight of them) and its scenarios."""
+    from ridecalc.analysis import scenarios
+
+    f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
+    d = (-tol_mm, 0.0, tol_mm) if tol_mm > 0 else (0.0,)
+    hood = [carmod.with_static_heights(cand, f + a, r + b) for a in d for b in d if (a, b) != (0.0, 0.0)]
+    return hood + scenarios.all_of(cand)
+
+
+def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: bool, feasible_only: bool,
+                 rule) -> np.ndarray:
+    """The search's figures of a chunk of points, (P, 6): downforce at the decision speed [N],
+    onset [kph] (NaN: none up to the last speed), max |balance shift| [%-points] and lowest ride
+    height [mm] (-inf: plank contact) of the point and of its +-tolerance neighbours and scenarios
+    (quasi-statically: cheap, and what the final checks would otherwise rule out), 1 where every
+    one of them has an equilibrium at every reference speed, else 0, and the lap time [s] (NaN
+    unless computed). A pure function of its arguments: any engine gives the same."""
+    setups = list(setups)
+    clear_kph, tol_pct, clearance_mm, tol_mm = rule
+    groups = [_others(c, tol_mm) for c in setups]
+    sizes = np.array([1 + len(g) for g in groups])
+    allof = [x for c, g in zip(setups, groups) for x in [c] + g]
+    _, qsres = runs.solve(allof, ref, maps)
+    own = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+
+    def worst(values, fn):
+        return fn.reduceat(values, own)
+
+    good = worst(runs.usable(qsres).all(axis=1).astype(int), np.minimum) > 0
+    fz = (qsres["aero_f"] + qsres["aero_r"])[own, k_decision]
+    shift = worst(np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1), np.maximum)
+    low = np.minimum(qsres["frh"].min(axis=1), qsres["rrh"].min(axis=1)) / 1e-3
+    low = worst(np.where(qsres.plank_contact.any(axis=1), -np.inf, low), np.minimum)
+    st, _ = runs.stability_of(setups, speeds, maps, bottoming_ends=True)
+    onset = np.fmin(st.onset_kph, st.divergence_kph)
+    lap = np.full(len(setups), np.nan)
+    if laptime:
+        ok = good & (np.nan_to_num(onset, nan=np.inf) >= clear_kph - 1e-9) & (shift <= tol_pct + 1e-12) & \
+            (low > clearance_mm)
+        pick = np.flatnonzero(ok if feasible_only else good)
+        if pick.size:
+            lap[pick] = sweepmod._lap_times([setups[i] for i in pick], maps)
+    return np.column_stack([np.where(good, fz, np.nan), onset, np.where(good, shift, np.nan),
+                            np.where(good, low, np.nan), good.astype(float), lap])
+
+
+class Search:
+    """The objective and the constraints of one optimisation, on one store of evaluated points."""
+
+    def __init__(self, base, factors, ref, k_decision, speeds, maps, objective, clear_kph, tol_pct, clearance_mm,
+                 tol_mm, base_bal, engine, workers: int, progress, budget: int):
+        self.base, self.vars = base, _Variables(factors)
+        self.keys = [f.key for f in factors]
+        self.ref, self.k, self.speeds, self.maps = ref, k_decision, speeds, maps
+        self.objective, self.rule = objective, (clear_kph, tol_pct, clearance_mm, tol_mm)
+        self.base_bal, self.engine, self.workers = base_bal, engine, max(1, workers)
+        self.tick, self.budget = progress or (lambda stage, frac: None), budget
+        self.store: dict[bytes, np.ndarray] = {}   # values -> figures (7 floats a point)
+        self.history: list[Generation] = []
+        self.proposed = 0
+        self.best_seen = np.nan
+        self.scale = 1.0
+        self.members, self.last_share = 0, 0.0
+
+    # figures ----------------------------------------------------------------------------------
+    def figures(self, values: np.ndarray, feasible_only: bool = True, count: bool = True) -> np.ndarray:
+        """(S, 6) figures of the points, evaluating those not seen before in one batch."""
+        keys = [np.ascontiguousarray(v, float).tobytes() for v in values]
+        todo = [k for k in dict.fromkeys(keys) if k not in self.store]
+        if todo:
+            pts = np.array([np.frombuffer(k) for k in todo])
+            setups = study.PointSetups(self.base, self.keys, pts)
+            size = max(1, -(-len(todo) // self.workers))
+            parts = run_chunks(self.engine, search_chunk, setups, size,
+                               (self.ref, self.speeds, self.maps, self.k, self.base_bal,
+                                self.objective == "laptime", feasible_only, self.rule))
+            for k, row in zip(todo, np.concatenate(parts)):
+                self.store[k] = row
+        if count:
+            self.proposed += len(keys)
+        return np.array([self.store[k] for k in keys]).reshape(len(keys), 6)
+
+    def violations(self, fig: np.ndarray) -> np.ndarray:
+        """(S, 4) how far each point misses each constraint (0: met)."""
+        clear_kph, tol_pct, clearance_mm, _ = self.rule
+        good = fig[:, 4] > 0
+        onset = np.nan_to_num(fig[:, 1], nan=float(self.speeds[-1]))
+        low = np.where(np.isneginf(fig[:, 3]), clearance_mm - 10.0, fig[:, 3])
+        g = np.column_stack([clear_kph - onset, fig[:, 2] - tol_pct, clearance_mm - low, np.zeros(len(fig))])
+        g = np.where(good[:, None], np.maximum(g, 0.0), 0.0)
+        g[~good, 3] = 1.0
+        g[np.abs(g) < 1e-9] = 0.0
+        return g
+
+    def energy_of(self, fig: np.ndarray) -> np.ndarray:
+        """What the optimiser minimises: -downforce or the lap time, scaled by the base's."""
+        e = fig[:, 5] if self.objective == "laptime" else -fig[:, 0]
+        return np.where(np.isfinite(e), e / self.scale, np.inf)
+
+    def objective_of(self, fig: np.ndarray) -> np.ndarray:
+        return fig[:, 5] if self.objective == "laptime" else fig[:, 0]
+
+    # what scipy calls ---------------------------------------------------------------------------
+    def constraint(self, x: np.ndarray) -> np.ndarray:
+        """(N, S) coordinates -> (4, S) violations; one generation's batch."""
+        x = np.atleast_2d(np.asarray(x, float).T) if np.ndim(x) == 1 else np.asarray(x, float).T
+        fig = self.figures(self.vars.decode(x))
+        g = self.violations(fig)
+        feas = ~(g > 0).any(axis=1)
+        if feas.any():
+            obj = self.objective_of(fig[feas])
+            obj = obj[np.isfinite(obj)]
+            if obj.size:
+                b = obj.min() if self.objective == "laptime" else obj.max()
+                better = b < self.best_seen if self.objective == "laptime" else b > self.best_seen
+                if not np.isfinite(self.best_seen) or better:
+                    self.best_seen = float(b)
+        if feas.size == self.members:  # a generation's trials (not scipy's look at its best point)
+            self.last_share = float(feas.mean())
+        if not self.history and feas.size == self.members:  # the initial population: generation 0
+            self.history.append(Generation(len(self.store), self.best_seen, self.last_share))
+        n = len(self.store)
+        self.tick(f"evaluations {n}/{self.budget}", 0.7 * min(1.0, self.proposed / self.budget))
+        return g.T
+
+    def generation(self, intermediate_result=None) -> None:
+        """scipy's callback after each generation: its figures into the history."""
+        self.history.append(Generation(len(self.store), self.best_seen, self.last_share))
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, float)
+        x = x[:, None] if x.ndim == 1 else x
+        return self.energy_of(self.figures(self.vars.decode(x.T), count=False))
+
+    def ranked(self) -> np.ndarray:
+        """The distinct feasible points evaluated, best first (values, (P, N))."""
+        if not self.store:
+            return np.zeros((0, len(self.keys)))
+        keys = list(self.store)
+        fig = np.array([self.store[k] for k in keys])
+        ok = ~(self.violations(fig) > 0).any(axis=1) & np.isfinite(self.energy_of(fig))
+        idx = np.flatnonzero(ok)
+        idx = idx[np.argsort(self.energy_of(fig[idx]), kind="stable")]
+        return np.array([np.frombuffer(keys[i]) for i in idx]).reshape(-1, len(self.keys))
+
+
+def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, tolerance_pct: float,
+             decision_kph: float | None = None, objective: str = "downforce", budget: int = 2000, seed: int = 0,
+             margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0, min_clearance_mm: float = 0.0,
+             time_domain: bool = True, engine=None, workers: int = 1, progress=None) -> OptimiseResult:
+    """Maximise the objective over the factors under the sweep's rule (module docstring)."""
+    from scipy.optimize import NonlinearConstraint, differential_evolution
+
+    if not MIN_BUDGET <= budget <= MAX_BUDGET:
+        raise InputError(f"--budget {budget}: expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
+    study.check_keys(base, factors, time_domain)
+    tick = progress or (lambda stage, frac: None)
+    maps = carmod.load_maps(base)
+    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
+    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
+    _, base_qs = runs.solve([base], ref, maps)
+    runs.check_converged(base_qs, [base])
+    base_bal = 100 * base_qs.balance_front[0]
+    speeds = sweepmod.stability_speeds(top_kph, margin_kph)
+    eng = engine or InProcess()
+    search = Search(base, factors, ref, ref.index(decision), speeds, maps, objective, top_kph + margin_kph,
+                    tolerance_pct, min_clearance_mm, rh_tolerance_mm, base_bal, eng, workers, tick, budget)
+    data = base.model_dump()
+    here = np.array([study._get(data, k) for k in search.keys], float)
+    base_fig = search.figures(np.array([here]), feasible_only=False, count=False)[0]
+    scale = base_fig[5] if objective == "laptime" else abs(base_fig[0])
+    search.scale = float(scale) if np.isfinite(scale) and scale > 0 else 1.0
+    n = len(factors)
+    per_key = max(5, min(15, budget // (n * 20)))  # scipy's popsize: members per key, for 20 generations or more
+    members = per_key * n
+    maxiter = max(1, budget // members - 1)
+    search.members = members
+    con = NonlinearConstraint(search.constraint, -np.inf, 0.0)
+    res = differential_evolution(search.energy, search.vars.bounds, rng=seed, maxiter=maxiter, popsize=per_key,
+                                 tol=0.0, atol=0.0, polish=False, init="latinhypercube", constraints=(con,),
+                                 integrality=search.vars.integral, vectorized=True, updating="deferred",
+                                 x0=search.vars.encode(here), callback=search.generation)
+    tick("final checks", 0.7)
+    top, screened = _finalists(search, ref, speeds, maps, top_kph + margin_kph, tolerance_pct, base_bal,
+                               rh_tolerance_mm, min_clearance_mm)
+    points = np.vstack([here[None, :], top]) if top.size else here[None, :]
+
+    def later(stage, frac):
+        tick(f"final checks: {stage}", 0.7 + 0.3 * frac)
+
+    final = study.run(base, factors, points, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, later,
+                      margin_kph, rh_tolerance_mm, objective, engine=eng, validated=False,
+                      min_clearance_mm=min_clearance_mm)
+    out = OptimiseResult(base, factors, objective, final, search.history, len(search.store), search.proposed, seed,
+                         str(res.message), budget=budget, screened=screened)
+    if final.best >= 0:
+        out.binding = _binding(search, final.varied[final.best])
+    tick("done", 1.0)
+    return out
+
+
+SCREEN_BLOCK = 64
+SCREEN_MAX = 512
+
+
+def _finalists(search: Search, ref, speeds, maps, clear_kph, tol_pct, base_bal, rh_tolerance_mm, clearance_mm):
+    """The best feasible points whose +-tolerance neighbours and scenarios also hold quasi-statically
+    and in the linear analysis (:func:`ride_height_sweep.linear_holds`, a block of points in one
+    batch), up to FINALISTS of them: the time domain then runs on those only. Returns (values,
+    (points screened, points that held))."""
+    ranked = search.ranked()
+    keep, seen = [], 0
+    for i in range(0, min(len(ranked), SCREEN_MAX), SCREEN_BLOCK):
+        block = ranked[i:i + SCREEN_BLOCK]
+        cands = list(study.PointSetups(search.base, search.keys, block))
+        checks = sweepmod.linear_holds(cands, ref, speeds, maps, clear_kph, tol_pct, base_bal, rh_tolerance_mm,
+                                       clearance_mm, strict=False)
+        seen += len(block)
+        keep += [v for v, c in zip(block, checks) if c.passed]
+        if len(keep) >= FINALISTS:
+            break
+    held = len(keep)
+    if not keep:  # none held: the best few go on, so that the final checks say why
+        keep = list(ranked[:FINALISTS // 3])
+    return np.array(keep[:FINALISTS]).reshape(-1, len(search.keys)), (seen, held)
+
+
+def _binding(search: Search, values: np.ndarray) -> list[tuple[str, str, float, str]]:
+    """What stops the pick from scoring higher: each one-step move of one key (either way) that
+    would score higher, with the constraint it breaks (the search's figures)."""
+    moves = []
+    for j in range(len(values)):
+        x = search.vars.encode(values)
+        for d in (-1.0, 1.0):
+            y = x.copy()
+            y[j] += d * search.vars.step(j)
+            lo, hi = search.vars.bounds[j]
+            if lo - 1e-12 <= y[j] <= hi + 1e-12:
+                moves.append((j, search.vars.decode(y[None, :])[0]))
+    if not moves:
+        return []
+    pts = np.array([m[1] for m in moves] + [values])
+    fig = search.figures(pts, feasible_only=False, count=False)
+    e = search.energy_of(fig)
+    g = search.violations(fig)
+    clear_kph, tol_pct, clearance_mm, tol_mm = search.rule
+    better = [(m, fi, gi) for m, fi, ei, gi in zip(moves, fig[:-1], e[:-1], g[:-1]) if ei < e[-1]]
+    # a better move the search allows fails the final checks: its neighbours' or scenarios' stability
+    loose = [b for b in better if not (b[2] > 0).any()]
+    checks = iter(sweepmod.linear_holds(list(study.PointSetups(search.base, search.keys, np.array([b[0][1] for b in loose]))),
+                                        search.ref, search.speeds, search.maps, clear_kph, tol_pct, search.base_bal,
+                                        tol_mm, clearance_mm, strict=False) if loose else [])
+    out = []
+    for (j, v), fi, gi in better:
+        if (gi > 0).any():
+            name = CONSTRAINTS[int(np.argmax(gi > 0))]
+            said = {"margin": f"onset {fi[1]:.0f} kph, {clear_kph:g} needed",
+                    "balance": f"balance moves {fi[2]:.2f} %-points (tolerance {tol_pct:g}; the point or one of "
+                               "its neighbours or scenarios)",
+                    "clearance": (f"the floor comes down to {fi[3]:.1f} mm" if np.isfinite(fi[3])
+                                  else "the plank touches the ground"),
+                    "solve": "no quasi-static equilibrium at a reference speed"}[name]
+        else:
+            c = next(checks)
+            if c.passed:  # better and allowed by the linear checks: the search stopped short of it
+                out.append(("unexplored", search.keys[j], float(v[j]), "scores higher and holds the linear checks: "
+                            "a larger --budget may find more"))
+                continue
+            name, said = ("margin" if "porpoises" in c.why else "tolerance"), c.why
+        out.append((name, search.keys[j], float(v[j]), said))
+    return out
