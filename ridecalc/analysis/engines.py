@@ -42,7 +42,8 @@ class DaskEngine:
     def map(self, fn: Callable, chunks: list, *shared) -> Iterator[tuple[int, object]]:
         from distributed import as_completed
 
-        sent = self.client.scatter(list(shared), broadcast=True) if shared else []
+        # fresh keys (hash=False): a second map of the same data must not get keys the first one is releasing
+        sent = self.client.scatter(list(shared), broadcast=True, hash=False) if shared else []
         futures = [self.client.submit(fn, c, *sent, key=f"ridecalc-chunk-{i}-{id(chunks)}", retries=CHUNK_RETRIES,
                                       pure=False) for i, c in enumerate(chunks)]
         index = {f.key: i for i, f in enumerate(futures)}

@@ -13,6 +13,8 @@ three fitted surfaces, a quarter car's floor curve); ``CarBatch.arrays`` is what
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
@@ -335,21 +337,35 @@ class CarBatch:
         return CarArrays(self.model.code, self.corner, self.body, self.dtab, *surf, *fl)
 
 
+@functools.lru_cache(maxsize=None)
+def _path(name: str) -> tuple[tuple[str, ...], str]:
+    *path, last = name.split(".")
+    return tuple(path), last
+
+
 def _put(rec: np.ndarray, values: dict) -> None:
     """Write ``values`` (dotted field names) into the record ``rec`` (a 0-d view of a batch's row)."""
     for name, v in values.items():
-        *path, last = name.split(".")
+        path, last = _path(name)
         view = rec
         for part in path:
             view = view[part]
         view[last] = v
 
 
-def _static_corner(c: Corner, static_tyre_n: float, dtab: np.ndarray, key: tuple) -> tuple[float, float, float]:
-    """Static suspension load per wheel, wheel travel and spring deflection of one corner.
+def _static_corner(c: Corner, static_tyre_n: float, key: tuple) -> tuple[float, float, float]:
+    """Static suspension load per wheel, wheel travel and spring deflection of one corner; kept for
+    the next batch with the same corner and load (a sweep's, a study's or an optimiser's setups
+    share most corners).
 
     ``key`` is where the corner sits in the setup file, so that an impossible corner names its key.
     """
+    return _static_corner_kept(c, float(static_tyre_n), key)
+
+
+@functools.lru_cache(maxsize=4096)
+def _static_corner_kept(c: Corner, static_tyre_n: float, key: tuple) -> tuple[float, float, float]:
+    dtab = c.unit.motion_ratio.deflection_table()
     fs = static_tyre_n - c.unsprung_kg * G
     if fs <= 0:
         raise InputError(f"the unsprung weight ({c.unsprung_kg * G:.0f} N per wheel) outweighs the static "
@@ -374,11 +390,10 @@ def _static_corner(c: Corner, static_tyre_n: float, dtab: np.ndarray, key: tuple
     return fs, ws, ds
 
 
-def _corner_values(c: Corner, static_tyre_n: float, rhs_m: float, rhref_m: float, dtab: np.ndarray,
-                   key: tuple) -> dict:
+def _corner_values(c: Corner, static_tyre_n: float, rhs_m: float, rhref_m: float, key: tuple) -> dict:
     """One corner's CORNER record (dotted names) at its static load."""
     u = c.unit
-    fs, ws, ds = _static_corner(c, static_tyre_n, dtab, key)
+    fs, ws, ds = _static_corner(c, static_tyre_n, key)
     gap, e = stop_si(u.bump_stop)
     vals = {"spring.preload": u.preload_n, "spring.k": u.spring_n_per_mm * 1e3, "spring.d_bump": ds + gap,
             "spring.e1": e[0], "spring.e2": e[1], "spring.e3": e[2], "spring.e4": e[3],
@@ -429,7 +444,7 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
         for axle, (c, tload, rhs, ref) in enumerate(((hc.front, tyre_f, rh.front, ref_f),
                                                      (hc.rear, tyre_r, rh.rear, ref_r))):
             dtab[b, axle] = c.unit.motion_ratio.deflection_table()
-            _put(corner[b, axle], _corner_values(c, tload, rhs * MM, ref, dtab[b, axle], ("suspension", AXLES[axle])))
+            _put(corner[b, axle], _corner_values(c, tload, rhs * MM, ref, ("suspension", AXLES[axle])))
         ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
         sprung_f = 2 * corner[b, 0]["f_static"] / G
         a = L * (1 - sprung_f / ms)
@@ -475,7 +490,7 @@ def static_problems(setup) -> list[tuple[tuple, str]]:
                                    "check t1..t5, pressure_bar and camber_deg"))
             continue
         try:
-            _static_corner(c, load, c.unit.motion_ratio.deflection_table(), key)
+            _static_corner(c, load, key)
         except InputError as exc:
             problems.append((exc.key, str(exc)))
     return problems
@@ -501,7 +516,7 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
         # the corner carries the whole sprung mass (its "wheel" is the quarter car's one wheel)
         tyre_static = (s.mass.sprung_kg + s.mass.unsprung_kg) * G
         rhs = s.static_ride_height_mm * MM
-        _put(corner[b, 0], _corner_values(c, tyre_static, rhs, rhs, dtab[b, 0], ("suspension",)))
+        _put(corner[b, 0], _corner_values(c, tyre_static, rhs, rhs, ("suspension",)))
         tau, kconv = _lag(s.aero.unsteady)
         _put(body[b], dict(m_sprung=s.mass.sprung_kg, m_total=s.mass.sprung_kg + s.mass.unsprung_kg,
                            rho=s.conditions.air_density_kg_m3, lag_time=tau,

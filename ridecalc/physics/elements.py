@@ -13,6 +13,8 @@ quasi-static solver and the dynamic models call the same functions.
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -183,16 +185,24 @@ class MotionRatio:
         return PchipInterpolator([r[0] for r in self.table], [r[1] for r in self.table])(w_mm)
 
     def deflection_table(self) -> np.ndarray:
-        """D at each node of the shared wheel-travel grid (D(0) = 0), then dD/dW = 1/MR there.
+        """D at each node of the shared wheel-travel grid (D(0) = 0), then dD/dW = 1/MR there
+        (read-only: one table per ratio, kept; a batch copies it into its own array).
 
         D is integrated from 1/MR by Simpson's rule over each grid step.
         """
-        w = W_GRID_START_M + W_GRID_STEP_M * np.arange(W_GRID_N)
-        inv = 1.0 / self.at(w)
-        mid = 1.0 / self.at(w[:-1] + 0.5 * W_GRID_STEP_M)
-        d = np.concatenate([[0.0], np.cumsum((inv[1:] + 4.0 * mid + inv[:-1]) * (W_GRID_STEP_M / 6.0))])
-        i0 = int(round(-W_GRID_START_M / W_GRID_STEP_M))
-        return np.concatenate([d - d[i0], inv])
+        return _deflection_table(self)
+
+
+@functools.lru_cache(maxsize=256)
+def _deflection_table(mr: MotionRatio) -> np.ndarray:
+    w = W_GRID_START_M + W_GRID_STEP_M * np.arange(W_GRID_N)
+    inv = 1.0 / mr.at(w)
+    mid = 1.0 / mr.at(w[:-1] + 0.5 * W_GRID_STEP_M)
+    d = np.concatenate([[0.0], np.cumsum((inv[1:] + 4.0 * mid + inv[:-1]) * (W_GRID_STEP_M / 6.0))])
+    i0 = int(round(-W_GRID_START_M / W_GRID_STEP_M))
+    out = np.concatenate([d - d[i0], inv])
+    out.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
