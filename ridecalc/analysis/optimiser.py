@@ -316,8 +316,9 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
     def later(stage, frac):
         tick(f"final checks: {stage}", 0.7 + 0.3 * frac)
 
+    # the finalists here: a dozen points are one chunk, and a worker would load the time domain's kernels for it
     final = study.run(base, factors, points, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, later,
-                      margin_kph, rh_tolerance_mm, objective, engine=eng, validated=False,
+                      margin_kph, rh_tolerance_mm, objective, engine=InProcess(), validated=False,
                       min_clearance_mm=min_clearance_mm)
     out = OptimiseResult(base, factors, objective, final, search.history, len(search.store), search.proposed, seed,
                          str(res.message), budget=budget, screened=screened)

@@ -867,7 +867,7 @@ def optimise_report(o) -> Report:
     for j, f in enumerate(o.factors):
         before = float(res.varied[0, j])
         after = float(res.varied[b, j]) if b >= 0 else float("nan")
-        rows.append([f.key, before, after, after - before, _values_text(f)])
+        rows.append([f.key, before, after, float(f"{after - before:.10g}"), _values_text(f)])
     notes = _pick_lines(res)
     if b >= 0:
         changed = o.changed()
@@ -884,6 +884,12 @@ def optimise_report(o) -> Report:
         notes.append("what binds: " + "; ".join(f"{name} ({', '.join(v)})" for name, v in by.items()))
     elif b >= 0:
         notes.append("what binds: nothing one step away scores higher (the best of the ranges' own values)")
+    if b >= 0:
+        edge = [f"{f.key} = {res.varied[b, j]:g} ({'lowest' if res.varied[b, j] == f.low else 'highest'})"
+                for j, f in enumerate(o.factors) if res.varied[b, j] in (f.low, f.high)]
+        if edge:
+            notes.append("at the end of its range: " + ", ".join(edge) + ": the best may lie beyond it; widen the "
+                         "range if the car can take it")
     first = len(notes)
     gens = len(o.history) - 1
     unit, fmt = ("s", "{:.3f}") if o.objective == "laptime" else ("N", "{:.0f}")
@@ -929,6 +935,6 @@ def optimise_report(o) -> Report:
         if res.laps_s is not None:
             summary["base"]["lap_time_s"], summary["best"]["lap_time_s"] = res.laps_s
     return Report(f"{o.base.name}: optimised over {len(o.factors)} keys", ["key", "base", "best", "change", "values"],
-                  rows, notes, summary, digits={"base": SIGNIFICANT_4, "best": SIGNIFICANT_4, "change": SIGNIFICANT_4},
+                  rows, notes, summary, digits={f.key: SIGNIFICANT_4 if f.continuous else AS_GIVEN for f in o.factors},
                   notes_first=first, note_width=118,
                   warnings=[res.coverage_warning] if res.coverage_warning else [])

@@ -338,19 +338,29 @@ class CarBatch:
 
 
 @functools.lru_cache(maxsize=None)
-def _path(name: str) -> tuple[tuple[str, ...], str]:
-    *path, last = name.split(".")
-    return tuple(path), last
+def _offsets(dtype: np.dtype) -> dict[str, int]:
+    """Each leaf field of a record type (dotted name) -> its index in the record seen as float64s."""
+    out: dict[str, int] = {}
+
+    def walk(dt, prefix: str, base: int) -> None:
+        for name in dt.names:
+            sub, off = dt.fields[name][:2]
+            if sub.names:
+                walk(sub, f"{prefix}{name}.", base + off)
+            else:
+                assert sub == np.float64, (name, sub)
+                out[prefix + name] = (base + off) // 8
+
+    walk(dtype, "", 0)
+    return out
 
 
-def _put(rec: np.ndarray, values: dict) -> None:
-    """Write ``values`` (dotted field names) into the record ``rec`` (a 0-d view of a batch's row)."""
-    for name, v in values.items():
-        path, last = _path(name)
-        view = rec
-        for part in path:
-            view = view[part]
-        view[last] = v
+def _put(records: np.ndarray, index, values: dict) -> None:
+    """Write ``values`` (dotted field names) into ``records[index]`` (its fields all float64), in one
+    assignment."""
+    where = _offsets(records.dtype)
+    flat = records.view(np.float64).reshape(records.shape + (-1,))[index]
+    flat[[where[n] for n in values]] = list(values.values())
 
 
 def _static_corner(c: Corner, static_tyre_n: float, key: tuple) -> tuple[float, float, float]:
@@ -444,12 +454,12 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
         for axle, (c, tload, rhs, ref) in enumerate(((hc.front, tyre_f, rh.front, ref_f),
                                                      (hc.rear, tyre_r, rh.rear, ref_r))):
             dtab[b, axle] = c.unit.motion_ratio.deflection_table()
-            _put(corner[b, axle], _corner_values(c, tload, rhs * MM, ref, ("suspension", AXLES[axle])))
+            _put(corner, (b, axle), _corner_values(c, tload, rhs * MM, ref, ("suspension", AXLES[axle])))
         ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
         sprung_f = 2 * corner[b, 0]["f_static"] / G
         a = L * (1 - sprung_f / ms)
         tau, kconv = _lag(s.aero.unsteady)
-        _put(body[b], dict(m_sprung=ms, a=a, b=L - a, wheelbase=L, i_pitch=m.sprung_pitch_inertia_kg_m2,
+        _put(body, b, dict(m_sprung=ms, a=a, b=L - a, wheelbase=L, i_pitch=m.sprung_pitch_inertia_kg_m2,
                            h_cg=m.cg_height_m, m_total=m.total_kg, seat=m.driver_seat_ahead_of_cg_m,
                            rho=s.conditions.air_density_kg_m3, h_drag=s.aero.drag_height_m,
                            inv_decay=(1.0 / dec.exponent if dec is not None else 0.0), lag_time=tau,
@@ -516,9 +526,9 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
         # the corner carries the whole sprung mass (its "wheel" is the quarter car's one wheel)
         tyre_static = (s.mass.sprung_kg + s.mass.unsprung_kg) * G
         rhs = s.static_ride_height_mm * MM
-        _put(corner[b, 0], _corner_values(c, tyre_static, rhs, rhs, ("suspension",)))
+        _put(corner, (b, 0), _corner_values(c, tyre_static, rhs, rhs, ("suspension",)))
         tau, kconv = _lag(s.aero.unsteady)
-        _put(body[b], dict(m_sprung=s.mass.sprung_kg, m_total=s.mass.sprung_kg + s.mass.unsprung_kg,
+        _put(body, b, dict(m_sprung=s.mass.sprung_kg, m_total=s.mass.sprung_kg + s.mass.unsprung_kg,
                            rho=s.conditions.air_density_kg_m3, lag_time=tau,
                            lag_length=kconv * s.aero.floor_length_m, upper_czs=s.aero.upper_czs_m2,
                            k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
