@@ -46,7 +46,7 @@ def two_keys(s, seeds: int = 8, budget: int = 200) -> None:
         t = time.perf_counter()
         o = ridecalc.optimise(s, HEIGHTS, budget=budget, seed=seed, time_domain=False).data
         dt = time.perf_counter() - t
-        pick = tuple(o.values(o.best)) if o.best >= 0 else None
+        pick = tuple(float(v) for v in o.values(o.best)) if o.best >= 0 else None
         same.append(pick == (g.frh_mm[g.best], g.rrh_mm[g.best]))
         print(f"  seed {seed}: {o.evaluations:4d} evaluations, {dt:4.1f} s, pick {pick}, "
               f"{o.final.downforce_n[o.best, k]:.0f} N{'' if same[-1] else '  (not the grid pick)'}")
@@ -93,8 +93,10 @@ def six_keys() -> None:
     except ImportError:
         print("six keys --workers 2: skipped (pip install -e '.[cluster]')")
         return
-    dt, _ = command(base + ["--budget", "2000", "--workers", "2"])
-    print(f"six keys, budget 2000, --workers 2: {dt:.1f} s")
+    for budget in (2000, 8000):
+        alone, _ = command(base + ["--budget", str(budget)])
+        dt, _ = command(base + ["--budget", str(budget), "--workers", "2"])
+        print(f"six keys, budget {budget}: one process {alone:.1f} s, --workers 2 {dt:.1f} s")
 
 
 def main() -> None:

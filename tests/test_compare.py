@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 from conftest import CONFIGS
@@ -85,6 +86,17 @@ def test_what_differs_names_the_keys_a_setup_adds():
     keys = dict(cmp)
     assert keys["aero.decay.exponent"] == [None, 7.0] and keys["aero.unsteady.time_constant_s"] == [None, 0.03]
     assert "static_ride_height_mm.front" not in keys  # the same 14 mm in both
+
+
+def test_one_file_reached_two_ways_is_not_a_difference(tmp_path, monkeypatch):
+    """A setup of changes elsewhere (optimise -o, target -o) reaches the car's maps by another path."""
+    other = tmp_path / "deep" / "er"
+    other.mkdir(parents=True)
+    (other / "b.yaml").write_text(f"car: {os.path.relpath(CONFIGS / 'setup2_porpoising.yaml', other)}\n"
+                                  "name: b\nstatic_ride_height_mm: {front: 16, rear: 38}\n")
+    monkeypatch.chdir(other)
+    cmp = dict(compare.differences([load(CONFIGS / "setup2_porpoising.yaml"), load("b.yaml")]))
+    assert set(cmp) == {"static_ride_height_mm.front", "static_ride_height_mm.rear"}
 
 
 def load(path):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import operator
+import os
 import re
 from dataclasses import dataclass, field
 
@@ -165,14 +166,16 @@ def differences(setups) -> list[tuple[str, list]]:
             else:
                 yield f"{prefix}{k}", v
 
-    def same(v):  # 4 and 4.0 are one value (a YAML list of ints against the car's floats)
+    def same(v, key=""):  # 4 and 4.0 are one value (a YAML list of ints against the car's floats)
+        if isinstance(v, str) and key.endswith(".file"):  # one file however the setups' folders reach it
+            return os.path.realpath(v)
         if isinstance(v, bool) or not isinstance(v, (int, float, list, tuple)):
             return repr(v)
         return repr([same(x) for x in v]) if isinstance(v, (list, tuple)) else repr(float(v))
 
     dumps = [dict(flat(s.model_dump(exclude_none=True))) for s in setups]
     keys = list(dict.fromkeys(k for d in dumps for k in d if k not in ("name", "car")))  # car: merged already
-    return [(k, [d.get(k) for d in dumps]) for k in keys if len({same(d.get(k)) for d in dumps}) > 1]
+    return [(k, [d.get(k) for d in dumps]) for k in keys if len({same(d.get(k), k) for d in dumps}) > 1]
 
 
 def parse_condition(text: str) -> tuple[str, str, str, float]:
