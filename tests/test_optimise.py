@@ -143,7 +143,8 @@ def test_the_convergence_picture_has_its_elements(two_keys, tmp_path, monkeypatc
     a, b = seen["fig"].axes
     assert a.get_xlabel() == "points evaluated" and "downforce" in a.get_ylabel()
     labels = [t.get_text() for t in a.get_legend().get_texts()]
-    assert labels == ["best feasible in the search", "base setup", "pick (after the final checks)"]
+    # the base porpoises from 249 kph: its line says it fails the rule
+    assert labels == ["best feasible in the search", "base setup (fails the rule)", "pick (after the final checks)"]
     assert b.get_ylabel() == "feasible share [%]" and len(b.patches) == len(two_keys.data.history)
     plt.close("all")
 

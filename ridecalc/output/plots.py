@@ -349,7 +349,8 @@ def optimise_plot(o, path: Path) -> None:
     a.step(n, best, where="post", color="tab:blue", label="best feasible in the search")
     base = res.laps_s[0] if laps and res.laps_s is not None else (None if laps else res.downforce_n[0, k])
     if base is not None and np.isfinite(base):
-        a.axhline(base, color="k", lw=0.8, ls="--", label="base setup")
+        a.axhline(base, color="k", lw=0.8, ls="--",
+                  label="base setup" + ("" if res.eligible[0] else " (fails the rule)"))
     if o.best >= 0:
         pick = res.laps_s[1] if laps and res.laps_s is not None else res.downforce_n[o.best, k]
         a.plot(n[-1], pick, "w*", ms=15, mec="k", label="pick (after the final checks)")
@@ -361,6 +362,8 @@ def optimise_plot(o, path: Path) -> None:
     b.set(xlabel="generation (0: the initial population)", ylabel="feasible share [%]", ylim=(0, 100),
           title="points meeting the rule's constraints")
     b.grid(alpha=0.3, axis="y")
-    fig.suptitle(f"{o.base.name}: optimised over {', '.join(o.keys)}", fontsize=9)
+    import textwrap
+
+    fig.suptitle(textwrap.fill(f"{o.base.name}: optimised over {', '.join(o.keys)}", 130), fontsize=9)
     fig.tight_layout()
     _save(fig, path)
