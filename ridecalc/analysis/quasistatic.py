@@ -340,6 +340,7 @@ def _quarter_residual(car, b, w, v):
     drdw = -1.0 - kw / kt
     q = 0.5 * body.rho * v * v
     cz, dcz = eval_floor(car.floor_rh, car.floor_c, rh / MM)
+    cz, dcz = cz * body.czs_scale, dcz * body.czs_scale
     load = q * (cz + body.upper_czs)
     dload = q * dcz / MM
     pl, dpl = plank_force(rh, 0.0, body.k_plank, body.c_plank)  # at rest

@@ -142,6 +142,21 @@ class RbfFit(_Model):
     smoothing: num(ge=0, le=1000) = 0.1
 
 
+class Correlation(_Model):
+    """The maps' correlation to the track (applied after every other map transform, the wings'
+    included): CzS and CdS multiplied, points of front balance added, everywhere."""
+
+    czs_scale: num(gt=0, le=10) = 1.0
+    cds_scale: num(gt=0, le=10) = 1.0
+    balance_shift_pct: num(ge=-50, le=50) = 0.0
+
+
+class FloorCorrelation(_Model):
+    """A floor map's correlation: its CzS multiplied everywhere."""
+
+    czs_scale: num(gt=0, le=10) = 1.0
+
+
 class HalfCarAero(_Model):
     czs: MapRef | None = None
     cds: MapRef | None = None
@@ -155,6 +170,7 @@ class HalfCarAero(_Model):
     decay: Decay | None = None
     unsteady: Unsteady | None = None
     wings: list[WingDelta] = []
+    correlation: Correlation = Correlation()
 
     @model_validator(mode="after")
     def _one_way(self):
@@ -459,6 +475,7 @@ class QuarterAero(_Model):
     floor: FloorMap
     unsteady: Unsteady | None = None
     floor_length_m: num(gt=0, le=20) = 2.5
+    correlation: FloorCorrelation = FloorCorrelation()
 
 
 class QuarterCarSetup(_Common):

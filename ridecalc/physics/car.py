@@ -71,9 +71,11 @@ CORNER = _record(("spring", SPRING), ("third", THIRD), ("damper", DAMPER), ("tyr
 # [kg m^2], CG height [m], total mass [kg], driver's seat ahead of the CG [m]; air density [kg/m^3],
 # drag height [m], 1/decay exponent (0: no decay), aero lag as a time constant [s] or a length
 # [m] (tau = length / V; both 0: no lag), the quarter car's upper-body CzS [m^2]; plank contact
-# stiffness [N/m] and damping [N s/m]
+# stiffness [N/m] and damping [N s/m]; the maps' correlation: CzS and CdS factors, balance shift
+# (a fraction, added)
 BODY = _record("m_sprung", "a", "b", "wheelbase", "i_pitch", "h_cg", "m_total", "seat",
-               "rho", "h_drag", "inv_decay", "lag_time", "lag_length", "upper_czs", "k_plank", "c_plank")
+               "rho", "h_drag", "inv_decay", "lag_time", "lag_length", "upper_czs", "k_plank", "c_plank",
+               "czs_scale", "cds_scale", "bal_shift")
 AXLES = ("front", "rear")
 # Axle indices for the compiled kernels, typed int64: a literal 0 or 1 at a call site would make
 # numba compile a separate copy of every corner function for each axle.
@@ -465,7 +467,9 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
                            inv_decay=(1.0 / dec.exponent if dec is not None else 0.0), lag_time=tau,
                            lag_length=kconv * s.aero.floor_length_m,
                            k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
-                           c_plank=s.plank.contact_damping_n_s_per_mm * 1e3))
+                           c_plank=s.plank.contact_damping_n_s_per_mm * 1e3,
+                           czs_scale=s.aero.correlation.czs_scale, cds_scale=s.aero.correlation.cds_scale,
+                           bal_shift=s.aero.correlation.balance_shift_pct / 100.0))
     return CarBatch(HALF, corner, body, dtab, list(setups), maps=maps)
 
 
@@ -532,7 +536,8 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
                            rho=s.conditions.air_density_kg_m3, lag_time=tau,
                            lag_length=kconv * s.aero.floor_length_m, upper_czs=s.aero.upper_czs_m2,
                            k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
-                           c_plank=s.plank.contact_damping_n_s_per_mm * 1e3))
+                           c_plank=s.plank.contact_damping_n_s_per_mm * 1e3,
+                           czs_scale=s.aero.correlation.czs_scale, cds_scale=1.0, bal_shift=0.0))
     return CarBatch(QUARTER, corner, body, dtab, list(setups), floor=floor)
 
 

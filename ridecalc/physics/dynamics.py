@@ -168,7 +168,7 @@ def rhs_quarter(car, b, x, u, dx, rec):
     rh = c.rh_static + x[Q_Z] - zr
     q = 0.5 * body.rho * v * v
     cz, _ = eval_floor(car.floor_rh, car.floor_c, rh * 1e3)
-    f_qs = q * cz
+    f_qs = q * cz * body.czs_scale
     tau = _lag_tau(body, v)
     if tau > 0.0:
         ff = x[Q_LAG]
