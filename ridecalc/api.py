@@ -356,6 +356,52 @@ def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed
     return _result(report.optimise_report(o), "optimise", ("optimise_plot", (o,), {}), data=o, setup=o.setup())
 
 
+def calibrate(setup, fit, log=None, speed: str | None = None, frh: str | None = None, rrh: str | None = None,
+              time: str | None = None, distance: str | None = None, progress=None) -> Result:
+    """Fit keys of the setup and the logger's offsets to a logged run (``ridecalc calibrate``):
+    bounded least squares of the quasi-static ride heights at the log's steady samples.
+
+    ``fit``: keys (``"aero.correlation.czs_scale"``, ``"suspension.rear.spring_n_per_mm=400:700"``,
+    ``"log.frh_offset_mm"``); ``log``: a logger export (default: the setup's ``manoeuvre: {type:
+    log}``) with its channel names ``speed``, ``frh``, ``rrh`` (and ``time`` or ``distance``). Rows:
+    each key before and after with its 95 % interval [same unit as the key]; ``summary``: the
+    values, intervals, correlation matrix, RMS before and after [mm]; ``extra["setup"]`` the
+    calibrated setup.
+
+        r = ridecalc.calibrate(s, fit=["aero.correlation.czs_scale", "log.frh_offset_mm"])
+        r.summary["values"], r.summary["ci95"], r.summary["rms_after_mm"]
+    """
+    from pydantic import ValidationError
+
+    from ridecalc.analysis import calibration, logs
+    from ridecalc.errors import InputError
+    from ridecalc.input.config import Manoeuvre
+    from ridecalc.output import report
+    from ridecalc.physics import car as carmod
+
+    s = carmod.require_half(_setup(setup), "calibrate")
+    if isinstance(fit, str):
+        fit = [fit]
+    if log is not None:
+        if speed is None:
+            raise InputError("calibrate --log: name the log's speed channel (--speed)")
+        try:
+            m = Manoeuvre.model_validate({"type": "log", "file": str(log), "speed": speed, "frh": frh, "rrh": rrh,
+                                          "time": time, "distance": distance})
+        except ValidationError as exc:
+            raise InputError(f"--log {log}: {exc.errors()[0]['msg']}") from None
+        s = s.model_copy(update={"manoeuvre": m})
+    elif s.manoeuvre.type != "log":
+        raise InputError(f"{s.name}: calibrate needs a log: the setup's manoeuvre: {{type: log, file, speed, frh, rrh}} "
+                         "or --log FILE --speed CHANNEL --frh CHANNEL --rrh CHANNEL")
+    elif frh is not None or rrh is not None or speed is not None:
+        raise InputError("calibrate: --speed, --frh and --rrh name the channels of --log FILE")
+    raw = s.manoeuvre.model_copy(update={"frh_offset_mm": 0.0, "rrh_offset_mm": 0.0})
+    run = logs.load(raw)
+    c = calibration.calibrate(s, run, list(fit), progress)
+    return _result(report.calibration_report(c), "calibrate", ("calibration_plot", (c,), {}), data=c, setup=c.setup)
+
+
 def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, seeds: int | None = None,
         roughness: float | None = None) -> Result:
     """Lap time on a track (default the setup's ``lap.track``): the trace vs distance

@@ -645,6 +645,57 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
         info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: the base is the best'})")
 
 
+@app.command(short_help="Fit keys and the logger's offsets to a logged run, with intervals.")
+@guarded
+def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car)."),
+              fit: list[str] = typer.Option(..., "--fit", metavar="KEY[=LO:HI]",
+                                            help="A key to fit (repeatable): a numeric key of the setup (e.g. "
+                                                 "aero.correlation.czs_scale) or log.frh_offset_mm / log.rrh_offset_mm."),
+              log: Optional[Path] = typer.Option(None, "--log", metavar="FILE",
+                                                 help="A logger export (default: the setup's manoeuvre: {type: log})."),
+              speed: Optional[str] = typer.Option(None, "--speed", metavar="CHANNEL", help="--log's speed channel."),
+              frh: Optional[str] = typer.Option(None, "--frh", metavar="CHANNEL", help="--log's front ride height."),
+              rrh: Optional[str] = typer.Option(None, "--rrh", metavar="CHANNEL", help="--log's rear ride height."),
+              fmt: Optional[Format] = FormatOpt,
+              output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml",
+                                                    help="Write a setup that names SETUP and sets only the fitted keys."),
+              plot: Optional[Path] = PlotOpt):
+    """Make the model agree with a logged run: bounded least squares of the chosen keys and the
+    logger's offsets to the logged ride heights at steady speed, each with a 95 % interval."""
+    import os
+
+    from ridecalc import api
+    from ridecalc.output import outfile, setupfile
+    from ridecalc.physics import car as carmod
+
+    if output is not None:
+        outfile.check_target(output, (".yaml", ".yml"), "the calibrated setup")
+    outputs(fmt, None, plot)
+    s = carmod.require_half(_load(setup, output, plot, also=(log,) if log is not None else ()), "calibrate")
+    with _progress("calibrating") as tick:
+        r = api.calibrate(s, fit, log=log, speed=speed, frh=frh, rrh=rrh, progress=tick)
+    emit(r.report, fmt, None)
+    c = r.data
+    for w in r.report.warnings:
+        info(f"warning: {w}")
+    if plot is not None:
+        draw_result(r, plot)
+    if output is not None:
+        keys = [k for k in c.fitted if not k.startswith("log.")]
+        new = r.extra["setup"]
+        offsets = [k for k in c.fitted if k.startswith("log.")]
+        if offsets and log is None:
+            keys += [f"manoeuvre.{k.split('.', 1)[1]}" for k in offsets]
+        elif offsets:  # the log given here: the whole manoeuvre, its file as seen from the new setup's folder
+            rel = os.path.relpath(os.path.abspath(log), os.path.dirname(os.path.abspath(output)))
+            m = new.manoeuvre.model_copy(update={k.split(".", 1)[1]: c.value[k] for k in offsets} | {"file": rel})
+            new = new.model_copy(update={"manoeuvre": m})
+            keys.append("manoeuvre")
+        setupfile.write_changes(output, setup, new, keys, f"ridecalc calibrate {setup} "
+                                + " ".join(f"--fit {f}" for f in fit) + (f" --log {log}" if log else ""))
+        info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: no key was fitted'})")
+
+
 def _study_size(s, vary, samples, time_domain: bool) -> int:
     """The points of a study, for the progress bar; its keys checked first, so that a bad key is
     told before the cluster is announced (the API checks keys and values again before it starts one)."""

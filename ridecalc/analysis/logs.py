@@ -68,8 +68,9 @@ def load(m) -> LoggedRun:
         t[ok] = np.concatenate([[0.0], np.cumsum(ds / vm)])
     else:
         t = _converted(log, m.time or log.channels[0], "time", TIME_S)
-    frh = _converted(log, m.frh, "front ride height", HEIGHT_MM) if m.frh else None
-    rrh = _converted(log, m.rrh, "rear ride height", HEIGHT_MM) if m.rrh else None
+    # the logger's offsets (manoeuvre.frh_offset_mm, what ridecalc calibrate fits) taken off
+    frh = _converted(log, m.frh, "front ride height", HEIGHT_MM) - m.frh_offset_mm if m.frh else None
+    rrh = _converted(log, m.rrh, "rear ride height", HEIGHT_MM) - m.rrh_offset_mm if m.rrh else None
     keep = np.isfinite(t) & np.isfinite(v)
     if keep.sum() < 2:
         raise InputError(f"{log.file}: fewer than two samples with both time and speed")

@@ -219,7 +219,7 @@ def _flatten(d, prefix=""):
 
 
 MANOEUVRE_KEYS = {"ramp": ("from_kph", "to_kph", "duration_s"), "constant": ("speed_kph", "duration_s"),
-                  "csv": ("file",), "log": ("file", "speed", "time", "distance", "frh", "rrh")}
+                  "csv": ("file",), "log": ("file", "speed", "time", "distance", "frh", "rrh", "frh_offset_mm", "rrh_offset_mm")}
 
 
 def applies(setup: Setup, key: str) -> bool:

@@ -307,6 +307,8 @@ class Manoeuvre(_Model):
     distance: Channel | None = None
     frh: Channel | None = None
     rrh: Channel | None = None
+    frh_offset_mm: num(ge=-100, le=100) = 0.0   # log: what the logger reads above the model's ride height
+    rrh_offset_mm: num(ge=-100, le=100) = 0.0
 
     @model_validator(mode="after")
     def _complete(self):

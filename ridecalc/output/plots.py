@@ -367,3 +367,28 @@ def optimise_plot(o, path: Path) -> None:
     fig.suptitle(textwrap.fill(f"{o.base.name}: optimised over {', '.join(o.keys)}", 130), fontsize=9)
     fig.tight_layout()
     _save(fig, path)
+
+
+def calibration_plot(c, path: Path) -> None:
+    """Logged against model ride heights over speed, before and after the calibration, at the
+    samples used (the others faint)."""
+    plt = _pyplot()
+    axles = list(c.logged_mm)
+    fig, ax = plt.subplots(1, len(axles), figsize=(5.6 * len(axles), 4.4), squeeze=False)
+    v = c.speed_kph
+    order = np.argsort(v[c.used])
+    for a, key in zip(ax[0], axles):
+        a.plot(v[~c.used], c.logged_mm[key][~c.used], ".", color="0.85", ms=2, label="logged, not used")
+        a.plot(v[c.used], c.logged_mm[key][c.used], ".", color="0.45", ms=3, label="logged (steady)")
+        for model, style, label in ((c.before_mm, dict(color="tab:red", ls="--"), "model before"),
+                                    (c.after_mm, dict(color="tab:blue", ls="-"), "model after")):
+            d = model[key][c.used] - c.logged_mm[key][c.used]
+            a.plot(v[c.used][order], model[key][c.used][order], lw=1.6, **style,
+                   label=f"{label} (RMS {np.sqrt(np.mean(d ** 2)):.2f} mm)")
+        a.set(xlabel="speed [kph]", ylabel=f"{key.upper()} [mm]", title=key.upper())
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(f"{c.base.name}: calibrated to {Path(c.run.file).name} ({int(c.used.sum())} steady samples)",
+                 fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)

@@ -938,3 +938,71 @@ def optimise_report(o) -> Report:
                   rows, notes, summary, digits={f.key: SIGNIFICANT_4 if f.continuous else AS_GIVEN for f in o.factors},
                   notes_first=first, note_width=118,
                   warnings=[res.coverage_warning] if res.coverage_warning else [])
+
+
+def calibration_report(c) -> Report:
+    """``ridecalc calibrate``: each unknown before and after with its 95 % interval (or why it was
+    not fitted), the RMS differences before and after per ride height and per 20 kph bin, and the
+    pairs of keys this log cannot tell apart."""
+    rows = []
+    for u in c.unknowns:
+        after = c.value[u.key]
+        if u.key in c.fitted:
+            status = "fitted"
+        else:
+            status = f"not seen ({c.unseen.get(u.key, 0.0):.3f} mm RMS over its range): held"
+        rows.append([u.key, u.start, after, c.ci95.get(u.key, float("nan")), u.low, u.high, status])
+    used = int(c.used.sum())
+    notes = []
+    before, after = c.comparison("before"), c.comparison("after")
+    for a in c.logged_mm:
+        notes.append(f"{a.upper()}: model - log RMS {before.rms_mm[a]:.2f} mm before, {after.rms_mm[a]:.2f} mm after "
+                     f"(mean {before.mean_mm[a]:+.2f} -> {after.mean_mm[a]:+.2f} mm)")
+    from ridecalc.analysis import calibration as cal
+
+    for i in range(len(c.fitted)):
+        for j in range(i + 1, len(c.fitted)):
+            if abs(c.correlation[i, j]) > cal.CORRELATED:
+                notes.append(f"warning: {c.fitted[i]} and {c.fitted[j]} correlate {c.correlation[i, j]:+.2f}: these two "
+                             "keys cannot be told apart by this log (fix one, or log where they act differently)")
+    for key, rms in c.unseen.items():
+        notes.append(f"{key}: this log cannot see it (moving it over its range changes the model's ride heights by "
+                     f"{rms:.3f} mm RMS at the used samples, under {cal.SEEN_MM:g}): not fitted to noise")
+    first = len(notes)
+    notes.append(f"fitted to {used} of {c.speed_kph.size} samples: steady speed (within {cal.STEADY_ACCEL_M_S2:g} "
+                 f"m/s^2 over {cal.SMOOTH_S:g} s) at {cal.MIN_SPEED_KPH:g} kph or more, every ride height logged; "
+                 f"quasi-static model at each sample's speed; scipy's least_squares (trf, bounds): {c.message.rstrip('.')} "
+                 f"after {c.cost_evaluations} evaluations")
+    notes.append(f"95 % intervals from the Jacobian and the residual variance, widened by the residuals' lag-one "
+                 f"autocorrelation ({c.autocorrelation:.2f})")
+    lines = ["model - log RMS per 20 kph bin [mm]:", "    speed  samples" + "".join(
+        f"  {a.upper()} before  after" for a in c.logged_mm)]
+    for k, v in enumerate(after.bins_kph):
+        lo = v - logs_bin() / 2
+        sel = c.used & (c.speed_kph >= lo) & (c.speed_kph < lo + logs_bin())
+        parts = []
+        for a in c.logged_mm:
+            d0 = c.before_mm[a][sel] - c.logged_mm[a][sel]
+            d1 = c.after_mm[a][sel] - c.logged_mm[a][sel]
+            parts.append(f"  {np.sqrt(np.mean(d0 ** 2)):10.2f} {np.sqrt(np.mean(d1 ** 2)):6.2f}")
+        lines.append(f"  {lo:3.0f}-{lo + logs_bin():<3.0f} {int(sel.sum()):8d}" + "".join(parts))
+    notes.append("\n".join(lines))
+    names = list(c.fitted)
+    summary = {"setup": c.base.name, "log": c.run.file, "samples": int(c.speed_kph.size), "used": used,
+               "values": {k: float(v) for k, v in c.value.items()}, "ci95": dict(c.ci95),
+               "fitted": names, "unseen_rms_mm": dict(c.unseen), "autocorrelation": c.autocorrelation,
+               "correlation": {a: {b: float(c.correlation[i, j]) for j, b in enumerate(names)}
+                               for i, a in enumerate(names)},
+               "rms_before_mm": {a: before.rms_mm[a] for a in c.logged_mm},
+               "rms_after_mm": {a: after.rms_mm[a] for a in c.logged_mm}}
+    if c.porpoising:
+        summary["porpoising"] = c.porpoising
+    return Report(f"{c.base.name}: calibrated to {c.run.kind} log {c.run.file}",
+                  ["key", "before", "after", "ci95", "low", "high", "status"], rows, notes, summary,
+                  digits={u.key: SIGNIFICANT_4 for u in c.unknowns}, notes_first=first, note_width=118)
+
+
+def logs_bin() -> float:
+    from ridecalc.analysis import logs
+
+    return logs.BIN_KPH

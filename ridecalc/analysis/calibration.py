@@ -1,0 +1,324 @@
+"""The model made to agree with a logged run: bounded nonlinear least squares of chosen keys.
+
+What is fitted: the model's quasi-static ride heights at each **steady** logged sample against the
+logged ones. A sample is steady when the speed, smoothed over ``SMOOTH_S``, changes by at most
+``STEADY_ACCEL_M_S2`` and the car moves at ``MIN_SPEED_KPH`` or more: there the car is at its
+quasi-static equilibrium (no pitch or heave transient from braking or a kerb to fit), which is what
+the paper's model was validated on. The model is solved once per iteration on a grid of speeds
+``GRID_KPH`` apart across the used samples, as one batch, and interpolated linearly to each sample
+(the ride heights are smooth in speed: the grid's error is below 1e-4 mm).
+
+Unknowns: any numeric keys of the setup (``aero.correlation.czs_scale``, a spring rate, ...) and the
+logger's offsets ``log.frh_offset_mm``, ``log.rrh_offset_mm`` (the logger reads the ride height
+plus its offset). The Jacobian's columns are one batch of setups through the solver (the key moved
+by a small step each; an offset's column is 1 on its axle). 95 % intervals come from the Jacobian
+and the residual variance at the solution, widened by the residuals' lag-one autocorrelation (a
+20 Hz logger's noise is not independent sample to sample). A key the log cannot see (moving it over
+its range changes the model's ride heights by less than ``SEEN_MM`` RMS at the used samples: a
+bump stop never reached, a map region never visited) is held, not fitted to noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ridecalc.analysis import logs, runs, study
+from ridecalc.errors import ConvergenceError, InputError
+
+OFFSETS = {"log.frh_offset_mm": "frh", "log.rrh_offset_mm": "rrh"}
+STEADY_ACCEL_M_S2 = 0.5
+SMOOTH_S = 1.0
+MIN_SPEED_KPH = 30.0
+GRID_KPH = 1.0
+SEEN_MM = 0.05
+MIN_SAMPLES = 20
+MIN_LOG_S = 10.0
+CORRELATED = 0.9
+OFFSET_RANGE_MM = 20.0
+
+
+@dataclass
+class Unknown:
+    key: str
+    start: float
+    low: float
+    high: float
+    offset: str | None = None     # "frh" / "rrh" for the logger's offsets
+
+
+@dataclass
+class Calibration:
+    base: object
+    run: logs.LoggedRun
+    unknowns: list[Unknown]
+    fitted: list[str]                 # the keys fitted (seen by the log)
+    unseen: dict                      # key -> RMS change [mm] over its range (too small to fit)
+    value: dict                       # key -> fitted value (unseen: the start)
+    ci95: dict                        # key -> half-width of the 95 % interval (fitted keys)
+    correlation: np.ndarray           # (F, F) between the fitted keys
+    used: np.ndarray                  # (N,) samples used
+    speed_kph: np.ndarray             # (N,) every sample's speed
+    logged_mm: dict                   # axle -> (N,) as logged
+    before_mm: dict                   # axle -> (N,) model + offsets at the start
+    after_mm: dict                    # axle -> (N,) ... at the fit
+    cost_evaluations: int = 0
+    message: str = ""
+    autocorrelation: float = 0.0
+    setup: object = None              # the calibrated setup (its keys set; offsets in the manoeuvre)
+    porpoising: dict = field(default_factory=dict)
+
+    def comparison(self, which: str) -> logs.Comparison:
+        model = self.before_mm if which == "before" else self.after_mm
+        sel = {a: np.where(self.used, model[a], np.nan) for a in model}
+        return logs.compare(self.speed_kph, sel, self.logged_mm, self.run.file)
+
+
+def steady(run: logs.LoggedRun) -> np.ndarray:
+    """Samples at a steady speed (the module docstring's rule)."""
+    t, v = run.t_s, run.v_m_s
+    dt = np.median(np.diff(t)) if t.size > 1 else 1.0
+    half = max(1, int(round(0.5 * SMOOTH_S / dt)))
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    vs = np.convolve(np.pad(v, half, mode="edge"), kernel, mode="valid")
+    accel = np.gradient(vs, t)
+    return (np.abs(accel) <= STEADY_ACCEL_M_S2) & (v * 3.6 >= MIN_SPEED_KPH)
+
+
+def unknowns_of(base, fit: list[str]) -> list[Unknown]:
+    """``KEY`` or ``KEY=LO:HI``: a setup key (default range: half to twice its value, or +-10 about
+    zero) or a logger offset (default +-20 mm)."""
+    data = base.model_dump()
+    out = []
+    for text in fit:
+        key, eq, spec = text.partition("=")
+        key = key.strip()
+        if not key:
+            raise InputError(f"--fit {text!r}: expected KEY or KEY=LO:HI")
+        if key in OFFSETS:
+            m = base.manoeuvre
+            start = float(getattr(m, f"{OFFSETS[key]}_offset_mm", 0.0) or 0.0)
+            lo, hi = start - OFFSET_RANGE_MM, start + OFFSET_RANGE_MM
+        else:
+            if any(key == k or key.startswith(k + ".") for k in study.MAP_KEYS):
+                raise InputError(f"--fit {key}: a map's own keys cannot be fitted; fit aero.correlation.czs_scale, "
+                                 "cds_scale or balance_shift_pct instead")
+            start = float(study.number_at(data, key, f"--fit {key}"))
+            lo, hi = (start / 2, start * 2) if start > 0 else (start * 2, start / 2) if start < 0 else (-10.0, 10.0)
+        if eq:
+            try:
+                lo, hi = (float(x) for x in spec.split(":"))
+                if not (np.isfinite([lo, hi]).all() and hi > lo):
+                    raise ValueError
+            except ValueError:
+                raise InputError(f"--fit {text!r}: expected KEY=LO:HI with finite LO < HI") from None
+            if not lo <= start <= hi:
+                start = min(max(start, lo), hi)
+        out.append(Unknown(key, start, lo, hi, OFFSETS.get(key)))
+    if len({u.key for u in out}) != len(out):
+        raise InputError("--fit: each key once")
+    return out
+
+
+class _Model:
+    """The model's ride heights [mm] at the used samples for many parameter vectors at once."""
+
+    def __init__(self, base, unknowns, speed_kph, axles, maps):
+        self.base, self.unknowns, self.axles, self.maps = base, unknowns, axles, maps
+        self.keys = [u.key for u in unknowns if u.offset is None]
+        self.cols = [i for i, u in enumerate(unknowns) if u.offset is None]
+        lo, hi = float(speed_kph.min()), float(speed_kph.max())
+        self.grid = np.arange(np.floor(lo / GRID_KPH) * GRID_KPH, hi + GRID_KPH, GRID_KPH)
+        self.speed_kph = speed_kph
+        self.solves = 0
+
+    def heights(self, params: np.ndarray) -> np.ndarray:
+        """(P, A, N) model ride heights plus each vector's offsets, for parameter vectors (P, K)."""
+        params = np.atleast_2d(params)
+        setups = [study.point_setup(self.base, self.keys, p[self.cols], f"{self.base.name} [{i}]")
+                  for i, p in enumerate(params)] if self.keys else [self.base] * len(params)
+        _, res = runs.solve(setups, self.grid, self.maps)
+        self.solves += 1
+        bad = ~runs.usable(res)
+        if bad.any():
+            b, k = (int(x[0]) for x in np.nonzero(bad))
+            raise ConvergenceError(f"calibrate: at {', '.join(f'{key} = {v:g}' for key, v in zip(self.keys, params[b][self.cols]))} "
+                                   f"the quasi-static solve has no equilibrium at {self.grid[k]:g} kph: narrow the "
+                                   "--fit range (KEY=LO:HI)")
+        out = np.empty((len(params), len(self.axles), self.speed_kph.size))
+        for j, a in enumerate(self.axles):
+            rh = res[a] / 1e-3
+            for i in range(len(params)):
+                out[i, j] = np.interp(self.speed_kph, self.grid, rh[i])
+            for k, u in enumerate(self.unknowns):
+                if u.offset == a:
+                    out[:, j] += params[:, k][:, None]
+        return out
+
+
+def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calibration:
+    """Fit ``fit`` (keys, ``KEY=LO:HI``) to the logged ride heights (module docstring)."""
+    from scipy.optimize import least_squares
+
+    from ridecalc.physics import car as carmod
+
+    tick = progress or (lambda stage, frac: None)
+    if not fit:
+        raise InputError("calibrate: give at least one --fit KEY (e.g. aero.correlation.czs_scale, "
+                         "log.frh_offset_mm)")
+    if not run.has_ride_heights:
+        raise InputError(f"{run.file}: the log has no ride-height channel (give manoeuvre.frh / rrh, or --frh/--rrh)")
+    if run.t_s[-1] - run.t_s[0] < MIN_LOG_S:
+        raise InputError(f"{run.file}: the log lasts {run.t_s[-1] - run.t_s[0]:.1f} s; calibrating needs "
+                         f"{MIN_LOG_S:g} s or more")
+    axles = [a for a in ("frh", "rrh") if getattr(run, f"{a}_mm") is not None]
+    unknowns = unknowns_of(base, fit)
+    for u in unknowns:
+        if u.offset is not None and u.offset not in axles:
+            raise InputError(f"--fit {u.key}: the log has no {u.offset.upper()} channel")
+    # ``run`` as logged (no offsets taken off): an offset not fitted is the manoeuvre's, known
+    fitted_offsets = {u.offset for u in unknowns if u.offset}
+    known = {a: 0.0 if a in fitted_offsets else float(getattr(base.manoeuvre, f"{a}_offset_mm", 0.0) or 0.0)
+             for a in axles}
+    logged = {a: getattr(run, f"{a}_mm") - known[a] for a in axles}
+    speed = run.v_m_s * 3.6
+    used = steady(run)
+    for a in axles:
+        used &= np.isfinite(logged[a])
+    if used.sum() < MIN_SAMPLES:
+        raise InputError(f"{run.file}: {int(used.sum())} steady samples (speed held within "
+                         f"{STEADY_ACCEL_M_S2:g} m/s^2 over {SMOOTH_S:g} s, at {MIN_SPEED_KPH:g} kph or more, with "
+                         f"every ride height logged); calibrating needs {MIN_SAMPLES} or more")
+    maps = carmod.load_maps(base)
+    model = _Model(base, unknowns, speed[used], axles, maps)
+    y = np.concatenate([logged[a][used] for a in axles])
+    x0 = np.array([u.start for u in unknowns])
+    lo = np.array([u.low for u in unknowns])
+    hi = np.array([u.high for u in unknowns])
+    steps = 1e-4 * (hi - lo)
+
+    def columns(x, free):
+        """Model at x and the Jacobian's columns of the free unknowns: one batch."""
+        pts = [x] + [x + steps[k] * np.eye(len(x))[k] for k in free if unknowns[k].offset is None]
+        h = model.heights(np.array(pts)).reshape(len(pts), -1)
+        jac = np.zeros((h.shape[1], len(free)))
+        it = iter(range(1, len(pts)))
+        for c, k in enumerate(free):
+            if unknowns[k].offset is None:
+                jac[:, c] = (h[next(it)] - h[0]) / steps[k]
+            else:
+                j = axles.index(unknowns[k].offset)
+                n = int(used.sum())
+                jac[j * n:(j + 1) * n, c] = 1.0
+        return h[0], jac
+
+    tick("what the log can see", 0.05)
+    everything = list(range(len(unknowns)))
+    h0, j0 = columns(x0, everything)
+    rms_change = np.sqrt(np.mean((j0 * (0.5 * (hi - lo))[None, :]) ** 2, axis=0))
+    free = [k for k in everything if rms_change[k] >= SEEN_MM]
+    unseen = {unknowns[k].key: float(rms_change[k]) for k in everything if k not in free}
+    x = x0.copy()
+    message, nfev = "nothing to fit: the log sees none of the keys", 0
+    if free:
+        memo = {}
+
+        def at(z):
+            full = x0.copy()
+            full[free] = z
+            key = full.tobytes()
+            if key not in memo:
+                memo.clear()
+                memo[key] = columns(full, free)
+            return memo[key]
+
+        def fun(z):
+            return at(z)[0] - y
+
+        def jac(z):
+            return at(z)[1]
+
+        tick("fitting", 0.2)
+        sol = least_squares(fun, x0[free], jac=jac, bounds=(lo[free], hi[free]), x_scale="jac", method="trf",
+                            xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
+        x[free] = sol.x
+        message, nfev = sol.message, int(sol.nfev)
+    tick("intervals", 0.9)
+    h1, j1 = columns(x, free) if free else (h0, np.zeros((h0.size, 0)))
+    r = h1 - y
+    m, n = r.size, len(free)
+    ci, corr, rho = {}, np.zeros((n, n)), 0.0
+    if n:
+        n_each = int(used.sum())
+        rs = [r[j * n_each:(j + 1) * n_each] for j in range(len(axles))]
+        num = sum(float(np.dot(q[1:] - q.mean(), q[:-1] - q.mean())) for q in rs)
+        den = sum(float(np.dot(q - q.mean(), q - q.mean())) for q in rs)
+        rho = max(0.0, num / den) if den > 0 else 0.0
+        s2 = float(r @ r) / max(m - n, 1) * (1 + rho) / (1 - rho) if rho < 1 else np.inf
+        cov = np.linalg.pinv(j1.T @ j1) * s2
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
+        for c, k in enumerate(free):
+            ci[unknowns[k].key] = float(1.96 * sd[c])
+    n_all = speed.size
+
+    def spread(h):
+        out = {}
+        for j, a in enumerate(axles):
+            full = np.full(n_all, np.nan)
+            full[used] = h.reshape(len(axles), -1)[j]
+            out[a] = full
+        return out
+
+    setup = _calibrated(base, unknowns, x, [unknowns[k].key for k in free])
+    return Calibration(base, run, unknowns, [unknowns[k].key for k in free], unseen,
+                       {u.key: float(v) for u, v in zip(unknowns, x)}, ci, corr, used, speed, logged, spread(h0),
+                       spread(h1), nfev, str(message), rho, setup)
+
+
+def _calibrated(base, unknowns, x, fitted: list[str]):
+    """The setup with the fitted keys set (offsets into the log manoeuvre, when it is the setup's)."""
+    keys = [u.key for u in unknowns if u.key in fitted and u.offset is None]
+    vals = [v for u, v in zip(unknowns, x) if u.key in fitted and u.offset is None]
+    s = study.point_setup(base, keys, vals, f"{base.name}, calibrated") if keys else \
+        base.model_copy(update={"name": f"{base.name}, calibrated"})
+    offs = {f"{u.offset}_offset_mm": float(v) for u, v in zip(unknowns, x) if u.key in fitted and u.offset}
+    if offs and s.manoeuvre.type == "log":
+        s = s.model_copy(update={"manoeuvre": s.manoeuvre.model_copy(update=offs)})
+    return s
+
+
+def straight_line_speeds(holds_kph=(80, 120, 160, 200, 240, 270), hold_s: float = 8.0, ramp_m_s2: float = 3.0,
+                         start_kph: float = 40.0, hz: float = 20.0, repeat: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """An aero test's speed program (t [s], speed [kph]): from ``start_kph``, each hold of
+    ``hold_s`` reached at ``ramp_m_s2``, then back down; ``repeat`` times over."""
+    pts_t, pts_v, t = [0.0], [start_kph], 0.0
+    for _ in range(repeat):
+        for v in list(holds_kph) + [start_kph]:
+            t += abs(v - pts_v[-1]) / 3.6 / ramp_m_s2
+            pts_t.append(t)
+            pts_v.append(v)
+            t += hold_s
+            pts_t.append(t)
+            pts_v.append(v)
+    ts = np.arange(0.0, pts_t[-1], 1.0 / hz)
+    return ts, np.interp(ts, pts_t, pts_v)
+
+
+def synthetic_run(truth_setup, t_s: np.ndarray, speed_kph: np.ndarray, frh_offset_mm: float = 0.0,
+                  rrh_offset_mm: float = 0.0, noise_mm: float = 0.3, seed: int = 0) -> dict:
+    """A logged run made from the model: the quasi-static ride heights of ``truth_setup`` at each
+    sample's speed, plus the logger's offsets and white noise of ``noise_mm`` (a known truth to
+    calibrate against). Returns the channels: t_s, speed_kph, frh_mm, rrh_mm."""
+    from ridecalc.physics import car as carmod
+
+    maps = carmod.load_maps(truth_setup)
+    grid = np.arange(np.floor(speed_kph.min()), speed_kph.max() + GRID_KPH, GRID_KPH)
+    _, res = runs.solve([truth_setup], grid, maps)
+    runs.check_converged(res, [truth_setup])
+    rng = np.random.default_rng(seed)
+    out = {"t_s": t_s, "speed_kph": speed_kph}
+    for a, off in (("frh", frh_offset_mm), ("rrh", rrh_offset_mm)):
+        out[f"{a}_mm"] = np.interp(speed_kph, grid, res[a][0] / 1e-3) + off + rng.normal(0.0, noise_mm, t_s.size)
+    return out
