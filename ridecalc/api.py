@@ -356,8 +356,9 @@ def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed
     return _result(report.optimise_report(o), "optimise", ("optimise_plot", (o,), {}), data=o, setup=o.setup())
 
 
-def calibrate(setup, fit, log=None, speed: str | None = None, frh: str | None = None, rrh: str | None = None,
-              time: str | None = None, distance: str | None = None, progress=None) -> Result:
+def calibrate(setup, fit=(), log=None, speed: str | None = None, frh: str | None = None, rrh: str | None = None,
+              time: str | None = None, distance: str | None = None, porpoising: bool = False,
+              progress=None) -> Result:
     """Fit keys of the setup and the logger's offsets to a logged run (``ridecalc calibrate``):
     bounded least squares of the quasi-static ride heights at the log's steady samples.
 
@@ -366,7 +367,9 @@ def calibrate(setup, fit, log=None, speed: str | None = None, frh: str | None = 
     log}``) with its channel names ``speed``, ``frh``, ``rrh`` (and ``time`` or ``distance``). Rows:
     each key before and after with its 95 % interval [same unit as the key]; ``summary``: the
     values, intervals, correlation matrix, RMS before and after [mm]; ``extra["setup"]`` the
-    calibrated setup.
+    calibrated setup. ``porpoising``: where the log porpoises, fit one or two keys (``fit``,
+    default the decay exponent and the aero lag) so that the time domain driven by the log's speed
+    porpoises from the logged onset [kph] at the logged frequency [Hz].
 
         r = ridecalc.calibrate(s, fit=["aero.correlation.czs_scale", "log.frh_offset_mm"])
         r.summary["values"], r.summary["ci95"], r.summary["rms_after_mm"]
@@ -396,6 +399,10 @@ def calibrate(setup, fit, log=None, speed: str | None = None, frh: str | None = 
                          "or --log FILE --speed CHANNEL --frh CHANNEL --rrh CHANNEL")
     elif frh is not None or rrh is not None or speed is not None:
         raise InputError("calibrate: --speed, --frh and --rrh name the channels of --log FILE")
+    if porpoising:  # the log as the model sees it: offsets off (the detector reads oscillations)
+        run = logs.load(s.manoeuvre)
+        p = calibration.porpoising_fit(s, run, list(fit) or calibration.PORPOISING_KEYS, progress)
+        return _result(report.porpoising_calibration_report(s, run, p), "calibrate", data=p, setup=p["setup"])
     raw = s.manoeuvre.model_copy(update={"frh_offset_mm": 0.0, "rrh_offset_mm": 0.0})
     run = logs.load(raw)
     c = calibration.calibrate(s, run, list(fit), progress)

@@ -648,9 +648,14 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
 @app.command(short_help="Fit keys and the logger's offsets to a logged run, with intervals.")
 @guarded
 def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car)."),
-              fit: list[str] = typer.Option(..., "--fit", metavar="KEY[=LO:HI]",
-                                            help="A key to fit (repeatable): a numeric key of the setup (e.g. "
-                                                 "aero.correlation.czs_scale) or log.frh_offset_mm / log.rrh_offset_mm."),
+              fit: Optional[list[str]] = typer.Option(None, "--fit", metavar="KEY[=LO:HI]",
+                                                      help="A key to fit (repeatable): a numeric key of the setup "
+                                                           "(e.g. aero.correlation.czs_scale) or log.frh_offset_mm / "
+                                                           "log.rrh_offset_mm."),
+              porpoising: bool = typer.Option(False, "--porpoising",
+                                              help="Fit one or two keys (--fit; default aero.decay.exponent and "
+                                                   "aero.unsteady.time_constant_s) to the logged porpoising onset "
+                                                   "and frequency."),
               log: Optional[Path] = typer.Option(None, "--log", metavar="FILE",
                                                  help="A logger export (default: the setup's manoeuvre: {type: log})."),
               speed: Optional[str] = typer.Option(None, "--speed", metavar="CHANNEL", help="--log's speed channel."),
@@ -670,11 +675,20 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
 
     if output is not None:
         outfile.check_target(output, (".yaml", ".yml"), "the calibrated setup")
+    if porpoising and plot is not None:
+        raise InputError("--plot draws the quasi-static calibration; with --porpoising, simulate --plot the "
+                         "calibrated setup (-o) instead")
     outputs(fmt, None, plot)
     s = carmod.require_half(_load(setup, output, plot, also=(log,) if log is not None else ()), "calibrate")
     with _progress("calibrating") as tick:
-        r = api.calibrate(s, fit, log=log, speed=speed, frh=frh, rrh=rrh, progress=tick)
+        r = api.calibrate(s, fit or [], log=log, speed=speed, frh=frh, rrh=rrh, porpoising=porpoising, progress=tick)
     emit(r.report, fmt, None)
+    if porpoising:
+        if output is not None:
+            keys = r.data["keys"]
+            setupfile.write_changes(output, setup, r.extra["setup"], keys, f"ridecalc calibrate {setup} --porpoising")
+            info(f"wrote {output} (names {setup}, sets {', '.join(keys)})")
+        return
     c = r.data
     for w in r.report.warnings:
         info(f"warning: {w}")
@@ -692,7 +706,7 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
             new = new.model_copy(update={"manoeuvre": m})
             keys.append("manoeuvre")
         setupfile.write_changes(output, setup, new, keys, f"ridecalc calibrate {setup} "
-                                + " ".join(f"--fit {f}" for f in fit) + (f" --log {log}" if log else ""))
+                                + " ".join(f"--fit {f}" for f in fit or []) + (f" --log {log}" if log else ""))
         info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: no key was fitted'})")
 
 

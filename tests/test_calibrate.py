@@ -181,3 +181,63 @@ def test_the_bundled_synthetic_example_recovers_its_truth():
     truth = mk.TRUTH | {"log.frh_offset_mm": mk.OFFSETS_MM[0], "log.rrh_offset_mm": mk.OFFSETS_MM[1]}
     for key, true in truth.items():
         assert abs(r.summary["values"][key] - true) <= r.summary["ci95"][key], key
+
+
+def porpoising_log(tmp_path, exponent, lag, known_lag=None):
+    """A log of #2 with a chosen decay exponent and aero lag (the time domain on the default
+    150-300 kph ramp, 0.3 mm noise) and a setup naming it (the lag set to ``known_lag`` if given)."""
+    base = ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml")
+    truth = study.point_setup(base, list(calibration.PORPOISING_KEYS), [exponent, lag], "truth")
+    sim = ridecalc.simulate(truth)
+    rng = np.random.default_rng(2)
+    ch = {"t_s": sim.time_s, "speed_kph": sim.speed_kph, "frh_mm": sim.frh_mm + rng.normal(0, 0.3, sim.frh_mm.size),
+          "rrh_mm": sim.rrh_mm + rng.normal(0, 0.3, sim.rrh_mm.size)}
+    log = write_log(tmp_path / "run.csv", ch)
+    p = tmp_path / "pp.yaml"
+    lag_line = f"aero: {{unsteady: {{time_constant_s: {known_lag}}}}}\n" if known_lag is not None else ""
+    p.write_text(f"car: {CONFIGS / 'setup2_porpoising.yaml'}\nname: logged\nmanoeuvre: {{type: log, file: {log}, "
+                 f"speed: Ground Speed, frh: Ride Height Front, rrh: Ride Height Rear}}\n{lag_line}")
+    return p
+
+
+@pytest.mark.parametrize("exponent, lag, key", [(5.0, 0.05, "aero.decay.exponent"),
+                                                (8.5, 0.03, "aero.decay.exponent"),
+                                                (7.0, 0.045, "aero.unsteady.time_constant_s")])
+def test_porpoising_calibration_recovers_one_key(tmp_path, exponent, lag, key):
+    """The exponent from the bundled 7 with the lag known, or the lag from the bundled 0.03 s with
+    the exponent known: within 10 %, the onset matched."""
+    p = porpoising_log(tmp_path, exponent, lag, known_lag=lag if key == "aero.decay.exponent" else None)
+    out = tmp_path / "fitted.yaml"
+    res = runner.invoke(app, ["calibrate", str(p), "--porpoising", "--fit", key, "-f", "json", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)["summary"]
+    assert doc["value"][key] == pytest.approx(exponent if key == "aero.decay.exponent" else lag, rel=0.10)
+    assert abs(doc["after"]["onset_kph"] - doc["logged"]["onset_kph"]) < calibration.ONSET_SCALE_KPH
+    assert doc["margin_kph"] is not None and doc["margin_kph"] < 0     # it porpoises below its top speed
+    fitted = ridecalc.load_setup(out)
+    assert study._get(fitted.model_dump(), key) == pytest.approx(doc["value"][key], rel=1e-9)
+
+
+def test_porpoising_calibration_of_two_keys_says_what_the_log_cannot_tell(tmp_path):
+    """Exponent and lag together from one ramp: the onset and the frequency are matched; along the
+    ridge where both move the onset alike (onset 282 kph at 5/0.05 s, 281 at 6/0.04 s, 282 at
+    7/0.02 s) the log cannot pin them, and the report says so instead of claiming the truth."""
+    p = porpoising_log(tmp_path, 5.0, 0.05)
+    res = runner.invoke(app, ["calibrate", str(p), "--porpoising", "-f", "json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    s = doc["summary"]
+    assert abs(s["after"]["onset_kph"] - s["logged"]["onset_kph"]) < 3.0
+    assert abs(s["after"]["freq_hz"] - s["logged"]["freq_hz"]) < 0.3
+    close = all(s["value"][k] == pytest.approx(t, rel=0.10)
+                for k, t in (("aero.decay.exponent", 5.0), ("aero.unsteady.time_constant_s", 0.05)))
+    assert close or (s["unresolved"] and any("cannot tell" in n for n in doc["notes"]))
+    for key in s["keys"]:
+        lo, hi = s["equally_good"][key]
+        assert lo <= s["value"][key] <= hi
+
+
+def test_porpoising_needs_a_log_that_porpoises(truth_log):
+    path, _ = truth_log
+    res = runner.invoke(app, ["calibrate", str(path), "--porpoising"])
+    assert res.exit_code == 2 and "does not porpoise" in res.output

@@ -322,3 +322,127 @@ def synthetic_run(truth_setup, t_s: np.ndarray, speed_kph: np.ndarray, frh_offse
     for a, off in (("frh", frh_offset_mm), ("rrh", rrh_offset_mm)):
         out[f"{a}_mm"] = np.interp(speed_kph, grid, res[a][0] / 1e-3) + off + rng.normal(0.0, noise_mm, t_s.size)
     return out
+
+
+# --- porpoising ----------------------------------------------------------------------------------
+PORPOISING_KEYS = ("aero.decay.exponent", "aero.unsteady.time_constant_s")
+ONSET_SCALE_KPH = 5.0     # a residual of 5 kph of onset weighs as much as one of FREQ_SCALE_HZ
+FREQ_SCALE_HZ = 0.25
+GRID_N = 7                # points per key of each of the search's grids
+GRID_LEVELS = 3           # the ranges, then a cell either side of the best, twice
+TREND_S = 1.0             # the logged ride heights' slow trend: their running mean over this
+
+
+def logged_verdict(run: logs.LoggedRun, setup):
+    """The project's detector (:func:`ridecalc.analysis.porpoising.detect`) on the logged ride
+    heights: pitch from them and the wheelbase, the slow trend their running mean over TREND_S; no
+    acceleration, plank or tyre channel (those criteria stay silent)."""
+    from ridecalc.analysis import porpoising
+
+    t, v = run.t_s, run.v_m_s * 3.6
+    f = run.frh_mm if run.frh_mm is not None else run.rrh_mm
+    r = run.rrh_mm if run.rrh_mm is not None else run.frh_mm
+    ok = np.isfinite(f) & np.isfinite(r)
+    t, v, f, r = t[ok], v[ok], f[ok], r[ok]
+    pitch = np.degrees(np.arctan2((r - f) * 1e-3, setup.wheelbase_m))
+    dt = float(np.median(np.diff(t)))
+    n = max(1, int(round(TREND_S / dt)))
+    kernel = np.ones(n) / n
+
+    def slow(x):
+        return np.convolve(np.pad(x, (n // 2, n - 1 - n // 2), mode="edge"), kernel, mode="valid")
+
+    trend = np.stack([slow(f), slow(r), slow(pitch)])
+    zeros = np.zeros_like(t)
+    return porpoising.detect(t, v, f, r, pitch, zeros, trend, zeros, np.full_like(t, 1e4), np.full_like(t, 1e4),
+                             porpoising.Thresholds.of(setup.porpoising))
+
+
+def _model_verdicts(setups, maps, run: logs.LoggedRun):
+    """The time-domain runs driven by the log's speed, judged like the log: their ride heights at
+    the logged samples through :func:`logged_verdict` (the same detector on the same signals)."""
+    out = runs.simulate(setups, maps, seeds=1)
+    sim = out.sim
+    verdicts = []
+    for b, s in enumerate(setups):
+        at = {a: np.interp(run.t_s, sim.t_s, sim[a][b] / 1e-3) for a in ("frh", "rrh")}
+        model = logs.LoggedRun(run.file, run.kind, run.t_s, run.v_m_s, at["frh"], at["rrh"])
+        verdicts.append(logged_verdict(model, s))
+    return verdicts
+
+
+def _cost(verdicts, onset_kph: float, freq_hz: float, no_onset_kph: float) -> np.ndarray:
+    """Each run's miss of the logged onset and frequency (no onset: taken at ``no_onset_kph``)."""
+    on = np.array([v.onset_kph if v.porpoising else no_onset_kph for v in verdicts])
+    hz = np.array([v.freq_hz if v.porpoising and np.isfinite(v.freq_hz) else 0.0 for v in verdicts])
+    return np.hypot((on - onset_kph) / ONSET_SCALE_KPH, (hz - freq_hz) / FREQ_SCALE_HZ)
+
+
+def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=None) -> dict:
+    """Fit up to two keys (default the decay exponent and the aero lag) so that the time-domain run
+    driven by the log's speed porpoises from the logged onset at the logged frequency, judged by
+    the same detector as the log: GRID_LEVELS grids of GRID_N x GRID_N setups (the ranges, then a
+    cell either side of the best, twice), each one batch, the best point kept. Returns the logged, starting and fitted onset [kph] and frequency [Hz],
+    the fitted values and the fitted car's margin at its top speed (both analyses)."""
+    from ridecalc.physics import car as carmod
+
+    tick = progress or (lambda stage, frac: None)
+    keys = list(keys)
+    if not 1 <= len(keys) <= 2:
+        raise InputError("--porpoising fits one or two keys")
+    logged = logged_verdict(run, base)
+    if not logged.porpoising:
+        raise InputError(f"{run.file}: the log does not porpoise by the project's detector (ride heights "
+                         f"{base.porpoising.rh_pp_mm:g} mm peak to peak for {base.porpoising.cycles} growing cycles): "
+                         "nothing to calibrate the onset to")
+    unknowns = unknowns_of(base, keys)
+    maps = carmod.load_maps(base)
+    top = float(run.v_m_s.max() * 3.6)
+    no_onset = top + 20.0
+    lo = np.array([u.low for u in unknowns])
+    hi = np.array([u.high for u in unknowns])
+    start = np.array([u.start for u in unknowns])
+    v0 = _model_verdicts([base], maps, run)[0]
+
+    def batch(points):
+        setups = [study.point_setup(base, keys, p, f"{base.name} [{i}]") for i, p in enumerate(points)]
+        return _cost(_model_verdicts(setups, maps, run), logged.onset_kph, logged.freq_hz, no_onset), setups
+
+    axes = [np.linspace(a, b, GRID_N) for a, b in zip(lo, hi)]
+    best, best_cost = start, float(_cost([v0], logged.onset_kph, logged.freq_hz, no_onset)[0])
+    tried, costs = [start], [best_cost]
+    for level in range(GRID_LEVELS):
+        tick(f"porpoising: grid {level + 1} of {GRID_LEVELS}", 0.1 + 0.8 * level / GRID_LEVELS)
+        pts = np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(keys), -1).T
+        cost, _ = batch(pts)
+        tried += list(pts)
+        costs += list(cost)
+        k = int(np.argmin(cost))
+        if cost[k] < best_cost:
+            best, best_cost = pts[k], float(cost[k])
+        width = [(b - a) / (GRID_N - 1) for a, b in zip(lo, hi)]
+        axes = [np.linspace(max(l0, c - w), min(h0, c + w), GRID_N) for c, w, l0, h0 in zip(best, width, lo, hi)]
+        lo = np.array([ax[0] for ax in axes])
+        hi = np.array([ax[-1] for ax in axes])
+    # every point tried that fits within the detector's resolution (a miss of 5 kph or 0.25 Hz more
+    # than the best): the range of each key over them is what this log can tell
+    tried, costs = np.array(tried), np.array(costs)
+    near = tried[costs <= best_cost + 1.0]
+    ranges = {k: (float(near[:, j].min()), float(near[:, j].max())) for j, k in enumerate(keys)}
+    fitted = study.point_setup(base, keys, best, f"{base.name}, calibrated")
+    v1 = _model_verdicts([fitted], maps, run)[0]
+    st, _ = runs.stability_of([fitted], np.arange(0.0, base.top_speed_kph + 40.0 + 1e-9, 2.5), maps,
+                              bottoming_ends=True)
+    onset = float(np.fmin(np.fmin(st.onset_kph[0], st.divergence_kph[0]), v1.onset_kph if v1.porpoising else np.nan))
+    return {"keys": keys, "start": {k: float(x) for k, x in zip(keys, start)},
+            "value": {k: float(x) for k, x in zip(keys, best)},
+            "logged": {"onset_kph": float(logged.onset_kph), "freq_hz": float(logged.freq_hz)},
+            "before": {"onset_kph": float(v0.onset_kph) if v0.porpoising else None,
+                       "freq_hz": float(v0.freq_hz) if v0.porpoising else None},
+            "after": {"onset_kph": float(v1.onset_kph) if v1.porpoising else None,
+                      "freq_hz": float(v1.freq_hz) if v1.porpoising else None},
+            "margin_kph": (onset - base.top_speed_kph) if np.isfinite(onset) else None,
+            "margin_note": (f"no onset up to {base.top_speed_kph + 40:g} kph" if not np.isfinite(onset) else
+                            f"onset {onset:.0f} kph against the top speed {base.top_speed_kph:g}"),
+            "cost": best_cost, "equally_good": ranges, "setup": fitted,
+            "unresolved": [k for k, (a, b) in ranges.items() if b - a > 0.2 * max(abs(x) for x in (a, b))]}

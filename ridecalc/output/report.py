@@ -1006,3 +1006,38 @@ def logs_bin() -> float:
     from ridecalc.analysis import logs
 
     return logs.BIN_KPH
+
+
+def porpoising_calibration_report(base, run, p: dict) -> Report:
+    """``ridecalc calibrate --porpoising``: the keys before and after, the logged onset and
+    frequency against the model's before and after, and the fitted car's margin."""
+    rows = [[k, p["start"][k], p["value"][k], *p["equally_good"][k]] for k in p["keys"]]
+
+    def said(x):
+        return (f"onset {x['onset_kph']:.0f} kph at {x['freq_hz']:.2f} Hz" if x["onset_kph"] is not None
+                else "no porpoising in the run")
+
+    notes = [f"the log porpoises from {p['logged']['onset_kph']:.0f} kph at {p['logged']['freq_hz']:.2f} Hz "
+             "(the project's detector on the logged ride heights)",
+             f"the model driven by the log's speed: {said(p['before'])} before, {said(p['after'])} after",
+             "the fitted car's margin at its top speed: " + (f"{p['margin_kph']:+.0f} kph" if p["margin_kph"] is not None
+                                                            else "none found") + f" ({p['margin_note']}; both analyses)"]
+    for k in p["keys"]:
+        a, b = p["equally_good"][k]
+        notes.append(f"{k}: {a:.4g} to {b:.4g} fit the log as well (within 5 kph of onset or 0.25 Hz of the best)")
+    if p["unresolved"]:
+        notes.append("warning: this log cannot tell " + " and ".join(p["unresolved"]) + " apart from the other key(s) "
+                     "(one ramp's onset and frequency are two numbers that both keys move): fix one from elsewhere "
+                     "(--fit one key), or log the car at several held speeds")
+    first = len(notes)
+    notes.append(f"fitted by {GRID_NOTE}")
+    summary = {k: v for k, v in p.items() if k != "setup"} | {"setup": base.name, "log": run.file}
+    return Report(f"{base.name}: porpoising calibrated to {run.kind} log {run.file}",
+                  ["key", "before", "after", "as_good_from", "as_good_to"],
+                  rows, notes, summary, digits={k: SIGNIFICANT_4 for k in p["keys"]}, notes_first=first,
+                  note_width=118)
+
+
+GRID_NOTE = ("grids of 7 x 7 setups over the keys' ranges, then a cell either side of the best, three times, each "
+             "one batch of time-domain runs driven by the log's speed and judged by the same detector as the log; "
+             "the miss weighs 5 kph of onset as 0.25 Hz of frequency")
