@@ -956,8 +956,9 @@ def calibration_report(c) -> Report:
     notes = []
     before, after = c.comparison("before"), c.comparison("after")
     for a in c.logged_mm:
+        m0, m1 = (round(x, 2) + 0.0 for x in (before.mean_mm[a], after.mean_mm[a]))  # no "-0.00"
         notes.append(f"{a.upper()}: model - log RMS {before.rms_mm[a]:.2f} mm before, {after.rms_mm[a]:.2f} mm after "
-                     f"(mean {before.mean_mm[a]:+.2f} -> {after.mean_mm[a]:+.2f} mm)")
+                     f"(mean {m0:+.2f} -> {m1:+.2f} mm)")
     from ridecalc.analysis import calibration as cal
 
     for i in range(len(c.fitted)):
