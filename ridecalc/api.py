@@ -41,36 +41,53 @@ class Result:
     failure: str | None = None
     data: object = field(default=None, repr=False, compare=False)  # the analysis' own result object
 
-    def __getattr__(self, name: str):
+    def column(self, name: str) -> np.ndarray:
+        """A column by its name as in the CSV (``"frh_mm"``, ``"suspension.rear.spring_n_per_mm"``):
+        float (NaN where a number is missing) when every value is a number or missing, else objects."""
         cols = object.__getattribute__(self, "columns")
-        if name in cols:
-            i = cols.index(name)
-            values = [r[i] for r in object.__getattribute__(self, "rows")]
-            try:
-                return np.asarray(values, dtype=float)
-            except (TypeError, ValueError):
-                return np.asarray(values, dtype=object)
+        if name not in cols:
+            raise KeyError(f"{type(self).__name__} has no column {name!r} (columns: {', '.join(cols)})")
+        i = cols.index(name)
+        values = [r[i] for r in object.__getattribute__(self, "rows")]
+        if all(v is None or (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)))
+               for v in values):
+            return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+        return np.asarray(values, dtype=object)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """``r["suspension.rear.spring_n_per_mm"]``: the column (see :meth:`column`)."""
+        return self.column(name)
+
+    def __getattr__(self, name: str):
+        """A column as an attribute: its CSV name, with ``__`` for each dot of a dotted one
+        (``r.suspension__rear__spring_n_per_mm``)."""
+        cols = object.__getattribute__(self, "columns")
+        for candidate in (name, name.replace("__", ".")):
+            if candidate in cols:
+                return self.column(candidate)
         raise AttributeError(f"{type(self).__name__} has no column or attribute {name!r} "
                              f"(columns: {', '.join(cols)})")
 
     def __dir__(self):
-        return sorted(set(super().__dir__()) | set(self.columns))
+        return sorted(set(super().__dir__()) | {c.replace(".", "__") for c in self.columns})
 
     def to_rows(self) -> list[dict]:
-        """One dict per row, keyed by column name (the values of ``-f json``)."""
+        """One dict per row, keyed by column name (the values of ``-f json``: a missing number is None)."""
         from ridecalc.output.report import _clean
 
         return [{c: _clean(v) for c, v in zip(self.columns, r)} for r in self.rows]
 
     def to_pandas(self):
-        """The rows as a pandas DataFrame (needs pandas: ``pip install pandas``)."""
+        """The rows as a pandas DataFrame (needs pandas), typed: a column of numbers is float64
+        with NaN where one is missing, never objects holding None."""
         try:
             import pandas as pd
         except ImportError:
+            from ridecalc import install
             from ridecalc.errors import InputError
 
-            raise InputError("to_pandas() needs pandas: pip install pandas") from None
-        return pd.DataFrame(self.to_rows(), columns=list(self.columns))
+            raise InputError(f"to_pandas() needs pandas: {install.hint('pandas')}") from None
+        return pd.DataFrame({c: self.column(c) for c in self.columns}, columns=list(self.columns))
 
     def plot(self, path: str | Path) -> Path:
         """Draw the command's picture to ``path`` (.png, .pdf, .svg; needs matplotlib)."""
@@ -89,8 +106,51 @@ def _result(rep, kind: str, picture: tuple = (), table=None, failure: str | None
     rows then become the summary); ``extra`` holds the other outputs by name."""
     table = rep if table is None else table
     summary = dict(rep.summary) if table is rep else {k: v for k, v in rep.rows} | rep.summary
+    summary = _plain(summary)
     return Result(rep.title, tuple(table.columns), tuple(tuple(r) for r in table.rows), summary, tuple(rep.notes),
                   kind, picture, rep, extra, failure, data)
+
+
+def _plain(x):
+    """Plain Python numbers, strings, lists and dicts (numpy scalars and arrays converted)."""
+    if isinstance(x, dict):
+        return {str(k) if not isinstance(k, (int, float, str)) else k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return float(x)
+    return x
+
+
+def set_values(setup, values: dict) -> Setup:
+    """A new setup with the dotted keys of ``values`` set (the keys of ``--vary``:
+    ``"suspension.rear.spring_n_per_mm"``, ``"aero.wings.0.angle_deg"``), validated like a file;
+    an unknown key, a key that is not a number or a value the car cannot take is an error naming it.
+
+        stiffer = ridecalc.set_values(s, {"suspension.rear.spring_n_per_mm": 600, "static_ride_height_mm.rear": 38})
+    """
+    from ridecalc.analysis import study
+
+    s = _setup(setup)
+    if not isinstance(values, dict) or not values:
+        from ridecalc.errors import InputError
+
+        raise InputError("set_values: expected a mapping {dotted.key: number}")
+    data = s.model_dump()
+    for key, v in values.items():
+        study.number_at(data, str(key), f"set_values {key!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            from ridecalc.errors import InputError
+
+            raise InputError(f"set_values {key!r}: expected a number, not {v!r}")
+    return study.point_setup(s, [str(k) for k in values], [float(v) for v in values.values()], s.name,
+                             said="set_values at")
 
 
 def load_setup(path: str | Path) -> Setup:

@@ -84,10 +84,12 @@ def guarded(fn):
                 raise
             # one problem, one line: a newline or control character from a file name or a value is shown
             problems = [_one_line(p) for p in (getattr(exc, "problems", None) or [str(exc)])]
+            # a check the user asked for that holds is its answer, not an error of ridecalc's
+            lead = "check failed" if isinstance(exc, CheckFailed) else "error"
             if len(problems) > 1:
-                _err(f"error: {_one_line(str(exc))}")
+                _err(f"{lead}: {_one_line(str(exc))}")
             for p in problems:
-                _err(f"error: {p}" if len(problems) == 1 else f"  {p}")
+                _err(f"{lead}: {p}" if len(problems) == 1 else f"  {p}")
             raise typer.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
             _err("interrupted")
@@ -129,8 +131,8 @@ def main_options(
         from ridecalc import KERNEL_CACHE_DIR, kernel_cache
 
         if kernel_cache.is_cold(KERNEL_CACHE_DIR):
-            info("first run of this version: compiling the numerical kernels once (10-20 s); "
-                 f"they are kept in {KERNEL_CACHE_DIR}")
+            info("first run of this version: compiling the numerical kernels once (15-20 s on 2 cores, up to a "
+                 f"minute on a busy machine); they are kept in {KERNEL_CACHE_DIR}")
             if sub in TIME_DOMAIN_COMMANDS and "--no-time-domain" not in sys.argv:
                 kernel_cache.compile_aside()
 
@@ -311,8 +313,8 @@ ClearanceOpt = typer.Option(0.0, "--min-clearance-mm",
 ObjectiveOpt = typer.Option("downforce", "--objective",
     help="Best point: most downforce at --at, or shortest lap (lap.track).")
 WorkersOpt = typer.Option(None, "--workers", metavar="N",
-    help="Run the points on a local Dask cluster of N worker processes "
-    "(pip install -e \".[cluster]\").")
+                          help="Run the points on a local Dask cluster of N worker processes (the cluster "
+                               "extra: dask.distributed).")
 SchedulerOpt = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT",
     help="Run the points on an existing dask.distributed cluster.")
 

@@ -51,3 +51,59 @@ def test_api_plot_and_compare(tmp_path):
     cmp = ridecalc.compare(CONFIGS / "setup1_baseline.yaml", CONFIGS / "setup3_raised_5_10.yaml", time_domain=False)
     figures = dict(zip(cmp.figure, cmp.delta))
     assert figures["downforce_250kph_n"] < 0  # raising the car costs downforce
+
+
+def test_install_hints_work_where_ridecalc_is(monkeypatch):
+    """A clone says the editable form with its own path; a wheel install the extra's packages (no
+    index has ridecalc, so "ridecalc[plot]" would not resolve)."""
+    from ridecalc import install
+
+    assert install.from_a_clone() and install.hint("plot") == f'pip install -e "{install.REPO}[plot]"'
+    monkeypatch.setattr(install, "from_a_clone", lambda: False)
+    assert install.hint("plot").startswith('pip install "matplotlib')
+    assert "dask[distributed]" in install.hint("cluster") and "ridecalc[" not in install.hint("cluster")
+
+
+def test_set_values_is_the_one_way_to_change_a_setup_in_code():
+    import ridecalc
+    from ridecalc.errors import InputError
+
+    s = ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml")
+    t = ridecalc.set_values(s, {"suspension.rear.spring_n_per_mm": 600, "static_ride_height_mm.rear": 38.5})
+    assert t.suspension.rear.spring_n_per_mm == 600 and t.static_ride_height_mm.rear == 38.5
+    assert s.suspension.rear.spring_n_per_mm == 500          # the original is untouched
+    assert t.name == s.name and ridecalc.solve(t, speeds_kph=[250]).rrh_mm[0] > ridecalc.solve(
+        s, speeds_kph=[250]).rrh_mm[0]                        # stiffer and higher: the rear sits higher
+    for bad, said in (({"suspension.rear.sprng": 1}, "no such key"), ({"name": 3}, "not a number"),
+                      ({"suspension.rear.spring_n_per_mm": "stiff"}, "expected a number"),
+                      ({"suspension.rear.spring_n_per_mm": -5}, "suspension.rear.spring_n_per_mm"), ({}, "mapping")):
+        with pytest.raises(InputError, match=said):
+            ridecalc.set_values(s, bad)
+    assert "set_values" in ridecalc.__all__ and "set_values" in dir(ridecalc)
+
+
+def test_columns_are_typed_and_readable_by_a_python_name():
+    import ridecalc
+
+    s = ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml")
+    r = ridecalc.sweep(s, vary={"suspension.rear.spring_n_per_mm": [400, 500]}, time_domain=False)
+    spring = r["suspension.rear.spring_n_per_mm"]
+    assert spring.dtype == float and list(spring) == [400.0, 500.0]
+    np.testing.assert_array_equal(r.suspension__rear__spring_n_per_mm, spring)
+    assert "suspension__rear__spring_n_per_mm" in dir(r)
+    df = r.to_pandas()
+    # without the time domain its columns are missing numbers: float NaN, not objects holding None
+    td = [c for c in r.columns if c.startswith("td_")]
+    assert td and all(df[c].dtype == float for c in td) and df[td[0]].isna().all()
+    assert np.isnan(getattr(r, td[0])).all()
+    # summaries hold plain Python numbers and strings
+    lap = ridecalc.lap(s, time_domain=False)
+
+    def plain(x):
+        if isinstance(x, dict):
+            return all(plain(v) for v in x.values())
+        if isinstance(x, list):
+            return all(plain(v) for v in x)
+        return x is None or type(x) in (int, float, str, bool)
+
+    assert plain(lap.summary) and plain(r.summary)

@@ -131,7 +131,9 @@ def test_without_distributed_the_cluster_options_say_how_to_install_it(monkeypat
     monkeypatch.setattr(builtins, "__import__", no_distributed)
     r = runner.invoke(app, ["sweep", str(S2), "--front", "0:2:2", "--rear", "0:4:4", "--no-time-domain",
                             "--workers", "2"])
-    assert r.exit_code == 2 and 'pip install -e ".[cluster]"' in r.stderr, r.output
+    from ridecalc import install
+
+    assert r.exit_code == 2 and f'pip install -e "{install.REPO}[cluster]"' in r.stderr, r.output
     r = runner.invoke(app, ["sweep", str(S2), "--front", "0:2:2", "--rear", "0:4:4", "--no-time-domain"])
     assert r.exit_code == 0, r.output  # in-process needs none of it
 

@@ -1,5 +1,5 @@
 """Where a study's chunks run: in this process (the default: the batched kernels use every core),
-or on a Dask cluster (``pip install -e ".[cluster]"``): a local one of ``workers`` processes, or an
+or on a Dask cluster (the ``cluster`` extra, dask.distributed): a local one of ``workers`` processes, or an
 existing dask.distributed scheduler.
 
 An engine maps a chunk function over chunks of points and yields ``(chunk index, result)`` as each
@@ -16,7 +16,6 @@ from typing import Callable, Iterable, Iterator
 
 from ridecalc.errors import InputError
 
-INSTALL_HINT = 'pip install -e ".[cluster]" (dask[distributed])'
 CHUNK_RETRIES = 2  # a chunk whose task raised is tried this many more times before the study fails
 
 
@@ -73,7 +72,9 @@ def _distributed():
     try:
         import distributed
     except ImportError:
-        raise InputError(f"--workers and --scheduler need dask.distributed: {INSTALL_HINT}") from None
+        from ridecalc import install
+
+        raise InputError(f"--workers and --scheduler need dask.distributed: {install.hint('cluster')}") from None
     return distributed
 
 

@@ -167,10 +167,12 @@ def number_at(data: dict, key: str, where: str, hint: str = "") -> float:
     return v
 
 
-def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked: bool = False) -> HalfCarSetup:
+def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked: bool = False,
+                said: str = "--vary at") -> HalfCarSetup:
     """The base with ``keys`` set to ``values``, validated as a file would be (``checked``: its
-    static problems were looked for already, when the study began)."""
-    from ridecalc.physics.car import static_problems
+    static problems were looked for already, when the study began); an error starts with ``said``
+    and the values."""
+    from ridecalc.physics.car import HalfCarSetup as Half, static_problems
 
     data = base.model_dump()
     for k, v in zip(keys, values):
@@ -179,14 +181,14 @@ def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked:
     data["name"] = name
     where = ", ".join(f"{k}={v:g}" for k, v in zip(keys, values))
     try:
-        s = HalfCarSetup.model_validate(data)
+        s = type(base).model_validate(data)
     except ValidationError as exc:
         e = exc.errors()[0]
-        raise InputError(f"--vary at {where}: {'.'.join(str(x) for x in e['loc'])}: {e['msg']}") from None
-    problems = [] if checked else static_problems(s)
+        raise InputError(f"{said} {where}: {'.'.join(str(x) for x in e['loc'])}: {e['msg']}") from None
+    problems = [] if checked or not isinstance(s, Half) else static_problems(s)
     if problems:
         key, msg = problems[0]
-        raise InputError(f"--vary at {where}: {'.'.join(key)}: {msg}")
+        raise InputError(f"{said} {where}: {'.'.join(key)}: {msg}")
     return s
 
 

@@ -1,4 +1,4 @@
-"""Pictures where they help (optional: ``pip install -e ".[plot]"``).
+"""Pictures where they help (optional: the ``plot`` extra, matplotlib).
 
 Each function takes a result object and a file name and writes one PNG/PDF/SVG (by extension);
 nothing here computes physics.
@@ -24,7 +24,9 @@ def _pyplot():
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise InputError("plots need matplotlib: pip install -e \".[plot]\"") from None
+        from ridecalc import install
+
+        raise InputError(f"plots need matplotlib: {install.hint('plot')}") from None
     return plt
 
 

@@ -481,7 +481,9 @@ def _parquet():
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
-        raise InputError('-o FILE.parquet needs pyarrow: pip install pyarrow (or write .csv)') from None
+        from ridecalc import install
+
+        raise InputError(f"-o FILE.parquet needs pyarrow: {install.hint('parquet')} (or write .csv)") from None
     return pq, pa
 
 
