@@ -250,7 +250,8 @@ def test_an_aer_map_gives_the_car_its_tidy_twin_gives(tmp_path):
     assert r.exit_code == 0, r.output
     rows = {(row["map"], row["item"]): row["value"] for row in json.loads(r.stdout)["rows"]}
     assert rows[("czs", "value at FRH 15 RRH 40")] == pytest.approx(float(_poly(15.0, 40.0)), rel=1e-7)  # kmh as 277.77778 mm/s
-    assert rows[("balance", "value at FRH 15 RRH 40")] == pytest.approx(0.42 + 0.03 - 0.04, rel=1e-9)
+    # balance in % front, as everywhere else in ridecalc (the file holds the front fraction)
+    assert rows[("balance", "value at FRH 15 RRH 40")] == pytest.approx(100 * (0.42 + 0.03 - 0.04), rel=1e-9)
     assert rows[("czs", "frh_max_mm")] == pytest.approx(30.0) and rows[("czs", "rrh_min_mm")] == pytest.approx(10.0)
 
 

@@ -29,29 +29,34 @@ def _points(points, n: int, what: str) -> list[tuple]:
 WORST_POINTS = 3
 
 
+BALANCE = "front fraction"  # a balance map's own unit; shown in % (and %-points), as everywhere else
+
+
 def _fit_rows(label: str, data, surf, points, unit: str, choice: aero.FitChoice) -> list[list]:
     x0, x1, y0, y1 = surf.domain
     res = data.values - surf(data.frh_mm, data.rrh_mm)
+    pct = 100.0 if unit == BALANCE else 1.0   # balance values in % front, residuals in %-points
+    diff_unit, value_unit = ("%-points", "% front") if unit == BALANCE else (unit, unit)
     rows = [[label, "points", data.values.size, ""], [label, "frh_min_mm", x0, ""], [label, "frh_max_mm", x1, ""],
             [label, "rrh_min_mm", y0, ""], [label, "rrh_max_mm", y1, ""], [label, "missing_cells", len(data.missing), ""],
             [label, "fit", surf.method, _fit_note(choice)],
-            [label, "fit_rms_residual", float(np.sqrt(np.mean(res ** 2))), unit],
-            [label, "fit_max_residual", float(np.max(np.abs(res))), unit]]
+            [label, "fit_rms_residual", pct * float(np.sqrt(np.mean(res ** 2))), diff_unit],
+            [label, "fit_max_residual", pct * float(np.max(np.abs(res))), diff_unit]]
     if np.any(res != 0):
         for k in np.argsort(-np.abs(res))[:WORST_POINTS]:
-            rows.append([label, f"worst at FRH {data.frh_mm[k]:.4g} RRH {data.rrh_mm[k]:.4g}", float(res[k]),
-                         f"data {data.values[k]:.4g}, fit {data.values[k] - res[k]:.4g}"])
-    rows += _held_out_rows(label, data, choice, unit)
+            rows.append([label, f"worst at FRH {data.frh_mm[k]:.4g} RRH {data.rrh_mm[k]:.4g}", pct * float(res[k]),
+                         f"data {pct * data.values[k]:.4g}, fit {pct * (data.values[k] - res[k]):.4g}"])
+    rows += _held_out_rows(label, data, choice, unit, pct, diff_unit)
     for m in data.missing:
         rows.append([label, f"missing FRH {m.frh_mm:g} RRH {m.rrh_mm:g}", f"line {m.line}, column {m.column}",
                      f"fit gives {float(surf(m.frh_mm, m.rrh_mm)):.4g}"])
     if surf.eq2 is not None:
         for i, a in enumerate(surf.eq2, start=1):
-            rows.append([label, f"eq2_a{i}", float(a), "per mm^k"])
+            rows.append([label, f"eq2_a{i}", float(a), "per mm^k" + (" (of the front fraction)" if pct != 1 else "")])
     for f, r in points:
         inside = bool(surf.inside(f, r))
-        rows.append([label, f"value at FRH {f:g} RRH {r:g}", float(surf(f, r)),
-                     unit + ("" if inside else " (outside the map: extrapolated)")])
+        rows.append([label, f"value at FRH {f:g} RRH {r:g}", pct * float(surf(f, r)),
+                     value_unit + ("" if inside else " (outside the map: extrapolated)")])
     return rows
 
 
@@ -59,7 +64,8 @@ def _fit_note(choice: aero.FitChoice) -> str:
     return f"kernel {choice.kernel}, smoothing {choice.smoothing:g}" if choice.method == "rbf" else ""
 
 
-def _held_out_rows(label: str, data, choice: aero.FitChoice, unit: str) -> list[list]:
+def _held_out_rows(label: str, data, choice: aero.FitChoice, unit: str, pct: float = 1.0,
+                   diff_unit: str | None = None) -> list[list]:
     """Each point predicted by the fit made without it, for the Eq. 2 polynomial and the rbf fit
     (the chosen one's kernel and smoothing, or the defaults), and which of the two does better."""
     rbf = choice if choice.method == "rbf" else aero.FitChoice("rbf")
@@ -70,8 +76,8 @@ def _held_out_rows(label: str, data, choice: aero.FitChoice, unit: str) -> list[
             err, how = aero.held_out(data, c)
         except InputError:  # too few points for that fit: nothing to compare
             continue
-        rms[c.method] = float(np.sqrt(np.mean(err ** 2)))
-        rows.append([label, f"held_out_rms_{c.method}", rms[c.method], f"{unit}, {how}" +
+        rms[c.method] = pct * float(np.sqrt(np.mean(err ** 2)))
+        rows.append([label, f"held_out_rms_{c.method}", rms[c.method], f"{diff_unit or unit}, {how}" +
                      (f", {c.kernel} s={c.smoothing:g}" if c.method == "rbf" else "")])
     if len(rms) == 2:
         p, r = rms["polynomial"], rms["rbf"]
@@ -96,7 +102,7 @@ def fitted_file(path, choice: aero.FitChoice) -> list[Fitted]:
     from ridecalc.input.mapfile import read_aer, tidy_columns
 
     if str(path).lower().endswith(".aer"):
-        units = {"czs": "m^2", "cds": "m^2", "balance": "front fraction"}
+        units = {"czs": "m^2", "cds": "m^2", "balance": BALANCE}
         return [Fitted(q, units[q], d, aero.fit(d, choice), choice) for q, d in read_aer(path).maps().items()]
     out = []
     for q in tidy_columns(path) or [None]:
@@ -111,7 +117,7 @@ def fitted_setup(setup) -> list[Fitted]:
     setup = carmod.require_half(setup, "map of a setup")
     maps = carmod.load_maps(setup)
     out = []
-    for q, unit in (("czs", "m^2"), ("cds", "m^2"), ("balance", "front fraction")):
+    for q, unit in (("czs", "m^2"), ("cds", "m^2"), ("balance", BALANCE)):
         data = maps.sources[q]
         factor, offset = carmod.to_absolute(getattr(setup.aero, q), q, setup.aero.wings)
         absolute = type(data)(data.file, data.frh_mm, data.rrh_mm, data.values * factor + offset, data.grid,
