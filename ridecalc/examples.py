@@ -19,11 +19,12 @@ def source() -> dict[str, Path]:
     """Folder name in the copy -> where it comes from."""
     shipped = PACKAGE_DIR / "examples"
     if (shipped / "configs").is_dir():
-        return {p.name: p for p in sorted(shipped.iterdir()) if p.is_dir()}
+        return {p.name: p for p in sorted(shipped.iterdir()) if (p.is_dir() or p.suffix == ".ipynb")
+                and p.name != "__pycache__"}
     repo = PACKAGE_DIR.parent
     found = {name: repo / name for name in ("configs", "aero_maps") if (repo / name).is_dir()}
-    if (repo / "examples").is_dir():
-        found.update({p.name: p for p in sorted((repo / "examples").iterdir()) if p.is_dir()})
+    if (repo / "examples").is_dir():  # its folders (ci/) and notebooks, beside configs/ in the copy
+        found.update({p.name: p for p in sorted((repo / "examples").iterdir()) if p.is_dir() or p.suffix == ".ipynb"})
     if "configs" not in found:
         raise InputError("this installation carries no examples (reinstall ridecalc from its wheel or sdist)")
     return found
@@ -36,6 +37,9 @@ def copy(dest: str | Path, force: bool = False) -> list[Path]:
         raise InputError(f"{dest}: exists and is not a folder")
     plan = []
     for name, src in source().items():
+        if src.is_file():  # a notebook
+            plan.append((src, dest / name))
+            continue
         for f in sorted(src.rglob("*")):
             if f.is_file() and "__pycache__" not in f.parts:
                 plan.append((f, dest / name / f.relative_to(src)))

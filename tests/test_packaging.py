@@ -27,6 +27,7 @@ def test_examples_copy_and_refuse_to_overwrite(tmp_path, capsys):
     assert cli.main(["examples", str(dest)]) == 0
     assert (dest / "configs" / "setup2_porpoising.yaml").is_file()
     assert (dest / "aero_maps" / "gp2_czs.csv").is_file() and (dest / "ci" / "setup-check.yml").is_file()
+    assert (dest / "tutorial.ipynb").is_file() and (dest / "configs" / "logs" / "synthetic_straightline.csv").is_file()
     capsys.readouterr()
     assert cli.main(["examples", str(dest)]) == 2
     assert "--force" in capsys.readouterr().err
