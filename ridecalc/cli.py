@@ -841,6 +841,25 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
         info(f"wrote {output} (names {setup}, sets {', '.join(report.STATIC_LABELS.get(k, k) for k in t.keys)})")
 
 
+def _run_columns(text: str | None, unit: str) -> dict | None:
+    """``--columns frh=A,rrh=B,czs=C``: the run list's columns by role, checked."""
+    if unit not in ("mm", "m"):
+        raise InputError(f"--ride-height-unit {unit!r}: expected mm or m")
+    if text is None:
+        if unit != "mm":
+            raise InputError("--ride-height-unit belongs to --columns (a run list)")
+        return None
+    out = {}
+    for part in text.split(","):
+        name, eq, col = part.partition("=")
+        if not eq or not name.strip() or not col.strip() or name.strip() in out:
+            raise InputError(f"--columns {text!r}: expected frh=COL,rrh=COL,NAME=COL (each name once)")
+        out[name.strip()] = col.strip()
+    if "frh" not in out or "rrh" not in out or len(out) < 3:
+        raise InputError(f"--columns {text!r}: name the frh and rrh columns and at least one value (NAME=COL)")
+    return out
+
+
 def _fit_override(fit: str | None, kernel: str | None, smoothing: float | None) -> dict:
     """``map --fit --kernel --smoothing``: the aero keys they replace, checked."""
     from ridecalc.physics import aero
@@ -874,6 +893,11 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
                                                        "reads back."),
             plot: Optional[Path] = typer.Option(None, "--plot", metavar="PNG", parser=out_path, help="The fitted maps with "
                                                                                    "their points."),
+            columns: Optional[str] = typer.Option(None, "--columns", metavar="frh=COL,rrh=COL,NAME=COL[,...]",
+                                                  help="A run list (a CFD or rig export) in its own column names: "
+                                                       "which hold FRH, RRH and the values to fit."),
+            rh_unit: str = typer.Option("mm", "--ride-height-unit", metavar="mm|m",
+                                        help="With --columns: the unit of the ride-height columns."),
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """What an aero map holds: domain, missing cells, fit residuals, held-out errors of the
     polynomial and rbf fits, values at chosen points."""
@@ -904,8 +928,15 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
         fits, title = (lambda: mapinfo.fitted_setup(s)), s.name
     else:
         outfile.refuse_inputs([output, plot], [source])
-        rep = mapinfo.file_report(source, mapinfo.file_fit(override), points)
-        fits, title = (lambda: mapinfo.fitted_file(source, mapinfo.file_fit(override))), str(source)
+        cols = _run_columns(columns, rh_unit)
+        try:
+            rep = mapinfo.file_report(source, mapinfo.file_fit(override), points, cols, rh_unit)
+        except InputError as exc:
+            if cols is None and ":1:" in str(exc) and "expected a number" in str(exc):
+                raise InputError(f"{exc}; if it is a run list (a CFD or rig export, one run per row), name its "
+                                 "columns: --columns frh=COL,rrh=COL,NAME=COL [--ride-height-unit m]") from None
+            raise
+        fits, title = (lambda: mapinfo.fitted_file(source, mapinfo.file_fit(override), cols, rh_unit)), str(source)
     if plot is not None and rep.title.endswith("floor map"):
         raise InputError("--plot draws the aero maps of a half car; a floor map is one curve (see it with --at)")
     emit(rep, fmt, output)

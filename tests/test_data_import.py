@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import CONFIGS
+from conftest import CONFIGS, ROOT
 from typer.testing import CliRunner
 
 from ridecalc.analysis import runs
@@ -408,3 +408,23 @@ def test_the_logged_ride_heights_are_drawn_over_the_model(tmp_path):
         res = runner.invoke(app, cmd + ["--plot", str(out)])
         assert res.exit_code == 0, res.output
         assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+def test_map_of_a_run_list_names_its_columns_and_hints_when_it_is_not_named(tmp_path):
+    """The public F1 scan is a run list (one run per row, ride heights in m): plain `map` says how
+    to read it; `--columns` reads it as a setup's run list would."""
+    scan = ROOT / "aero_maps" / "canopy_f1_rh_scan.csv"
+    r = runner.invoke(app, ["map", str(scan)])
+    assert r.exit_code == 2 and "--columns frh=COL,rrh=COL" in r.stderr
+    r = runner.invoke(app, ["map", str(scan), "--columns", "frh=hRideF,rrh=hRideR,front=CLiftBodyF",
+                            "--ride-height-unit", "m", "--at", "5,80", "-f", "json"])
+    assert r.exit_code == 0, r.output
+    rows = {(row["map"], row["item"]): row["value"] for row in json.loads(r.stdout)["rows"]}
+    from ridecalc.input.mapfile import read_run_list
+
+    frh, rrh, vals = read_run_list(scan, {"frh": "hRideF", "rrh": "hRideR", "front": "CLiftBodyF"}, "m")
+    assert rows[("front", "points")] == frh.size and rows[("front", "frh_min_mm")] == pytest.approx(frh.min())
+    for bad in (["--columns", "frh=hRideF,front=CLiftBodyF"], ["--columns", "frh=a,rrh=b"],
+                ["--ride-height-unit", "m"], ["--columns", "frh=hRideF,rrh=hRideR,x=nope"]):
+        r = runner.invoke(app, ["map", str(scan), *bad])
+        assert r.exit_code == 2 and "Traceback" not in r.output, (bad, r.output)

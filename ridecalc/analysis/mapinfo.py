@@ -97,9 +97,16 @@ class Fitted:
     choice: aero.FitChoice
 
 
-def fitted_file(path, choice: aero.FitChoice) -> list[Fitted]:
-    """The quantities of one map file (a grid, or each quantity column of a tidy file), fitted."""
-    from ridecalc.input.mapfile import read_aer, tidy_columns
+def fitted_file(path, choice: aero.FitChoice, columns: dict | None = None, unit: str = "mm") -> list[Fitted]:
+    """The quantities of one map file (a grid, each quantity column of a tidy file, or with
+    ``columns`` the named columns of a run list: ``frh``, ``rrh`` and one or more values), fitted."""
+    from ridecalc.input.mapfile import MapData, read_aer, read_run_list, tidy_columns
+
+    if columns is not None:
+        frh, rrh, vals = read_run_list(path, columns, unit)
+        return [Fitted(name, f"as in column {col}", MapData(str(path), frh, rrh, vals[name], quantity=name),
+                       aero.fit(MapData(str(path), frh, rrh, vals[name], quantity=name), choice), choice)
+                for name, col in columns.items() if name not in ("frh", "rrh")]
 
     if str(path).lower().endswith(".aer"):
         units = {"czs": "m^2", "cds": "m^2", "balance": BALANCE}
@@ -135,14 +142,15 @@ def _maps_report(title: str, fits: list[Fitted], points, meta: dict) -> Report:
     return Report(title, ["map", "item", "value", "note"], rows, notes, meta)
 
 
-def file_report(path, choice: aero.FitChoice, points) -> Report:
-    """One map file: a grid, or a tidy file with one or more quantity columns (each reported)."""
+def file_report(path, choice: aero.FitChoice, points, columns: dict | None = None, unit: str = "mm") -> Report:
+    """One map file: a grid, a tidy file with one or more quantity columns (each reported), or a
+    run list in its own column names (``columns``, ride heights in ``unit``)."""
     from ridecalc.input.mapfile import is_floor_map
 
-    if not str(path).lower().endswith(".aer") and is_floor_map(path):
+    if columns is None and not str(path).lower().endswith(".aer") and is_floor_map(path):
         return floor_report(path, points)
-    return _maps_report(f"{path}: aero map", fitted_file(path, choice), _points(points, 2, "an aero map"),
-                        {"file": str(path)})
+    return _maps_report(f"{path}: aero map", fitted_file(path, choice, columns, unit),
+                        _points(points, 2, "an aero map"), {"file": str(path)})
 
 
 def floor_report(path, points) -> Report:
