@@ -394,8 +394,21 @@ def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed
         r.summary["best"]["changes"]      # {"static_ride_height_mm.front": +6.0, ...}
     """
     from ridecalc.analysis import engines, optimiser, study
+    from ridecalc.errors import InputError
     from ridecalc.output import report
 
+    for value, name, lo, hi in ((top_speed_kph, "top_speed_kph", 0.0, 1000.0), (decision_kph, "decision_kph", 0.0, 1000.0),
+                                (balance_tolerance_pct, "balance_tolerance_pct", 0.0, 100.0),
+                                (margin_kph, "margin_kph", -1000.0, 1000.0), (rh_tolerance_mm, "rh_tolerance_mm", 0.0, 50.0),
+                                (min_clearance_mm, "min_clearance_mm", -50.0, 100.0)):
+        ok = value is None or (not isinstance(value, bool) and isinstance(value, (int, float, np.number))
+                               and np.isfinite(value) and lo <= value <= hi)
+        if not ok or (name in ("top_speed_kph", "decision_kph") and value is not None and value <= 0):
+            raise InputError(f"optimise {name}={value!r}: expected a number from {lo:g} to {hi:g}"
+                             + (" (above 0)" if name in ("top_speed_kph", "decision_kph") else ""))
+    if ref_speeds_kph is not None and (len(ref_speeds_kph) == 0 or not all(
+            isinstance(v, (int, float, np.number)) and np.isfinite(v) and 0 < v <= 1000 for v in ref_speeds_kph)):
+        raise InputError(f"optimise ref_speeds_kph={ref_speeds_kph!r}: expected one or more speeds above 0 kph")
     s, top = _ruled(setup, "optimise", road_seed, roughness, seeds, top_speed_kph, margin_kph, objective)
     cfg = s.sweep
     refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)

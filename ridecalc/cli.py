@@ -319,11 +319,13 @@ SchedulerOpt = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT",
     help="Run the points on an existing dask.distributed cluster.")
 
 
-def _road_options(seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None) -> None:
-    """--seed, --roughness and --seeds checked before any work (the API applies them)."""
+def _road_options(seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None,
+                  seed_name: str = "--seed") -> None:
+    """--seed (optimise: --road-seed), --roughness and --seeds checked before any work (the API
+    applies them)."""
     bounded(scale, "--roughness", 0.0, 1000.0)
     if seed is not None and not 0 <= seed <= 2**32 - 1:
-        raise InputError(f"--seed {seed}: expected a whole number from 0 to {2**32 - 1}")
+        raise InputError(f"{seed_name} {seed}: expected a whole number from 0 to {2**32 - 1}")
     if seeds is not None and not 1 <= seeds <= 100:
         raise InputError(f"--seeds {seeds}: expected a whole number of roads from 1 to 100")
 
@@ -584,7 +586,8 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
                                             help="A key to choose (repeatable; dotted as in the YAML): a range with "
                                                  "or without a step, or a catalogue of values."),
              objective: Objective = ObjectiveOpt, at: Optional[float] = AtOpt,
-             budget: int = typer.Option(2000, "--budget", metavar="N", help="About how many points to evaluate."),
+             budget: int = typer.Option(2000, "--budget", metavar="N",
+                                        help="At most this many distinct points evaluated in the search."),
              search_seed: int = typer.Option(0, "--seed", metavar="S", help="The search's seed (same seed, same "
                                                                             "answer)."),
              ref: Optional[str] = RefOpt, top: Optional[float] = TopOpt, tolerance: Optional[float] = ToleranceOpt,
@@ -616,7 +619,7 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
         raise InputError(f"--budget {budget}: expected {optimiser.MIN_BUDGET} to {optimiser.MAX_BUDGET} evaluations")
     if not 0 <= search_seed <= 2**32 - 1:
         raise InputError(f"--seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")
-    _road_options(road_seed, roughness, seeds)
+    _road_options(road_seed, roughness, seeds, "--road-seed")
     s = carmod.require_half(_load(setup, output, plot, in_scenario=False), "optimise")
     if STATE["scenario"]:
         raise InputError("optimise --scenario: the pick must hold in every scenario of the setup already; write "
@@ -640,10 +643,16 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
             info(f"not written: {output} (no setup held the rule)")
             raise CheckFailed("no setup found holds the rule")
         keys = o.changed()
+        given = [(flag, v) for flag, v in (("--ref-speeds", ref), ("--top-speed", top), ("--at", at),
+                                           ("--balance-tolerance", tolerance), ("--road-seed", road_seed),
+                                           ("--seeds", seeds), ("--roughness", roughness)) if v is not None]
+        given += [(flag, v) for flag, v, default in (("--margin-kph", margin, 10.0), ("--rh-tolerance-mm", rh_tolerance, 1.0),
+                                                     ("--min-clearance-mm", clearance, 0.0)) if v != default]
+        rule = "".join(f" {flag} {v:g}" if isinstance(v, float) else f" {flag} {v}" for flag, v in given)
         setupfile.write_changes(output, setup, r.extra["setup"].model_copy(update={"name": f"{s.name}, optimised"}),
                                 keys, f"ridecalc optimise {setup} " + " ".join(f"--vary {v}" for v in vary)
-                                + f" --objective {objective.value} --budget {budget} --seed {search_seed}: "
-                                + r.notes[0])
+                                + f" --objective {objective.value} --budget {budget} --seed {search_seed}{rule}"
+                                + (" --no-time-domain" if no_time_domain else "") + f": {r.notes[0]}")
         info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: the base is the best'})")
 
 

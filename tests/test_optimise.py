@@ -152,7 +152,13 @@ def test_the_convergence_picture_has_its_elements(two_keys, tmp_path, monkeypatc
 @pytest.mark.parametrize("args, said", [
     (["--vary", "static_ride_height_mm.front=12:26:1", "--budget", "5"], "--budget 5"),
     (["--vary", "nope.key=1:2:1"], "no such key"),
-    (["--vary", "static_ride_height_mm.front=12"], "one value"),
+    (["--vary", "static_ride_height_mm.front=12"], "one distinct value"),
+    (["--vary", "static_ride_height_mm.front=12,12"], "one distinct value"),
+    (["--vary", "static_ride_height_mm.front=-0.5:20"], "=-0.5: the car cannot take it"),
+    (["--vary", "suspension.rear.spring_n_per_mm=-1000:2000"], "=-1000: the car cannot take it"),
+    (["--vary", "top_speed_kph=200:300:10"], "not a setting of the car"),
+    (["--vary", "road.roughness.scale=0.025,1"], "not a setting of the car"),
+    (["--vary", "static_ride_height_mm.front=12:26:1", "--road-seed", "-1"], "--road-seed -1"),
     (["--vary", "aero.czs.file=1:2"], "maps cannot vary"),
     (["--vary", "static_ride_height_mm.front=12:26:1", "--objective", "speed"], "objective"),
     (["--vary", "static_ride_height_mm.front=12:26:1", "-o", str(SETUP2)], "input"),
@@ -173,3 +179,27 @@ def test_scenario_is_refused_with_the_reason():
 def test_api_lists_optimise():
     assert "optimise" in ridecalc.__all__ and "optimise" in dir(ridecalc)
     assert "budget" in ridecalc.optimise.__doc__ and study.factors_from({"a": (1, 2)})[0].continuous
+
+
+def test_the_budget_bounds_the_points_and_the_api_checks_its_arguments(setup2):
+    from ridecalc.errors import InputError
+
+    eight = {"static_ride_height_mm.front": (12, 26, 1), "static_ride_height_mm.rear": (33, 55, 1),
+             "suspension.rear.spring_n_per_mm": (300, 800, 25), "suspension.front.spring_n_per_mm": (500, 1000, 25),
+             "suspension.front.bump_stop.gap_mm": (1, 6, 0.5), "suspension.rear.bump_stop.gap_mm": (2, 8, 0.5),
+             "suspension.front.damper.bump_n_s_per_mm": (4, 12, 1), "suspension.rear.damper.bump_n_s_per_mm": (4, 12, 1)}
+    r = ridecalc.optimise(setup2, eight, budget=20, time_domain=False)
+    assert r.data.evaluations <= 20
+    doc = r.summary
+    assert ("best" in doc) and (doc["best"] is None) == (r.data.best < 0)
+    for kwargs, said in (({"budget": "100"}, "--budget"), ({"seed": -1}, "--seed"), ({"seed": 1.5}, "--seed"),
+                         ({"margin_kph": float("nan")}, "margin_kph"), ({"ref_speeds_kph": []}, "ref_speeds_kph"),
+                         ({"top_speed_kph": -5}, "top_speed_kph"), ({"balance_tolerance_pct": -1}, "balance"),
+                         ({"rh_tolerance_mm": -1}, "rh_tolerance_mm"), ({"budget": 20.5}, "--budget")):
+        with pytest.raises(InputError, match=said):
+            ridecalc.optimise(setup2, HEIGHTS, time_domain=False, **kwargs)
+
+
+def test_the_report_says_when_the_base_fails_the_rule(two_keys):
+    text = "\n".join(two_keys.notes)
+    assert "the base setup fails the rule: porpoises from 249 kph" in text

@@ -36,6 +36,9 @@ from ridecalc.errors import InputError
 from ridecalc.physics import car as carmod
 
 FINALISTS = 12          # best feasible points of the search taken to the final checks
+# keys of the analysis, the road or the run, not of the car: the rule is judged with them
+NOT_THE_CAR = ("top_speed_kph", "speeds_kph", "road", "sweep", "porpoising", "manoeuvre", "lap", "conditions",
+               "scenarios", "adjusters", "plank.contact_stiffness_n_per_mm", "plank.contact_damping_n_s_per_mm")
 CONSTRAINTS = ("margin", "balance", "clearance", "solve")
 MIN_BUDGET = 20
 MAX_BUDGET = 100_000
@@ -93,10 +96,10 @@ class _Variables:
 
     def __init__(self, factors: list[study.Factor]):
         self.factors = factors
-        self.values = [np.sort(np.asarray(f.values, float)) for f in factors]
+        self.values = [np.unique(np.asarray(f.values, float)) for f in factors]  # sorted, each value once
         for f, v in zip(factors, self.values):
             if not f.continuous and v.size < 2:
-                raise InputError(f"--vary {f.key}: one value; set it in the setup instead")
+                raise InputError(f"--vary {f.key}: one distinct value; set it in the setup instead")
         self.integral = np.array([not f.continuous for f in factors])
         self.bounds = [(f.low, f.high) if f.continuous else (0, v.size - 1) for f, v in zip(factors, self.values)]
 
@@ -135,6 +138,32 @@ def _others(cand, tol_mm: float) -> list:
     return hood + scenarios.all_of(cand)
 
 
+def check_ends(base, factors: list[study.Factor]) -> None:
+    """Before any work: each key is the car's, and the car takes each of its range's ends and
+    catalogue values (in every scenario), the other keys at the base's; a whole-number key has
+    whole values. An error names the key and the value."""
+    from ridecalc.analysis import scenarios
+
+    data = base.model_dump()
+    for f in factors:
+        if any(f.key == k or f.key.startswith(k + ".") for k in NOT_THE_CAR):
+            raise InputError(f"--vary {f.key}: not a setting of the car (the rule is judged with it); set it in the "
+                             "setup or with the command's options")
+        if isinstance(study._get(data, f.key), int) and (f.continuous or any(not float(v).is_integer()
+                                                                             for v in f.values)):
+            raise InputError(f"--vary {f.key}: a whole-number key; give whole values (START:STOP:STEP with a whole "
+                             "step, or a list)")
+        values = (f.low, f.high) if f.continuous else tuple(dict.fromkeys(f.values))
+        for v in values:
+            where = f"--vary {f.key}={v:g}:"
+            try:
+                s = study.point_setup(base, [f.key], [v], base.name, said="--vary")
+                scenarios.all_of(s)
+            except InputError as exc:
+                said = str(exc).split(": ", 1)[-1]
+                raise InputError(f"{where} the car cannot take it: {said}") from None
+
+
 def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: bool, feasible_only: bool,
                  rule) -> np.ndarray:
     """The search's figures of a chunk of points, (P, 6): downforce at the decision speed [N],
@@ -143,8 +172,21 @@ def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: 
     (quasi-statically: cheap, and what the final checks would otherwise rule out), 1 where every
     one of them has an equilibrium at every reference speed, else 0, and the lap time [s] (NaN
     unless computed). A pure function of its arguments: any engine gives the same."""
-    setups = list(setups)
     clear_kph, tol_pct, clearance_mm, tol_mm = rule
+    built, invalid = [], []
+    for i in range(len(setups)):
+        try:  # a combination of values the car cannot take (each key's own ends were checked) is infeasible
+            s = setups[i]
+            _others(s, tol_mm)
+            built.append(s)
+        except InputError:
+            built.append(None)
+            invalid.append(i)
+    if invalid:
+        stand_in = next((s for s in built if s is not None), setups.base)
+        setups = [stand_in if s is None else s for s in built]
+    else:
+        setups = built
     groups = [_others(c, tol_mm) for c in setups]
     sizes = np.array([1 + len(g) for g in groups])
     allof = [x for c, g in zip(setups, groups) for x in [c] + g]
@@ -155,6 +197,7 @@ def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: 
         return fn.reduceat(values, own)
 
     good = worst(runs.usable(qsres).all(axis=1).astype(int), np.minimum) > 0
+    good[invalid] = False
     fz = (qsres["aero_f"] + qsres["aero_r"])[own, k_decision]
     shift = worst(np.abs(100 * qsres.balance_front - base_bal[None, :]).max(axis=1), np.maximum)
     low = np.minimum(qsres["frh"].min(axis=1), qsres["rrh"].min(axis=1)) / 1e-3
@@ -251,9 +294,11 @@ class Search:
         self.tick(f"evaluations {n}/{self.budget}", 0.7 * min(1.0, self.proposed / self.budget))
         return g.T
 
-    def generation(self, intermediate_result=None) -> None:
-        """scipy's callback after each generation: its figures into the history."""
+    def generation(self, intermediate_result=None) -> bool:
+        """scipy's callback after each generation: its figures into the history; True (stop) once
+        the distinct points evaluated reach the budget."""
         self.history.append(Generation(len(self.store), self.best_seen, self.last_share))
+        return len(self.store) >= self.budget
 
     def energy(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, float)
@@ -279,9 +324,12 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
     """Maximise the objective over the factors under the sweep's rule (module docstring)."""
     from scipy.optimize import NonlinearConstraint, differential_evolution
 
-    if not MIN_BUDGET <= budget <= MAX_BUDGET:
-        raise InputError(f"--budget {budget}: expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or not MIN_BUDGET <= budget <= MAX_BUDGET:
+        raise InputError(f"--budget {budget!r}: expected a whole number of evaluations, {MIN_BUDGET} to {MAX_BUDGET}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**32 - 1:
+        raise InputError(f"--seed {seed!r}: expected a whole number from 0 to {2**32 - 1}")
     study.check_keys(base, factors, time_domain)
+    check_ends(base, factors)
     tick = progress or (lambda stage, frac: None)
     maps = carmod.load_maps(base)
     decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
@@ -299,8 +347,8 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
     scale = base_fig[5] if objective == "laptime" else abs(base_fig[0])
     search.scale = float(scale) if np.isfinite(scale) and scale > 0 else 1.0
     n = len(factors)
-    per_key = max(5, min(15, budget // (n * 20)))  # scipy's popsize: members per key, for 20 generations or more
-    members = per_key * n
+    per_key = max(1, min(15, budget // (n * 20)))  # scipy's popsize: members per key, for 20 generations or more
+    members = max(5, per_key * n)                  # scipy's own minimum
     maxiter = max(1, budget // members - 1)
     search.members = members
     con = NonlinearConstraint(search.constraint, -np.inf, 0.0)
@@ -311,6 +359,7 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
     tick("final checks", 0.7)
     top, screened = _finalists(search, ref, speeds, maps, top_kph + margin_kph, tolerance_pct, base_bal,
                                rh_tolerance_mm, min_clearance_mm)
+    top = top[~(top == here[None, :]).all(axis=1)] if top.size else top  # the base is point 0 already
     points = np.vstack([here[None, :], top]) if top.size else here[None, :]
 
     def later(stage, frac):
@@ -384,8 +433,8 @@ def _binding(search: Search, values: np.ndarray) -> list[tuple[str, str, float, 
         if (gi > 0).any():
             name = CONSTRAINTS[int(np.argmax(gi > 0))]
             said = {"margin": f"onset {fi[1]:.0f} kph, {clear_kph:g} needed",
-                    "balance": f"balance moves {fi[2]:.2f} %-points (tolerance {tol_pct:g}; the point or one of "
-                               "its neighbours or scenarios)",
+                    "balance": f"balance moves {fi[2]:.{3 if round(fi[2], 2) == tol_pct else 2}f} %-points "
+                               f"(tolerance {tol_pct:g}; the point or one of its neighbours or scenarios)",
                     "clearance": (f"the floor comes down to {fi[3]:.1f} mm" if np.isfinite(fi[3])
                                   else "the plank touches the ground"),
                     "solve": "no quasi-static equilibrium at a reference speed"}[name]

@@ -185,6 +185,14 @@ def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked:
     except ValidationError as exc:
         e = exc.errors()[0]
         raise InputError(f"{said} {where}: {'.'.join(str(x) for x in e['loc'])}: {e['msg']}") from None
+    if not checked:  # the checks across keys a file gets when it loads
+        from ridecalc.input.config import _check_physical
+
+        try:
+            _check_physical(s, {}, "@")
+        except InputError as exc:
+            first = (getattr(exc, "problems", None) or [str(exc)])[0]
+            raise InputError(f"{said} {where}: {first.split(': ', 1)[-1]}") from None
     problems = [] if checked or not isinstance(s, Half) else static_problems(s)
     if problems:
         key, msg = problems[0]

@@ -122,7 +122,7 @@ def check_target(path: str | Path, suffixes: tuple[str, ...] | None = None, what
         raise InputError(f"{path}: {what} is written as {kinds} (found {path.suffix or 'no extension'})")
     st = _stat(path)
     if st is not None and stat.S_ISDIR(st.st_mode):
-        raise InputError(f"{path}: is a folder; expected a file name for the {what}")
+        raise InputError(f"{path}: is a folder; expected a file name for {what}")
     refuse_inputs([path])
     real, stream = resolve(path)
     if stream:

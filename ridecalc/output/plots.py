@@ -348,7 +348,8 @@ def optimise_plot(o, path: Path) -> None:
     label = "best quasi-static lap [s]" if laps else f"best downforce at {res.decision_kph:g} kph [N]"
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     a = ax[0]
-    a.step(n, best, where="post", color="tab:blue", label="best feasible in the search")
+    if np.isfinite(best).any():
+        a.step(n, best, where="post", color="tab:blue", label="best feasible in the search")
     base = res.laps_s[0] if laps and res.laps_s is not None else (None if laps else res.downforce_n[0, k])
     if base is not None and np.isfinite(base):
         a.axhline(base, color="k", lw=0.8, ls="--",
@@ -356,11 +357,23 @@ def optimise_plot(o, path: Path) -> None:
     if o.best >= 0:
         pick = res.laps_s[1] if laps and res.laps_s is not None else res.downforce_n[o.best, k]
         a.plot(n[-1], pick, "w*", ms=15, mec="k", label="pick (after the final checks)")
+    if not np.isfinite(best).any():
+        a.text(0.5, 0.75, "no feasible point found", transform=a.transAxes, ha="center", va="center", fontsize=11,
+               color="tab:red", bbox=dict(facecolor="white", edgecolor="none"))
+        a.set_xlim(0, max(float(n[-1]) if n.size else 1.0, 1.0))
     a.set(xlabel="points evaluated", ylabel=label, title="convergence")
     a.grid(alpha=0.3)
-    a.legend(fontsize=8, loc="best")
+    if a.get_legend_handles_labels()[0]:
+        a.legend(fontsize=8, loc="best")
     b = ax[1]
-    b.bar(np.arange(len(share)), 100 * share, color="tab:green", width=0.8)
+    gens = np.arange(len(share))
+    if len(share) <= 60:
+        b.bar(gens, 100 * share, color="tab:green", width=0.8)
+    else:  # too many bars to read: a line
+        b.plot(gens, 100 * share, color="tab:green", lw=1.2)
+    from matplotlib.ticker import MaxNLocator
+
+    b.xaxis.set_major_locator(MaxNLocator(integer=True))
     b.set(xlabel="generation (0: the initial population)", ylabel="feasible share [%]", ylim=(0, 100),
           title="points meeting the rule's constraints")
     b.grid(alpha=0.3, axis="y")

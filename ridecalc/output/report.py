@@ -154,12 +154,15 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     # the table takes its natural width; a wide console means numbers are never wrapped or cut
     console = Console(file=buf, width=max(4000, width or 0), color_system="standard" if color else None,
                       force_terminal=color, no_color=not color, highlight=False, soft_wrap=False)
+    # a terminal narrower than the notes' width wraps them to its own (the table keeps its width)
+    wrap = min(rep.note_width, width) if rep.note_width and width else rep.note_width
+
     def note(line: str) -> None:
-        if rep.note_width and "\n" not in line and len(line) > rep.note_width:
+        if wrap and "\n" not in line and len(line) > wrap:
             import textwrap
 
             lead = line[: len(line) - len(line.lstrip())]
-            line = textwrap.fill(line, rep.note_width, subsequent_indent=lead + "  ", break_on_hyphens=False)
+            line = textwrap.fill(line, wrap, subsequent_indent=lead + "  ", break_on_hyphens=False)
         console.print(line, soft_wrap=True, markup=False)
 
     console.print(rep.title, markup=False, soft_wrap=True)
@@ -871,13 +874,25 @@ def optimise_report(o) -> Report:
         after = float(res.varied[b, j]) if b >= 0 else float("nan")
         rows.append([f.key, before, after, float(f"{after - before:.10g}"), _values_text(f)])
     notes = _pick_lines(res)
+    cont = {f.key for f in o.factors if f.continuous}
+
+    def val(key, v):
+        return f"{v:.4g}" if key in cont else f"{v:g}"
+
     if b >= 0:
         changed = o.changed()
-        notes[0] = ("best found: " + "; ".join(f"{STATIC_LABELS.get(k, k)} {res.varied[0, j]:g} -> {res.varied[b, j]:g}"
-                                              for j, k in enumerate(o.keys) if k in changed) if changed else
+        notes[0] = ("best found: " + "; ".join(f"{STATIC_LABELS.get(k, k)} {val(k, res.varied[0, j])} -> "
+                                               f"{val(k, res.varied[b, j])}"
+                                               for j, k in enumerate(o.keys) if k in changed) if changed else
                     "best found: the base setup itself (no change of the keys scores higher and holds)")
+    else:
+        notes[0] = (f"best found: none: none of the {o.evaluations} points evaluated held the whole rule"
+                    + ("" if o.screened[1] else " (none met the search's constraints with their neighbours)"))
+        notes = [n for n in notes if not n.lstrip().startswith("nearest miss")]
+    if b != 0 and res.ruled_out_detail and res.ruled_out[0]:
+        notes.insert(1, f"  the base setup fails the rule: {res.ruled_out_detail[0]}")
     for i, passed, why in res.checked:
-        if not passed:
+        if not passed and i != 0:  # the base's reason is said above
             notes.append(f"  finalist {i} ruled out: {why}")
     if o.binding:
         by = {}
@@ -896,8 +911,10 @@ def optimise_report(o) -> Report:
     gens = len(o.history) - 1
     unit, fmt = ("s", "{:.3f}") if o.objective == "laptime" else ("N", "{:.0f}")
     seen, held = o.screened
-    stop = ("the budget was spent" if "Maximum number" in o.message else
-            "the population settled on one point" if "successfully" in o.message else o.message.rstrip("."))
+    stop = ("the budget was spent" if "Maximum number" in o.message or "callback" in o.message else
+            "the population settled on one point" if "successfully" in o.message else
+            "no point met every constraint" if "does not satisfy the constraints" in o.message else
+            o.message.rstrip("."))
     notes.append(f"search: scipy's differential evolution (seed {o.seed}), {o.evaluations} distinct points evaluated "
                  f"of {o.proposed} proposed in {gens} generations (budget {o.budget}); stopped: {stop}")
     notes.append(f"final checks: {seen} of the best feasible points screened with their +-{res.rh_tolerance_mm:g} mm "
@@ -926,7 +943,8 @@ def optimise_report(o) -> Report:
                "base": {"downforce_n": float(res.downforce_n[0, k]), "onset_kph": _clean(res.onset_kph[0])},
                "history": [{"generation": i, "evaluations": g.evaluations, "best": _clean(g.best),
                             "feasible_share": g.feasible_share} for i, g in enumerate(o.history)],
-               "binding": [{"constraint": n, "key": key, "value": v, "what": w} for n, key, v, w in o.binding]}
+               "binding": [{"constraint": n, "key": key, "value": v, "what": w} for n, key, v, w in o.binding],
+               "best": None}
     if b >= 0:
         summary["best"] = {"downforce_n": float(res.downforce_n[b, k]), "onset_kph": _clean(res.onset_kph[b]),
                            "balance_shift_max_pct": float(np.abs(res.balance_shift_pct[b]).max()),
