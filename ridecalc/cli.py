@@ -85,7 +85,7 @@ def guarded(fn):
             # one problem, one line: a newline or control character from a file name or a value is shown
             problems = [_one_line(p) for p in (getattr(exc, "problems", None) or [str(exc)])]
             # a check the user asked for that holds is its answer, not an error of ridecalc's
-            lead = "check failed" if isinstance(exc, CheckFailed) else "error"
+            lead = "fail" if isinstance(exc, CheckFailed) else "error"
             if len(problems) > 1:
                 _err(f"{lead}: {_one_line(str(exc))}")
             for p in problems:

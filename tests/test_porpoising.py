@@ -131,7 +131,7 @@ def test_driver_metrics_of_a_pure_sine():
     assert m.wk_rms_m_s2 == pytest.approx(expected, rel=0.03)
     assert m.mtvv_m_s2 == pytest.approx(expected, rel=0.05)
     # VDV of a sine: (3/8 a_w^4 T)^(1/4)
-    assert m.vdv_m_s175 == pytest.approx((3 / 8 * (a * WK_TABLE[6.3] / 1000) ** 4 * 20) ** 0.25, rel=0.05)
+    assert m.vdv_m_s1_75 == pytest.approx((3 / 8 * (a * WK_TABLE[6.3] / 1000) ** 4 * 20) ** 0.25, rel=0.05)
 
 
 def _synthetic(onset_s, grow=True):

@@ -140,7 +140,7 @@ def sosfilt(sos: np.ndarray, x: np.ndarray, out: np.ndarray | None = None) -> np
 @dataclass
 class DriverMetrics:
     wk_rms_m_s2: float
-    vdv_m_s175: float
+    vdv_m_s1_75: float
     mtvv_m_s2: float
 
 
@@ -220,7 +220,7 @@ class Verdict:
     plank_strikes: int
     tyre_liftoffs: int
     wk_rms_m_s2: float
-    vdv_m_s175: float
+    vdv_m_s1_75: float
     mtvv_m_s2: float
     cycles: int
     sustained: bool = False       # still over the thresholds in the last cycles of the run
@@ -375,7 +375,7 @@ def detect_batch(t_s, speed_kph, frh_mm, rrh_mm, pitch_deg, accel_g, trend, plan
     out = []
     for i in range(nb):
         common = dict(peak_g=float(peak[i]), plank_strikes=int(strikes[i]), tyre_liftoffs=int(lift[i]),
-                      wk_rms_m_s2=float(rms[i]), vdv_m_s175=float(vdv[i]), mtvv_m_s2=float(mtvv[i]),
+                      wk_rms_m_s2=float(rms[i]), vdv_m_s1_75=float(vdv[i]), mtvv_m_s2=float(mtvv[i]),
                       min_frh_mm=float(low[i, 0]), min_rrh_mm=float(low[i, 1]))
         spd = speed_kph[i] if np.ndim(speed_kph) == 2 else speed_kph
         out.append(_verdict(t_s, spd, f[i], r[i], p[i], a[i], thrs[i], quarter, common, bool(rear_ref[i])))

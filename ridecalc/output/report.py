@@ -334,7 +334,7 @@ def stability_report(name: str, st, b: int = 0, kerb_mm=None) -> Report:
 
 
 VERDICT_FIELDS = ["porpoising", "onset_kph", "onset_s", "freq_hz", "frh_pp_mm", "rrh_pp_mm", "pitch_pp_deg",
-                  "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s175", "mtvv_m_s2", "cycles",
+                  "peak_g", "plank_strikes", "tyre_liftoffs", "wk_rms_m_s2", "vdv_m_s1_75", "mtvv_m_s2", "cycles",
                   "sustained", "growth_pct_per_cycle", "bump_response", "bump_peak_pp_mm", "bump_cycles", "decay_s",
                   "seeds", "seeds_porpoising", "onset_median_kph", "onset_max_kph", "min_frh_mm", "min_rrh_mm"]
 
