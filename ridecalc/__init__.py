@@ -23,7 +23,7 @@ except KeyboardInterrupt:
     _interrupted_at_start()
     raise
 
-_API = ("load_setup", "set_values", "solve", "stability", "simulate", "sweep", "lap", "compare", "target", "optimise", "calibrate", "scenario",
+_API = ("load_setup", "set_values", "solve", "stability", "simulate", "sweep", "lap", "compare", "target", "optimise", "calibrate", "report", "scenario",
         "Result")
 __all__ = ["__version__", *_API]
 

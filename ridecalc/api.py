@@ -482,6 +482,85 @@ def calibrate(setup, fit=(), log=None, speed: str | None = None, frh: str | None
     return _result(report.calibration_report(c), "calibrate", ("calibration_plot", (c,), {}), data=c, setup=c.setup)
 
 
+def report(setup, track=None, time_domain: bool = True, progress=None, files=()) -> Result:
+    """A debrief of the setup in one self-contained HTML page (``ridecalc report``): its inputs,
+    the quasi-static table, the stability modes, the time-domain verdict, the sweep with its pick
+    and the lap, each with its picture inline as SVG. ``extra["html"]`` is the page; the rows are
+    the sections and what each says first. ``files``: the setup's own files (its YAML and car
+    chain), listed with the maps it names.
+
+        page = ridecalc.report(s).extra["html"]
+    """
+    import hashlib
+
+    from ridecalc import __version__
+    from ridecalc.input.config import input_paths
+    from ridecalc.output import debrief
+    from ridecalc.output.report import Report
+
+    s = _setup(setup)
+    tick = progress or (lambda stage, frac: None)
+    half = not _is_quarter(s)
+    sections, rows = [], []
+
+    def part(title, result, caption, first=None, columns=None):
+        sections.append((title, debrief.table(result.report, columns) + debrief.notes(result.notes) +
+                         debrief.figure(result, caption)))
+        rows.append([title, first if first is not None else (result.notes[0] if result.notes else "")])
+
+    tick("solve", 0.05)
+    part("Quasi-static: ride heights, loads, balance, efficiency", solve(s), "ride heights and loads against speed")
+    tick("stability", 0.15)
+    st = stability(s)
+    part("Stability: modes against speed", st, "frequency and damping of each mode against speed")
+    answer = []
+    if time_domain:
+        tick("time domain", 0.25)
+        sim = simulate(s)
+        sections.append(("Time domain: " + sim.report.title.split(": ", 1)[-1],
+                         debrief.table(sim.report) + debrief.notes(sim.report.notes)
+                         + debrief.figure(sim, "the run's ride heights, pitch and acceleration")))
+        rows.append(["Time domain", sim.report.notes[0] if sim.report.notes else ""])
+    if half:
+        tick("sweep", 0.4)
+        sw = sweep(s, time_domain=time_domain)
+        first = sw.report.notes_first
+        answer = [line for line in sw.report.notes[:first] if "\n" not in line][:8]
+        sections.append(("Static ride-height sweep", debrief.notes(sw.report.notes[:first]) +
+                         debrief.table(sw.report) + debrief.notes(sw.report.notes[first:])
+                         + debrief.figure(sw, "the sweep's grid: onset and the pick")))
+        rows.append(["Sweep", answer[0] if answer else ""])
+        if s.lap.track is not None or track is not None:
+            tick("lap", 0.8)
+            lp = lap(s, track=track, time_domain=time_domain)
+            part("Lap", lp, "speed, ride heights and acceleration along the lap", columns=None)
+    if not answer:
+        answer = [f"{rows[1][0]}: {rows[1][1]}"] if len(rows) > 1 else []
+    paths = list(dict.fromkeys([str(f) for f in files] + input_paths(s)))
+    inputs = []
+    for f in paths:
+        try:
+            inputs.append((f, hashlib.sha256(Path(f).read_bytes()).hexdigest()[:16]))
+        except OSError:
+            inputs.append((f, "(not readable)"))
+    from ridecalc.analysis import mapinfo
+
+    check, _ = mapinfo.check_report(s)
+    sections.append(("Resolved configuration", "<details><summary>every key as the run used it</summary>"
+                     + debrief.table(check) + "</details>"))
+    tick("page", 0.95)
+    page = debrief.document(s, sections, inputs, answer, __version__)
+    rep = Report(f"{s.name}: debrief", ["section", "says"], rows, [f"{len(sections)} sections, {len(page)} bytes"],
+                 {"setup": s.name, "sections": [t for t, _ in sections], "bytes": len(page)})
+    return _result(rep, "report", data=page, html=page)
+
+
+def _is_quarter(s) -> bool:
+    from ridecalc.analysis import runs
+
+    return runs.is_quarter(s)
+
+
 def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, seeds: int | None = None,
         roughness: float | None = None) -> Result:
     """Lap time on a track (default the setup's ``lap.track``): the trace vs distance

@@ -656,6 +656,31 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
         info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: the base is the best'})")
 
 
+@app.command(short_help="A debrief in one HTML file: inputs, tables, pictures, the sweep's pick, the lap.")
+@guarded
+def report(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
+           output: Path = typer.Option(..., "--output", "-o", parser=out_path, metavar="REPORT.html",
+                                       help="The HTML file to write (- for stdout)."),
+           track: Optional[Path] = typer.Option(None, "--track", metavar="FILE",
+                                                help="The lap's track (default: the setup's lap.track)."),
+           no_time_domain: bool = typer.Option(False, "--no-time-domain", help="Without the time domain (fast).")):
+    """One self-contained HTML page for a debrief or an email: the setup's inputs, the quasi-static
+    table, the stability modes, the time-domain verdict, the sweep with its pick and the lap, each
+    picture inline (no network; prints to PDF)."""
+    from ridecalc import api
+    from ridecalc.input.config import setup_files
+    from ridecalc.output import outfile
+
+    outfile.check_target(output, (".html", ".htm"), "the report")
+    s = _load(setup, output, also=(track,) if track is not None else ())
+    with _progress("debrief") as tick:
+        r = api.report(s, track=track, time_domain=not no_time_domain, progress=tick,
+                       files=setup_files(setup))
+    outfile.write_text(output, r.extra["html"])
+    if str(output) != "-":
+        info(f"wrote {output} ({len(r.extra['html']) // 1024} KB: {', '.join(r.summary['sections'])})")
+
+
 @app.command(short_help="Fit keys and the logger's offsets to a logged run, with intervals.")
 @guarded
 def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (half car)."),

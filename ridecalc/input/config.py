@@ -736,6 +736,17 @@ def _file_keys(node: Any, path: tuple = ()):
             yield from _file_keys(v, path + (i,))
 
 
+def setup_files(path: str | Path) -> list[str]:
+    """The setup file and each file of its ``car:`` chain, in order (it loaded, so the chain is sound)."""
+    out, here = [], Path(path)
+    while here is not None and len(out) < MAX_CHAIN:
+        out.append(os.path.normpath(str(here)))
+        data, _ = load_yaml(here)
+        ref = data.get("car") if isinstance(data, dict) else None
+        here = here.parent / ref if isinstance(ref, str) else None
+    return out
+
+
 def input_paths(setup: Setup) -> list[str]:
     """Every file a setup names (``file:`` keys: maps, run lists, ``.aer``, track, log, road)."""
     return [v for _, v in _file_keys(setup.model_dump())]
