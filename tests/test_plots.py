@@ -50,3 +50,24 @@ def test_the_trace_names_its_ride_heights_and_has_a_grid(tmp_path, monkeypatch):
     axes = [a for a in drawn[0].axes if a.get_ylabel() and "speed" not in a.get_ylabel()]
     assert [t.get_text() for t in axes[0].get_legend().get_texts()] == ["front", "rear"]
     assert all(any(line.get_visible() for line in a.get_xgridlines()) for a in axes)
+
+
+@pytest.mark.parametrize("args", [["solve", str(CONFIGS / "setup2_porpoising.yaml")],
+                                  ["sweep", str(CONFIGS / "setup2_porpoising.yaml"), "--front", "0:5:5",
+                                   "--rear", "0:10:10", "--no-time-domain"],
+                                  ["map", str(CONFIGS / "setup2_porpoising.yaml")]])
+def test_every_ride_height_map_has_rrh_across_and_frh_up(tmp_path, monkeypatch, args):
+    """One orientation for every picture over FRH x RRH (solve, sweep, map), and solve's picture
+    has the balance and the efficiency against speed."""
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, args + ["--plot", str(tmp_path / "p.png")])
+    assert r.exit_code == 0, r.stderr
+    maps = [a for a in drawn[0].axes if "RRH" in a.get_xlabel() or "FRH" in a.get_xlabel()]
+    assert maps and all("RRH" in a.get_xlabel() and "FRH" in a.get_ylabel() for a in maps)
+    if args[0] == "solve":
+        labels = {a.get_ylabel() for a in drawn[0].axes}
+        assert {"front balance [%]", "efficiency [-]"} <= labels

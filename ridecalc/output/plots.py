@@ -49,10 +49,12 @@ def _save(fig, path: Path) -> None:
 
 def solve_plot(name: str, res, path: Path, b: int = 0, maps=None, log=None) -> None:
     """The paper's Figure 11: the ride-height path with speed over the CzS and balance contours of
-    the map (its domain outlined, each bump stop's first contact marked), then downforce and drag,
-    and the ride heights, against speed."""
+    the map (RRH across, FRH up, as in the sweep and the map; the map's domain outlined, each bump
+    stop's first contact marked), then downforce and drag, the ride heights, and the balance and
+    efficiency against speed."""
     plt = _pyplot()
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.8))
+    fig, ax = plt.subplots(2, 2, figsize=(12.5, 9.2))
+    ax = ax.ravel()
     f, r = res["frh"][b] / MM, res["rrh"][b] / MM
     a = ax[0]
     if maps is not None:
@@ -63,26 +65,27 @@ def solve_plot(name: str, res, path: Path, b: int = 0, maps=None, log=None) -> N
         gx, gy = np.meshgrid(xs, ys)
         cz = maps.czs(gx, gy)
         bal = 100 * maps.balance(gx, gy)
-        c1 = a.contour(gx, gy, cz, levels=10, cmap="viridis", linewidths=0.8)
+        c1 = a.contour(gy, gx, cz, levels=10, cmap="viridis", linewidths=0.8)
         a.clabel(c1, fontsize=7, fmt="%.2f")
-        c2 = a.contour(gx, gy, bal, levels=8, colors="0.55", linestyles="--", linewidths=0.7)
+        c2 = a.contour(gy, gx, bal, levels=8, colors="0.55", linestyles="--", linewidths=0.7)
         a.clabel(c2, fontsize=7, fmt="%.1f %%")
-        a.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="k", lw=0.8, ls=":")
-    a.plot(f, r, "o-", color="tab:red", ms=3, lw=1.2)
+        a.plot([y0, y0, y1, y1, y0], [x0, x1, x1, x0, x0], color="k", lw=0.8, ls=":")
+    a.plot(r, f, "o-", color="tab:red", ms=3, lw=1.2, label="ride heights with speed")
     for k in range(0, res.speed_kph.size, max(1, res.speed_kph.size // 6)):
-        a.annotate(f"{res.speed_kph[k]:g}", (f[k], r[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        a.annotate(f"{res.speed_kph[k]:g}", (r[k], f[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
     first = res.first_bump_contact(b)
     for label, colour in (("front", "goldenrod"), ("rear", "tab:brown")):
         if label in first:
             k = first[label]
-            a.plot(f[k], r[k], "s", color=colour, ms=7, label=f"{label} bump stop from {res.speed_kph[k]:g} kph")
+            a.plot(r[k], f[k], "s", color=colour, ms=7, label=f"{label} bump stop from {res.speed_kph[k]:g} kph")
     a.legend(fontsize=7, loc="lower right")
-    a.set(xlabel="FRH [mm]", ylabel="RRH [mm]",
-          title="ride heights with speed [kph] over CzS [m^2] (solid)\nand front balance (dashed); dotted: map domain")
+    a.set(xlabel="RRH [mm]", ylabel="FRH [mm]",
+          title="ride heights with speed [kph] over CzS [m^2] (solid)\nand front balance [%] (dashed); dotted: map "
+                "domain")
     fz = res["aero_f"][b] + res["aero_r"][b]
     ax[1].plot(res.speed_kph, fz, label="downforce")
     ax[1].plot(res.speed_kph, res["drag"][b], label="drag")
-    ax[1].set(xlabel="speed [kph]", ylabel="[N]", title="downforce and drag")
+    ax[1].set(xlabel="speed [kph]", ylabel="force [N]", title="downforce and drag")
     ax[1].legend(fontsize=8)
     ax[2].plot(res.speed_kph, f, label="FRH")
     ax[2].plot(res.speed_kph, r, label="RRH")
@@ -90,8 +93,19 @@ def solve_plot(name: str, res, path: Path, b: int = 0, maps=None, log=None) -> N
         for y, lab, c in ((log.frh_mm, "FRH logged", "C0"), (log.rrh_mm, "RRH logged", "C1")):
             if y is not None:
                 ax[2].plot(log.v_m_s * 3.6, y, ".", ms=2, alpha=0.35, color=c, label=lab)
-    ax[2].set(xlabel="speed [kph]", ylabel="[mm]", title="ride heights" + (" (dots: the log)" if log else ""))
+    ax[2].set(xlabel="speed [kph]", ylabel="ride height [mm]", title="ride heights" + (" (dots: the log)" if log else ""))
     ax[2].legend(fontsize=8)
+    moving = res.speed_kph > 0
+    d = ax[3]
+    d.plot(res.speed_kph[moving], 100 * res.balance_front[b][moving], color="tab:purple", label="front balance")
+    d.set(xlabel="speed [kph]", ylabel="front balance [%]", title="balance and efficiency (downforce / drag)")
+    e = d.twinx()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eff = fz / res["drag"][b]
+    e.plot(res.speed_kph[moving], eff[moving], color="tab:green", ls="--", label="efficiency")
+    e.set_ylabel("efficiency [-]")
+    lines = d.get_lines() + e.get_lines()
+    d.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="lower right")
     fig.suptitle(name)
     for x in ax:
         x.grid(alpha=0.3)
