@@ -562,7 +562,7 @@ def _is_quarter(s) -> bool:
 
 
 def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, seeds: int | None = None,
-        roughness: float | None = None) -> Result:
+        roughness: float | None = None, accel_scale_g: float | None = None) -> Result:
     """Lap time on a track (default the setup's ``lap.track``): the trace vs distance
     (``distance_m``, ``speed_kph``, ``downforce_n``, ...) as the columns, lap and sector times and
     porpoising's cost in ``summary`` (``ridecalc lap``)."""
@@ -573,7 +573,8 @@ def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, se
     s = with_road(carmod.require_half(_setup(setup), "lap"), seed, roughness, seeds)
     o = lap_time.lap_of(s, lap_time.track_of(s, track), time_domain=time_domain)
     trace = report.lap_trace_report(o)
-    return _result(report.lap_report(o), "lap", ("lap_plot", (o,), {}), table=trace, trace=trace, data=o)
+    return _result(report.lap_report(o), "lap", ("lap_plot", (o,), {"accel_scale_g": accel_scale_g}), table=trace,
+                   trace=trace, data=o)
 
 
 def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:

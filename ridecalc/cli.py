@@ -457,7 +457,10 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
         fmt: Optional[Format] = FormatOpt,
         output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="FILE",
                                               help="Write the trace vs distance (CSV/JSON)."),
-        plot: Optional[Path] = PlotOpt):
+        plot: Optional[Path] = PlotOpt,
+        accel_scale: Optional[float] = typer.Option(None, "--accel-scale-g", metavar="G",
+                                                    help="The picture's vertical acceleration axis, +-G (default "
+                                                         "+-3 g, or what the lap reaches)."),):
     """Lap time on a track: point-mass lap on the setup's aero, porpoising's cost from the time domain."""
     from ridecalc import api
     from ridecalc.output import outfile
@@ -466,8 +469,9 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
     if output is not None:
         outfile.check_target(output, (".csv", ".json"), "the lap trace")
     _road_options(seed, roughness, seeds)
+    bounded(accel_scale, "--accel-scale-g", 0.0, 100.0, lo_open=True)
     r = api.lap(_load(setup, output, plot, also=(track,)), track=track, time_domain=not no_time_domain, seed=seed, seeds=seeds,
-                roughness=roughness)
+                roughness=roughness, accel_scale_g=accel_scale)
     emit(r.report, fmt, None)
     if plot is not None:
         draw_result(r, plot)

@@ -71,3 +71,26 @@ def test_every_ride_height_map_has_rrh_across_and_frh_up(tmp_path, monkeypatch, 
     if args[0] == "solve":
         labels = {a.get_ylabel() for a in drawn[0].axes}
         assert {"front balance [%]", "efficiency [-]"} <= labels
+
+
+def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_scale(tmp_path, monkeypatch):
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    for extra in ([], ["--accel-scale-g", "1.5"]):
+        r = runner.invoke(app, ["lap", str(CONFIGS / "setup1_baseline.yaml"), "--no-time-domain",
+                                "--plot", str(tmp_path / "lap.png"), *extra])
+        assert r.exit_code == 0, r.stderr
+    quiet, told = drawn
+    accel = [a for a in quiet.axes if a.get_ylabel() == "vertical accel. [g]"][0]
+    assert accel.get_ylim() == (-3.0, 3.0)           # #1's quasi-static lap: 0 g, on the same scale as any
+    assert [a for a in told.axes if a.get_ylabel() == "vertical accel. [g]"][0].get_ylim() == (-1.5, 1.5)
+    speed = [a for a in quiet.axes if a.get_ylabel() == "speed [kph]"][0]
+    assert [t.get_text() for t in speed.texts] == ["S1", "S2", "S3"]
+    track = [a for a in quiet.axes if a.get_xlabel() == "x [m]"][0]
+    assert "speed" in track.get_title() and any(a.get_ylabel() == "speed [kph]" for a in quiet.axes if a is not speed)
+    x, y = plots.track_xy(__import__("ridecalc").lap(__import__("ridecalc").load_setup(
+        CONFIGS / "setup1_baseline.yaml"), time_domain=False).data.lap.track)
+    assert (x[0], y[0]) == (x[-1], y[-1])            # the lap closes

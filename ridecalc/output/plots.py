@@ -255,13 +255,39 @@ def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None) -> None
     _save(fig, path)
 
 
-def lap_plot(o, path: Path) -> None:
-    """Speed, ride heights and downforce against distance (the paper's Figures 32-36), porpoising
-    stretches shaded."""
+ACCEL_SCALE_G = 3.0  # the lap's vertical acceleration axis: +-3 g unless told (or exceeded), so laps compare
+
+
+def track_xy(track) -> tuple[np.ndarray, np.ndarray]:
+    """The track's line for a map, from its curvature: heading by integration (its total turn
+    made a whole turn, the difference spread along the lap), then position (the closure gap spread
+    the same way). A drawing aid: a race line given as x, y comes back as its shape, turned and
+    moved to start at the origin."""
+    ds = track.ds_m
+    frac = track.s_m / track.length_m
+    turn = np.cumsum(track.curvature_1_m * ds)
+    whole = 2 * np.pi * np.round(turn[-1] / (2 * np.pi)) if abs(turn[-1]) > np.pi else 0.0
+    heading = np.concatenate([[0.0], turn[:-1]]) - frac * (turn[-1] - whole)
+    x = np.concatenate([[0.0], np.cumsum(np.cos(heading) * ds)])
+    y = np.concatenate([[0.0], np.cumsum(np.sin(heading) * ds)])
+    x, y = x[:-1] - frac * x[-1], y[:-1] - frac * y[-1]
+    return np.append(x, x[0]), np.append(y, y[0])
+
+
+def lap_plot(o, path: Path, accel_scale_g: float | None = None) -> None:
+    """Speed, ride heights, downforce and vertical acceleration against distance (the paper's
+    Figures 32-36), porpoising stretches shaded and the sectors marked; beside them the track
+    coloured by speed with the porpoising stretches in red. The acceleration axis is +-3 g (or
+    ``accel_scale_g``, or what the lap reaches) so that two laps' pictures compare."""
     plt = _pyplot()
+    from matplotlib.collections import LineCollection
+
     ch = o.channels()
     s = ch["distance_m"]
-    fig, ax = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+    fig = plt.figure(figsize=(15, 9))
+    grid = fig.add_gridspec(4, 2, width_ratios=(2.3, 1))
+    ax = [fig.add_subplot(grid[0, 0])]
+    ax += [fig.add_subplot(grid[k, 0], sharex=ax[0]) for k in range(1, 4)]
     ax[0].plot(s, ch["speed_kph"], lw=1)
     ax[0].set_ylabel("speed [kph]")
     ax[1].plot(s, ch["frh_mm"], lw=0.8, label="front")
@@ -273,16 +299,51 @@ def lap_plot(o, path: Path) -> None:
     ax[2].plot(s, o.quasi_static.downforce_n, lw=0.8, ls="--", label="quasi-static lap")
     ax[2].set_ylabel("downforce [N]")
     ax[2].legend(loc="upper right", fontsize=8)
-    ax[3].plot(s, ch["accel_vertical_g"], lw=0.6)
+    acc = ch["accel_vertical_g"]
+    ax[3].plot(s, acc, lw=0.6)
+    peak = float(np.nanmax(np.abs(acc))) if acc.size else 0.0
+    scale = accel_scale_g if accel_scale_g is not None else max(ACCEL_SCALE_G, 1.05 * peak)
+    ax[3].set_ylim(-scale, scale)
     ax[3].set_ylabel("vertical accel. [g]")
     ax[3].set_xlabel("distance [m]")
+    track = o.lap.track
+    ends = [0.0] + list(track.sector_ends_m)
     for p in o.stretches:
         for a in ax:
             a.axvspan(p.start_m, p.end_m, color="tab:red", alpha=0.12, lw=0)
+    for k, e in enumerate(ends[1:-1], start=1):
+        for a in ax:
+            a.axvline(e, color="0.3", lw=0.8, ls=":")
+    for k in range(len(ends) - 1):
+        ax[0].text(0.5 * (ends[k] + ends[k + 1]), 1.02, f"S{k + 1}", transform=ax[0].get_xaxis_transform(),
+                   ha="center", va="bottom", fontsize=9, color="0.3")
+    for a in ax:
+        a.grid(alpha=0.3)
+    m = fig.add_subplot(grid[:, 1])
+    x, y = track_xy(track)
+    pts = np.column_stack([x, y])
+    segs = np.stack([pts[:-1], pts[1:]], axis=1)       # one segment per point, the last back to the start
+    speed = np.interp(track.s_m, s, ch["speed_kph"])
+    lc = LineCollection(segs, cmap="viridis", linewidths=3)
+    lc.set_array(speed)
+    m.add_collection(lc)
+    fig.colorbar(lc, ax=m, label="speed [kph]", shrink=0.6)
+    for p in o.stretches:
+        sel = (track.s_m >= p.start_m) & (track.s_m <= p.end_m)
+        m.plot(x[sel], y[sel], color="tab:red", lw=6, alpha=0.6, solid_capstyle="round")
+    for k, e in enumerate(ends[:-1]):
+        i = int(np.searchsorted(track.s_m, e))
+        i = min(i, x.size - 1)
+        m.plot(x[i], y[i], "k|" if k else "ks", ms=9, mew=2)
+        m.annotate("start" if k == 0 else f"S{k + 1}", (x[i], y[i]), xytext=(6, 6), textcoords="offset points",
+                   fontsize=8)
+    m.set_aspect("equal")
+    m.autoscale()
+    m.set(xlabel="x [m]", ylabel="y [m]", title="the lap: speed; red: porpoising")
     from ridecalc.analysis.point_mass_lap import format_lap_time
 
     fig.suptitle(f"{o.setup.name}: {format_lap_time(o.lap.lap_time_s)} "
-                 f"({o.time_lost_s:+.2f} s from the time domain); shaded: porpoising")
+                 f"({o.time_lost_s:+.2f} s from the time domain); shaded: porpoising; dotted: sectors")
     fig.tight_layout()
     _save(fig, path)
 
