@@ -250,7 +250,8 @@ def stability(setup, speeds_kph=None, kerb: bool = False) -> Result:
     rep = report.stability_report(s.name, st, kerb_mm=kerb_mm)
     _cover(rep, min(sp), max(sp), s.top_speed_kph, "the stability analysis", "linear stability",
            f"extend speeds_kph or --speeds to {s.top_speed_kph:g} kph")
-    return _result(rep, "stability", ("stability_plot", (s.name, st), {"bump_kph": bumps}), data=st)
+    return _result(rep, "stability", ("stability_plot", (s.name, st), {"bump_kph": bumps, "kerb_mm": kerb_mm}),
+                   data=st)
 
 
 def _cover(rep, lo_kph: float, hi_kph: float, need_kph: float, what: str, how: str, fix: str) -> None:

@@ -94,3 +94,16 @@ def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_sc
     x, y = plots.track_xy(__import__("ridecalc").lap(__import__("ridecalc").load_setup(
         CONFIGS / "setup1_baseline.yaml"), time_domain=False).data.lap.track)
     assert (x[0], y[0]) == (x[-1], y[-1])            # the lap closes
+
+
+def test_stability_kerb_draws_the_kerb_figure(tmp_path, monkeypatch):
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, ["stability", str(CONFIGS / "quarter_stall_kerb.yaml"), "--kerb", "--plot",
+                            str(tmp_path / "k.png")])
+    assert r.exit_code == 0, r.stderr
+    kerb = [a for a in drawn[0].axes if a.get_ylabel() == "kerb_trigger_mm [mm]"]
+    assert kerb and kerb[0].get_lines()[0].get_ydata().max() == 20.0   # the 20 mm kerb at 180 kph

@@ -214,11 +214,14 @@ def sweep_plot(res, path: Path) -> None:
     _save(fig, path)
 
 
-def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None) -> None:
+def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None, kerb_mm=None) -> None:
     """Damping ratio and frequency of each mode against speed, the onset and the speeds where each
-    bump stop is first touched marked; the damping axis zoomed on the least damped modes."""
+    bump stop is first touched marked; the damping axis zoomed on the least damped modes. With
+    ``kerb_mm`` (``stability --kerb``) a third panel: the smallest kerb that sets off porpoising at
+    each stable speed."""
     plt = _pyplot()
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.4))
+    kerbed = kerb_mm is not None
+    fig, ax = plt.subplots(1, 3 if kerbed else 2, figsize=(17 if kerbed else 12, 4.4))
     nm = st.freq_hz.shape[2]
     for m in range(nm):
         ax[0].plot(st.speed_kph, st.zeta[b, :, m], "o-", ms=2.5, label=st.names[m])
@@ -246,6 +249,18 @@ def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None) -> None
                    transform=ax[0].transAxes, fontsize=8, color="0.3")
     ax[0].set(xlabel="speed [kph]", ylabel="damping ratio [-]", title="damping ratio (< 0: unstable)")
     ax[1].set(xlabel="speed [kph]", ylabel="frequency [Hz]", title="frequency")
+    if kerbed:
+        from ridecalc.analysis.runs import KERB_HEIGHTS_MM
+
+        k = np.asarray(kerb_mm, float)
+        ok = np.isfinite(k)
+        top = max(KERB_HEIGHTS_MM)
+        ax[2].plot(st.speed_kph[ok], k[ok], "o-", color="tab:brown", ms=3,
+                   label="smallest kerb that sets it off (0: unstable without one)")
+        ax[2].plot(st.speed_kph[~ok], np.full((~ok).sum(), top), "x", color="0.5", ms=4,
+                   label=f"none up to {top:g} mm")
+        ax[2].set(xlabel="speed [kph]", ylabel="kerb_trigger_mm [mm]", title="kerb that sets off porpoising",
+                  ylim=(-1, top * 1.08))
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc="best")
