@@ -106,4 +106,5 @@ def test_stability_kerb_draws_the_kerb_figure(tmp_path, monkeypatch):
                             str(tmp_path / "k.png")])
     assert r.exit_code == 0, r.stderr
     kerb = [a for a in drawn[0].axes if a.get_ylabel() == "kerb_trigger_mm [mm]"]
-    assert kerb and max(kerb[0].get_lines()[0].get_ydata()) == 20.0   # the 20 mm kerb at 180 kph
+    line = [ln for ln in kerb[0].get_lines() if ln.get_label().startswith("smallest kerb")][0]
+    assert max(line.get_ydata()) == 20.0   # the 20 mm kerb at 180 kph
