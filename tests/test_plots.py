@@ -108,3 +108,16 @@ def test_stability_kerb_draws_the_kerb_figure(tmp_path, monkeypatch):
     kerb = [a for a in drawn[0].axes if a.get_ylabel() == "kerb_trigger_mm [mm]"]
     line = [ln for ln in kerb[0].get_lines() if ln.get_label().startswith("smallest kerb")][0]
     assert max(line.get_ydata()) == 20.0   # the 20 mm kerb at 180 kph
+
+
+def test_simulate_draws_every_road_and_the_plank_strikes(tmp_path, monkeypatch):
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--plot", str(tmp_path / "s.png")])
+    assert r.exit_code == 0, r.stderr
+    texts = [t.get_text() for t in drawn[0].axes[0].get_legend().get_texts()]
+    assert "front: range over 5 roads" in texts and "rear: median" in texts
+    assert any(t.startswith("plank strike (") for t in texts)     # #2 strikes the plank at the end of its ramp

@@ -127,13 +127,25 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0, log=None) 
     panels.append(("vertical accel. [g]", [(s["accel"][b], None)]))
     fig, ax = plt.subplots(len(panels), 1, figsize=(11, 2.6 * len(panels) + 1.2), sharex=True)
     ax = np.atleast_1d(ax)
+    nb = len(outcome.setups)
+    roads = list(range(b, s["frh"].shape[0], nb))   # this setup on every road of the ensemble (road-major)
     for a, (label, series) in zip(ax, panels):
         for y, lab in series:
-            a.plot(s.t_s, y, lw=0.7, label=lab)
+            a.plot(s.t_s, y, lw=0.7, label=f"{lab} (first road)" if lab and len(roads) > 1 else lab)
         a.set_ylabel(label)
         a.grid(alpha=0.3)
-        if len(series) > 1:
-            a.legend(loc="upper left", fontsize=8)
+    if len(roads) > 1:  # every road: the median and the range of the ride heights
+        for key, colour, lab in ((("frh", "C0", "front")), ("rrh", "C1", "rear")) if not quarter else (("frh", "C0", "RH"),):
+            all_ = s[key][roads] / MM
+            ax[0].fill_between(s.t_s, all_.min(axis=0), all_.max(axis=0), color=colour, alpha=0.18, lw=0,
+                               label=f"{lab}: range over {len(roads)} roads")
+            ax[0].plot(s.t_s, np.median(all_, axis=0), color=colour, lw=0.6, ls=":", label=f"{lab}: median")
+    strikes = s["plank"][b] > 0
+    if strikes.any():  # the plank on the ground (first road): ticks under the ride heights
+        lo = ax[0].get_ylim()[0]
+        ax[0].plot(s.t_s[strikes], np.full(strikes.sum(), lo), "|", color="tab:red", ms=10, mew=1.2,
+                   label=f"plank strike ({outcome.verdicts[b].plank_strikes} in all)")
+    ax[0].legend(loc="upper left", fontsize=7, ncol=2)
     if log is not None and log.has_ride_heights:  # the logged ride heights over the model's, in black
         for y, lab, ls in ((log.frh_mm, "front logged" if not quarter else "RH logged", "-"),
                            (None if quarter else log.rrh_mm, "rear logged", "--")):
