@@ -964,6 +964,8 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
             report.write_atomic(export, report.render(grid, "csv"))
             info(f"wrote {export} ({len(grid.rows)} points)")
         fits, title = (lambda: mapinfo.fitted_setup(s)), s.name
+        static = (s.static_ride_height_mm.front, s.static_ride_height_mm.rear) if hasattr(s.static_ride_height_mm,
+                                                                                          "front") else None
     else:
         outfile.refuse_inputs([output, plot], [source])
         cols = _run_columns(columns, rh_unit)
@@ -975,11 +977,12 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
                                  "columns: --columns frh=COL,rrh=COL,NAME=COL [--ride-height-unit m]") from None
             raise
         fits, title = (lambda: mapinfo.fitted_file(source, mapinfo.file_fit(override), cols, rh_unit)), str(source)
+        static = None
     if plot is not None and rep.title.endswith("floor map"):
         raise InputError("--plot draws the aero maps of a half car; a floor map is one curve (see it with --at)")
     emit(rep, fmt, output)
     if plot is not None:
-        draw("map_plot", plot, title, fits())
+        draw("map_plot", plot, title, fits(), static_mm=static)
 
 
 @app.command(short_help="Validate a setup; the configuration it resolves to.")

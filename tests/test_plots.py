@@ -121,3 +121,25 @@ def test_simulate_draws_every_road_and_the_plank_strikes(tmp_path, monkeypatch):
     texts = [t.get_text() for t in drawn[0].axes[0].get_legend().get_texts()]
     assert "front: range over 5 roads" in texts and "rear: median" in texts
     assert any(t.startswith("plank strike (") for t in texts)     # #2 strikes the plank at the end of its ramp
+
+
+def test_map_paints_the_fit_only_over_the_data_and_marks_the_static_point(tmp_path, monkeypatch):
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, ["map", str(CONFIGS / "setup_f1_scan.yaml"), "--plot", str(tmp_path / "m.png")])
+    assert r.exit_code == 0, r.stderr
+    fig = drawn[0]
+    maps = [a for a in fig.axes if a.get_xlabel() == "RRH [mm]"]
+    bars = [a.get_ylabel() for a in fig.axes if a not in maps]
+    assert bars == ["CzS [m^2]", "CdS [m^2]", "front balance [%]"]   # the quantity and unit, not "as in the file"
+    assert all([t.get_text() for t in a.get_legend().get_texts()] == ["static"] for a in maps)
+    # the scan is scattered: its corners have no points, so the fit is not painted there
+    from ridecalc.input.mapfile import read_run_list
+
+    frh, rrh, _ = read_run_list(CONFIGS.parent / "aero_maps" / "canopy_f1_rh_scan.csv",
+                                {"frh": "hRideF", "rrh": "hRideR", "v": "CLiftBodyF"}, "m")
+    corners = plots.inside_hull(frh, rrh, [frh.max(), frh.min(), frh.mean()], [rrh.min(), rrh.max(), rrh.mean()])
+    assert corners.tolist() == [False, False, True]

@@ -375,20 +375,45 @@ def lap_plot(o, path: Path, accel_scale_g: float | None = None) -> None:
     _save(fig, path)
 
 
-def map_plot(title: str, fits, path: Path) -> None:
-    """Each fitted map quantity over its domain (RRH across, FRH up, as in the sweep), with the
-    points it was fitted to; the three worst-fitted points ringed and labelled with their residual."""
+def inside_hull(frh_mm, rrh_mm, gf, gr) -> np.ndarray:
+    """Which grid points lie inside the data points' convex hull (a full grid's hull is its
+    rectangle); all of them when the points span no area."""
+    from scipy.spatial import Delaunay, QhullError
+
+    try:
+        hull = Delaunay(np.column_stack([frh_mm, rrh_mm]))
+    except (QhullError, ValueError):
+        return np.ones(np.shape(gf), bool)
+    return hull.find_simplex(np.column_stack([np.ravel(gf), np.ravel(gr)])).reshape(np.shape(gf)) >= 0
+
+
+UNIT_LABELS = {"czs": "CzS [m^2]", "cds": "CdS [m^2]", "balance": "front balance [%]"}
+
+
+def map_plot(title: str, fits, path: Path, static_mm=None) -> None:
+    """Each fitted map quantity over the data's hull (RRH across, FRH up, as in solve and the
+    sweep: nothing painted where there are no points), with the points it was fitted to, the
+    three worst-fitted ringed and labelled with their residual, and the setup's static point."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(fits), figsize=(5.2 * len(fits), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(fits), figsize=(5.4 * len(fits), 4.8), squeeze=False)
     for a, f in zip(axes[0], fits):
         x0, x1, y0, y1 = f.surface.domain
         fx, ry = np.linspace(x0, x1, 121), np.linspace(y0, y1, 121)
         gf, gr = np.meshgrid(fx, ry, indexing="ij")
-        m = a.contourf(gr, gf, f.surface(gf, gr), levels=16, cmap="cividis")
-        a.contour(gr, gf, f.surface(gf, gr), levels=m.levels, colors="k", linewidths=0.3, alpha=0.4)
-        fig.colorbar(m, ax=a, label=f.unit)
+        z = np.asarray(f.surface(gf, gr), float)
+        balance = f.label == "balance" or f.unit == "front fraction"
+        scale = 100.0 if balance else 1.0
+        z = z * scale
+        z = np.where(inside_hull(f.data.frh_mm, f.data.rrh_mm, gf, gr), z, np.nan)
+        m = a.contourf(gr, gf, z, levels=16, cmap="cividis")
+        a.contour(gr, gf, z, levels=m.levels, colors="k", linewidths=0.3, alpha=0.4)
+        label = UNIT_LABELS.get(f.label, f"{f.label} [{f.unit}]")
+        fig.colorbar(m, ax=a, label=label)
+        if static_mm is not None:
+            a.plot(static_mm[1], static_mm[0], "w*", ms=15, mec="k", label="static")
+            a.legend(fontsize=8, loc="lower right")
         a.plot(f.data.rrh_mm, f.data.frh_mm, "o", ms=3, mfc="w", mec="k", mew=0.5)
-        res = f.data.values - f.surface(f.data.frh_mm, f.data.rrh_mm)
+        res = (f.data.values - f.surface(f.data.frh_mm, f.data.rrh_mm)) * scale
         if np.any(res != 0):
             for k in np.argsort(-np.abs(res))[:3]:
                 a.plot(f.data.rrh_mm[k], f.data.frh_mm[k], "o", ms=9, mfc="none", mec="tab:red", mew=1.5)
