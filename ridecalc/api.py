@@ -457,8 +457,14 @@ def calibrate(setup, fit=(), log=None, speed: str | None = None, frh: str | None
     from ridecalc.physics import car as carmod
 
     s = carmod.require_half(_setup(setup), "calibrate")
-    if isinstance(fit, str):
+    if fit is None:
+        fit = []
+    elif isinstance(fit, str):
         fit = [fit]
+    elif isinstance(fit, dict):  # {key: None | (lo, hi)}
+        fit = [k if v is None else f"{k}={v[0]}:{v[1]}" for k, v in fit.items()]
+    elif not isinstance(fit, (list, tuple)):
+        raise InputError(f"calibrate fit={fit!r}: expected keys ['KEY', 'KEY=LO:HI'] or {{key: (lo, hi)}}")
     if log is not None:
         if speed is None:
             raise InputError("calibrate --log: name the log's speed channel (--speed)")

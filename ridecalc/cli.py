@@ -720,13 +720,16 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
                          "calibrated setup (-o) instead")
     outputs(fmt, None, plot)
     s = carmod.require_half(_load(setup, output, plot, also=(log,) if log is not None else ()), "calibrate")
+    channels = (f" --log {log}" if log else "") + "".join(f" --{n} '{v}'" for n, v in (("speed", speed), ("frh", frh),
+                                                                                      ("rrh", rrh)) if v)
     with _progress("calibrating") as tick:
         r = api.calibrate(s, fit or [], log=log, speed=speed, frh=frh, rrh=rrh, porpoising=porpoising, progress=tick)
     emit(r.report, fmt, None)
     if porpoising:
         if output is not None:
             keys = r.data["keys"]
-            setupfile.write_changes(output, setup, r.extra["setup"], keys, f"ridecalc calibrate {setup} --porpoising")
+            setupfile.write_changes(output, setup, r.extra["setup"], keys, f"ridecalc calibrate {setup} --porpoising"
+                                    + "".join(f" --fit {f}" for f in fit or []) + channels)
             info(f"wrote {output} (names {setup}, sets {', '.join(keys)})")
         return
     c = r.data
@@ -746,7 +749,7 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
             new = new.model_copy(update={"manoeuvre": m})
             keys.append("manoeuvre")
         setupfile.write_changes(output, setup, new, keys, f"ridecalc calibrate {setup} "
-                                + " ".join(f"--fit {f}" for f in fit or []) + (f" --log {log}" if log else ""))
+                                + " ".join(f"--fit {f}" for f in fit or []) + channels)
         info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: no key was fitted'})")
 
 

@@ -241,3 +241,31 @@ def test_porpoising_needs_a_log_that_porpoises(truth_log):
     path, _ = truth_log
     res = runner.invoke(app, ["calibrate", str(path), "--porpoising"])
     assert res.exit_code == 2 and "does not porpoise" in res.output
+
+
+def test_what_the_fit_cannot_say_is_said(truth_log, tmp_path):
+    """One held speed cannot pin a scale and two offsets (no interval, said); a key stuck at its
+    bound is said; a fit that leaves a bias is said; a constant-speed log on a bin's edge works."""
+    t = np.arange(0, 30, 0.05)
+    base = ridecalc.load_setup(CONFIGS / "setup1_baseline.yaml")
+    truth = study.point_setup(base, list(TRUTH), list(TRUTH.values()), "truth")
+    ch = calibration.synthetic_run(truth, t, np.full(t.size, 200.0), *OFFSETS, noise_mm=0.3, seed=5)
+    r = ridecalc.calibrate(ridecalc.load_setup(logged_setup(tmp_path, ch)),
+                           fit=["aero.correlation.czs_scale", "log.frh_offset_mm", "log.rrh_offset_mm"])
+    c = r.data
+    assert set(c.undetermined) == {"aero.correlation.czs_scale", "log.frh_offset_mm", "log.rrh_offset_mm"}
+    assert all(np.isinf(c.ci95[k]) for k in c.undetermined)
+    assert any("cannot determine them together" in n for n in r.notes)
+    path, _ = truth_log
+    s = ridecalc.load_setup(path)
+    r = ridecalc.calibrate(s, fit=["aero.correlation.czs_scale", "suspension.rear.spring_n_per_mm=480:600"])
+    assert r.data.at_bound == ["suspension.rear.spring_n_per_mm"]
+    assert [row[-1] for row in r.rows] == ["fitted", "at its bound"]
+    notes = "\n".join(r.notes)
+    assert "ended at the end of its range" in notes and "what is left is systematic" in notes   # offsets unfitted
+    with pytest.raises(calibration.InputError, match="whole-number key"):
+        ridecalc.calibrate(s, fit=["road.roughness.seed"])
+    with pytest.raises(calibration.InputError, match="within \\+-100 mm"):
+        ridecalc.calibrate(s, fit=["log.frh_offset_mm=150:200"])
+    alias = ridecalc.calibrate(s, fit={"manoeuvre.frh_offset_mm": (-5, 5)})
+    assert alias.data.fitted == ["log.frh_offset_mm"] and alias.data.unknowns[0].low == -5

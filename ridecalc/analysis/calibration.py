@@ -28,6 +28,10 @@ from ridecalc.analysis import logs, runs, study
 from ridecalc.errors import ConvergenceError, InputError
 
 OFFSETS = {"log.frh_offset_mm": "frh", "log.rrh_offset_mm": "rrh"}
+ALIASES = {"manoeuvre.frh_offset_mm": "log.frh_offset_mm", "manoeuvre.rrh_offset_mm": "log.rrh_offset_mm"}
+OFFSET_LIMIT_MM = 100.0   # what manoeuvre.frh_offset_mm takes
+SYSTEMATIC = 0.5          # residuals' lag-one autocorrelation above this: the model misses something
+RANK_TOL = 1e-9           # a singular value this far under the largest: a direction the log cannot see
 STEADY_ACCEL_M_S2 = 0.5
 SMOOTH_S = 1.0
 MIN_SPEED_KPH = 30.0
@@ -46,6 +50,7 @@ class Unknown:
     low: float
     high: float
     offset: str | None = None     # "frh" / "rrh" for the logger's offsets
+    given: float | None = None    # the setup's value, when LO:HI leaves it out (the start is then the nearer end)
 
 
 @dataclass
@@ -68,6 +73,8 @@ class Calibration:
     autocorrelation: float = 0.0
     setup: object = None              # the calibrated setup (its keys set; offsets in the manoeuvre)
     porpoising: dict = field(default_factory=dict)
+    at_bound: list = field(default_factory=list)       # fitted keys that ended on an end of their range
+    undetermined: list = field(default_factory=list)   # keys in a combination the log cannot see (no interval)
 
     def comparison(self, which: str) -> logs.Comparison:
         model = self.before_mm if which == "before" else self.after_mm
@@ -92,8 +99,10 @@ def unknowns_of(base, fit: list[str]) -> list[Unknown]:
     data = base.model_dump()
     out = []
     for text in fit:
+        if not isinstance(text, str):
+            raise InputError(f"--fit {text!r}: expected a key (text), KEY or KEY=LO:HI")
         key, eq, spec = text.partition("=")
-        key = key.strip()
+        key = ALIASES.get(key.strip(), key.strip())
         if not key:
             raise InputError(f"--fit {text!r}: expected KEY or KEY=LO:HI")
         if key in OFFSETS:
@@ -104,7 +113,10 @@ def unknowns_of(base, fit: list[str]) -> list[Unknown]:
             if any(key == k or key.startswith(k + ".") for k in study.MAP_KEYS):
                 raise InputError(f"--fit {key}: a map's own keys cannot be fitted; fit aero.correlation.czs_scale, "
                                  "cds_scale or balance_shift_pct instead")
-            start = float(study.number_at(data, key, f"--fit {key}"))
+            start = study.number_at(data, key, f"--fit {key}")
+            if isinstance(start, int):
+                raise InputError(f"--fit {key}: a whole-number key cannot be fitted by least squares")
+            start = float(start)
             lo, hi = (start / 2, start * 2) if start > 0 else (start * 2, start / 2) if start < 0 else (-10.0, 10.0)
         if eq:
             try:
@@ -113,9 +125,15 @@ def unknowns_of(base, fit: list[str]) -> list[Unknown]:
                     raise ValueError
             except ValueError:
                 raise InputError(f"--fit {text!r}: expected KEY=LO:HI with finite LO < HI") from None
-            if not lo <= start <= hi:
-                start = min(max(start, lo), hi)
-        out.append(Unknown(key, start, lo, hi, OFFSETS.get(key)))
+        if key in OFFSETS and not -OFFSET_LIMIT_MM <= lo < hi <= OFFSET_LIMIT_MM:
+            raise InputError(f"--fit {key}={lo:g}:{hi:g}: a logger's offset lies within +-{OFFSET_LIMIT_MM:g} mm")
+        if key not in OFFSETS:
+            for v in (lo, hi):  # the car takes each end of the range
+                study.point_setup(base, [key], [v], base.name, said="--fit at")
+        given = None
+        if not lo <= start <= hi:
+            given, start = start, min(max(start, lo), hi)
+        out.append(Unknown(key, start, lo, hi, OFFSETS.get(key), given))
     if len({u.key for u in out}) != len(out):
         raise InputError("--fit: each key once")
     return out
@@ -136,7 +154,7 @@ class _Model:
     def heights(self, params: np.ndarray) -> np.ndarray:
         """(P, A, N) model ride heights plus each vector's offsets, for parameter vectors (P, K)."""
         params = np.atleast_2d(params)
-        setups = [study.point_setup(self.base, self.keys, p[self.cols], f"{self.base.name} [{i}]")
+        setups = [study.point_setup(self.base, self.keys, p[self.cols], f"{self.base.name} [{i}]", said="--fit at")
                   for i, p in enumerate(params)] if self.keys else [self.base] * len(params)
         _, res = runs.solve(setups, self.grid, self.maps)
         self.solves += 1
@@ -248,7 +266,7 @@ def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calib
     h1, j1 = columns(x, free) if free else (h0, np.zeros((h0.size, 0)))
     r = h1 - y
     m, n = r.size, len(free)
-    ci, corr, rho = {}, np.zeros((n, n)), 0.0
+    ci, corr, rho, undetermined = {}, np.zeros((n, n)), 0.0, []
     if n:
         n_each = int(used.sum())
         rs = [r[j * n_each:(j + 1) * n_each] for j in range(len(axles))]
@@ -256,11 +274,20 @@ def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calib
         den = sum(float(np.dot(q - q.mean(), q - q.mean())) for q in rs)
         rho = max(0.0, num / den) if den > 0 else 0.0
         s2 = float(r @ r) / max(m - n, 1) * (1 + rho) / (1 - rho) if rho < 1 else np.inf
+        span = (hi - lo)[free]
+        sv, vt = np.linalg.svd(j1 * span[None, :], full_matrices=False)[1:]
+        null = sv < RANK_TOL * sv.max() if sv.size else np.zeros(0, bool)
         cov = np.linalg.pinv(j1.T @ j1) * s2
         sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
         corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
+        # a direction of the unknowns the log cannot see: the keys in it have no interval
+        blind = np.zeros(n, bool)
+        for row in vt[null]:
+            blind |= np.abs(row) > 1e-3
         for c, k in enumerate(free):
-            ci[unknowns[k].key] = float(1.96 * sd[c])
+            ci[unknowns[k].key] = float("inf") if blind[c] else float(1.96 * sd[c])
+            if blind[c]:
+                undetermined.append(unknowns[k].key)
     n_all = speed.size
 
     def spread(h):
@@ -272,9 +299,12 @@ def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calib
         return out
 
     setup = _calibrated(base, unknowns, x, [unknowns[k].key for k in free])
-    return Calibration(base, run, unknowns, [unknowns[k].key for k in free], unseen,
-                       {u.key: float(v) for u, v in zip(unknowns, x)}, ci, corr, used, speed, logged, spread(h0),
-                       spread(h1), nfev, str(message), rho, setup)
+    at_bound = [unknowns[k].key for k in free if min(x[k] - lo[k], hi[k] - x[k]) <= 1e-3 * (hi[k] - lo[k])]
+    c = Calibration(base, run, unknowns, [unknowns[k].key for k in free], unseen,
+                    {u.key: float(v) for u, v in zip(unknowns, x)}, ci, corr, used, speed, logged, spread(h0),
+                    spread(h1), nfev, str(message), rho, setup)
+    c.at_bound, c.undetermined = at_bound, undetermined
+    return c
 
 
 def _calibrated(base, unknowns, x, fitted: list[str]):
@@ -390,12 +420,26 @@ def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=Non
     keys = list(keys)
     if not 1 <= len(keys) <= 2:
         raise InputError("--porpoising fits one or two keys")
+    for k in keys:
+        if ALIASES.get(str(k).partition("=")[0].strip(), str(k).partition("=")[0].strip()) in OFFSETS:
+            raise InputError(f"--porpoising --fit {k}: a logger's offset does not move the onset; fit it without "
+                             "--porpoising")
+    if run.t_s[-1] - run.t_s[0] < MIN_LOG_S:
+        raise InputError(f"{run.file}: the log lasts {run.t_s[-1] - run.t_s[0]:.1f} s; calibrating needs "
+                         f"{MIN_LOG_S:g} s or more")
+    for name, x in (("front", run.frh_mm), ("rear", run.rrh_mm)):
+        if x is not None and np.isfinite(x).sum() < MIN_SAMPLES:
+            raise InputError(f"{run.file}: the {name} ride height has {int(np.isfinite(x).sum())} numbers; "
+                             f"the detector needs {MIN_SAMPLES} or more")
+    if not run.has_ride_heights:
+        raise InputError(f"{run.file}: the log has no ride-height channel (give manoeuvre.frh / rrh, or --frh/--rrh)")
     logged = logged_verdict(run, base)
     if not logged.porpoising:
         raise InputError(f"{run.file}: the log does not porpoise by the project's detector (ride heights "
                          f"{base.porpoising.rh_pp_mm:g} mm peak to peak for {base.porpoising.cycles} growing cycles): "
                          "nothing to calibrate the onset to")
     unknowns = unknowns_of(base, keys)
+    keys = [u.key for u in unknowns]   # without their =LO:HI
     maps = carmod.load_maps(base)
     top = float(run.v_m_s.max() * 3.6)
     no_onset = top + 20.0

@@ -24,6 +24,8 @@ DISTANCE_M = {"m": 1.0, "km": 1e3}
 HEIGHT_MM = {"mm": 1.0, "m": 1e3, "cm": 10.0, "in": 25.4}
 BIN_KPH = 20.0
 MIN_DISTANCE_SPEED_M_S = 1.0  # a log versus distance needs the car moving to give time
+MAX_SPEED_M_S = 1000 / 3.6    # no car logs more (a unit slip: m/s read as km/h, mm as m)
+MAX_RH_MM = 1000.0
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,12 @@ def load(m) -> LoggedRun:
     # the logger's offsets (manoeuvre.frh_offset_mm, what ridecalc calibrate fits) taken off
     frh = _converted(log, m.frh, "front ride height", HEIGHT_MM) - m.frh_offset_mm if m.frh else None
     rrh = _converted(log, m.rrh, "rear ride height", HEIGHT_MM) - m.rrh_offset_mm if m.rrh else None
+    for name, x, limit in (("speed", v, MAX_SPEED_M_S), ("front ride height", frh, MAX_RH_MM),
+                           ("rear ride height", rrh, MAX_RH_MM)):
+        if x is not None and np.any(np.abs(x[np.isfinite(x)]) > limit):
+            bad = float(np.nanmax(np.abs(x)))
+            raise InputError(f"{log.file}: the {name} reaches {bad:.4g} ({'m/s' if name == 'speed' else 'mm'} after "
+                             f"its unit), more than any car: check the channel and its unit (at most {limit:g})")
     keep = np.isfinite(t) & np.isfinite(v)
     if keep.sum() < 2:
         raise InputError(f"{log.file}: fewer than two samples with both time and speed")
@@ -110,7 +118,10 @@ def compare(speed_kph: np.ndarray, model: dict, logged: dict, source: str = "the
         raise InputError(f"{source}: no logged sample with ride heights falls where the model has them "
                          "(within the solve's speeds, or the run's time)")
     v = speed_kph[ok]
-    edges = np.arange(np.floor(v.min() / BIN_KPH) * BIN_KPH, v.max() + BIN_KPH, BIN_KPH)
+    lo = np.floor(v.min() / BIN_KPH) * BIN_KPH
+    edges = np.arange(lo, max(v.max(), lo) + BIN_KPH, BIN_KPH)
+    if edges.size < 2:  # every sample at one speed, on a bin's edge
+        edges = np.array([lo, lo + BIN_KPH])
     idx = np.clip(np.searchsorted(edges, v, side="right") - 1, 0, edges.size - 2)
     n = np.bincount(idx, minlength=edges.size - 1)
     keep = n > 0

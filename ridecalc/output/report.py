@@ -967,11 +967,10 @@ def calibration_report(c) -> Report:
     rows = []
     for u in c.unknowns:
         after = c.value[u.key]
-        if u.key in c.fitted:
-            status = "fitted"
-        else:
-            status = f"not seen ({c.unseen.get(u.key, 0.0):.3f} mm RMS over its range): held"
-        rows.append([u.key, u.start, after, c.ci95.get(u.key, float("nan")), u.low, u.high, status])
+        status = ("not seen: held" if u.key not in c.fitted else "undetermined" if u.key in c.undetermined else
+                  "at its bound" if u.key in c.at_bound else "fitted")
+        rows.append([u.key, u.given if u.given is not None else u.start, after, c.ci95.get(u.key, float("nan")),
+                     u.low, u.high, status])
     used = int(c.used.sum())
     notes = []
     before, after = c.comparison("before"), c.comparison("after")
@@ -983,19 +982,44 @@ def calibration_report(c) -> Report:
 
     for i in range(len(c.fitted)):
         for j in range(i + 1, len(c.fitted)):
+            if c.fitted[i] in c.undetermined or c.fitted[j] in c.undetermined:
+                continue  # said below: no interval at all
             if abs(c.correlation[i, j]) > cal.CORRELATED:
                 notes.append(f"warning: {c.fitted[i]} and {c.fitted[j]} correlate {c.correlation[i, j]:+.2f}: these two "
                              "keys cannot be told apart by this log (fix one, or log where they act differently)")
     for key, rms in c.unseen.items():
         notes.append(f"{key}: this log cannot see it (moving it over its range changes the model's ride heights by "
                      f"{rms:.3f} mm RMS at the used samples, under {cal.SEEN_MM:g}): not fitted to noise")
+    if c.undetermined:
+        notes.append("warning: " + ", ".join(c.undetermined) + ": this log cannot determine them together (one of "
+                     "their combinations leaves the ride heights unchanged, e.g. too few speeds): no interval; fix "
+                     "one of them, or log more speeds")
+    for key in c.at_bound:
+        notes.append(f"warning: {key} ended at the end of its range ({c.value[key]:.4g}): the log wants it beyond; "
+                     "widen KEY=LO:HI if the car can take it, or another key is missing")
+    for u in c.unknowns:
+        if u.given is not None:
+            notes.append(f"note: {u.key} started at {u.start:.4g}: the setup's {u.given:.4g} lies outside "
+                         f"{u.low:g}:{u.high:g} ('before' is the setup's value; the RMS before is at the start)")
+    biased = [a for a in c.logged_mm if abs(after.mean_mm[a]) > max(0.1, 0.5 * after.rms_mm[a])]
+    if c.fitted and (c.autocorrelation > cal.SYSTEMATIC or biased):
+        why = (f"lag-one autocorrelation {c.autocorrelation:.2f}" if c.autocorrelation > cal.SYSTEMATIC else
+               "a mean left on " + " and ".join(f"{a.upper()} ({after.mean_mm[a]:+.2f} mm)" for a in biased))
+        notes.append(f"warning: what is left is systematic, not noise ({why}):"
+                     " the model misses something this log shows (another key, a channel's unit, the car not at "
+                     "rest at those speeds); the fitted values may be biased, the intervals are widened for it")
+    for a in c.logged_mm:
+        if c.fitted and after.rms_mm[a] > before.rms_mm[a] + 0.01:
+            notes.append(f"warning: {a.upper()} fits worse after ({before.rms_mm[a]:.2f} -> {after.rms_mm[a]:.2f} mm "
+                         "RMS): the keys fitted cannot explain this axle; fit its offset or another key")
     first = len(notes)
     notes.append(f"fitted to {used} of {c.speed_kph.size} samples: steady speed (within {cal.STEADY_ACCEL_M_S2:g} "
                  f"m/s^2 over {cal.SMOOTH_S:g} s) at {cal.MIN_SPEED_KPH:g} kph or more, every ride height logged; "
                  f"quasi-static model at each sample's speed; scipy's least_squares (trf, bounds): {c.message.rstrip('.')} "
                  f"after {c.cost_evaluations} evaluations")
-    notes.append(f"95 % intervals from the Jacobian and the residual variance, widened by the residuals' lag-one "
-                 f"autocorrelation ({c.autocorrelation:.2f})")
+    if c.fitted:
+        notes.append(f"95 % intervals from the Jacobian and the residual variance, widened by the residuals' lag-one "
+                     f"autocorrelation ({c.autocorrelation:.2f})")
     lines = ["model - log RMS per 20 kph bin [mm]:", "    speed  samples" + "".join(
         f"  {a.upper()} before  after" for a in c.logged_mm)]
     for k, v in enumerate(after.bins_kph):
@@ -1046,10 +1070,16 @@ def porpoising_calibration_report(base, run, p: dict) -> Report:
     for k in p["keys"]:
         a, b = p["equally_good"][k]
         notes.append(f"{k}: {a:.4g} to {b:.4g} fit the log as well (within 5 kph of onset or 0.25 Hz of the best)")
-    if p["unresolved"]:
-        notes.append("warning: this log cannot tell " + " and ".join(p["unresolved"]) + " apart from the other key(s) "
+    if p["unresolved"] and len(p["keys"]) > 1:
+        notes.append("warning: this log cannot tell " + " and ".join(p["unresolved"]) + " apart from the other key "
                      "(one ramp's onset and frequency are two numbers that both keys move): fix one from elsewhere "
                      "(--fit one key), or log the car at several held speeds")
+    elif p["unresolved"]:
+        notes.append(f"warning: {p['unresolved'][0]} over its whole range above fits this log as well: the log's "
+                     "onset and frequency barely depend on it (another key sets them)")
+    notes.append("the onsets here are the detector's on ride heights alone (no acceleration channel in a log): "
+                 "simulate's verdict also reads the acceleration, and the margin is the earliest of the linear "
+                 "stability's and the time domain's onsets")
     first = len(notes)
     notes.append(f"fitted by {GRID_NOTE}")
     summary = {k: v for k, v in p.items() if k != "setup"} | {"setup": base.name, "log": run.file}
