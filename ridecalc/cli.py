@@ -967,7 +967,7 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
             report.write_atomic(export, report.render(grid, "csv"))
             info(f"wrote {export} ({len(grid.rows)} points)")
         fits, title = (lambda: mapinfo.fitted_setup(s)), s.name
-        static = (s.static_ride_height_mm.front, s.static_ride_height_mm.rear) if hasattr(s.static_ride_height_mm,
+        static = None if isinstance(s.static_ride_height_mm, (int, float)) else (s.static_ride_height_mm.front, s.static_ride_height_mm.rear) if hasattr(s.static_ride_height_mm,
                                                                                           "front") else None
     else:
         outfile.refuse_inputs([output, plot], [source])
@@ -981,10 +981,16 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
             raise
         fits, title = (lambda: mapinfo.fitted_file(source, mapinfo.file_fit(override), cols, rh_unit)), str(source)
         static = None
-    if plot is not None and rep.title.endswith("floor map"):
-        raise InputError("--plot draws the aero maps of a half car; a floor map is one curve (see it with --at)")
     emit(rep, fmt, output)
-    if plot is not None:
+    if plot is not None and rep.title.endswith("floor map"):  # a quarter car's floor: one curve
+        from ridecalc.input.mapfile import read_floor_map
+
+        floor_file = rep.summary.get("file") or str(source)
+        rh, cz = read_floor_map(floor_file)
+        quarter_static = getattr(s, "static_ride_height_mm", None) if source.suffix.lower() in (".yaml", ".yml") else None
+        draw("floor_plot", plot, title, rh, cz, static_mm=quarter_static if isinstance(quarter_static, (int, float))
+             else None)
+    elif plot is not None:
         draw("map_plot", plot, title, fits(), static_mm=static)
 
 

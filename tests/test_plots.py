@@ -143,3 +143,22 @@ def test_map_paints_the_fit_only_over_the_data_and_marks_the_static_point(tmp_pa
                                 {"frh": "hRideF", "rrh": "hRideR", "v": "CLiftBodyF"}, "m")
     corners = plots.inside_hull(frh, rrh, [frh.max(), frh.min(), frh.mean()], [rrh.min(), rrh.max(), rrh.mean()])
     assert corners.tolist() == [False, False, True]
+
+
+def test_a_floor_map_is_drawn_as_its_curve_with_the_static_height(tmp_path, monkeypatch):
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, ["map", str(CONFIGS / "quarter_dynamic.yaml"), "--plot", str(tmp_path / "f.png")])
+    assert r.exit_code == 0, r.stderr
+    a = drawn[0].axes[0]
+    assert (a.get_xlabel(), a.get_ylabel()) == ("ride height [mm]", "floor CzS [m^2]")
+    labels = [t.get_text() for t in a.get_legend().get_texts()]
+    assert labels[0] == "stall side (below the peak)" and labels[-1] == "static 40 mm"
+
+
+def test_a_quarter_car_refused_says_why():
+    r = runner.invoke(app, ["lap", str(CONFIGS / "quarter_dynamic.yaml")])
+    assert r.exit_code == 2 and "no drag" in r.stderr

@@ -390,6 +390,32 @@ def inside_hull(frh_mm, rrh_mm, gf, gr) -> np.ndarray:
 UNIT_LABELS = {"czs": "CzS [m^2]", "cds": "CdS [m^2]", "balance": "front balance [%]"}
 
 
+def floor_plot(title: str, rh_mm, czs_m2, path: Path, static_mm=None) -> None:
+    """A quarter car's floor map: CzS against the ride height, the fitted curve over its points,
+    the peak, the stall side (below the peak: less downforce as the car drops, what feeds
+    porpoising) shaded, and the setup's static height."""
+    plt = _pyplot()
+    from ridecalc.physics import aero
+
+    curve = aero.FloorCurve.from_points(rh_mm, czs_m2)
+    fine = np.linspace(rh_mm[0], rh_mm[-1], 400)
+    fig, a = plt.subplots(figsize=(7, 4.6))
+    a.axvspan(rh_mm[0], curve.peak_rh_mm, color="tab:red", alpha=0.08, lw=0,
+              label="stall side (below the peak)")
+    a.plot(fine, curve(fine), color="tab:blue", label="fitted curve (cubic spline)")
+    a.plot(rh_mm, czs_m2, "o", ms=4, mfc="w", mec="k", label="points")
+    a.plot(curve.peak_rh_mm, curve.peak_czs_m2, "v", color="tab:red", ms=8,
+           label=f"peak {curve.peak_czs_m2:.3g} m^2 at {curve.peak_rh_mm:.3g} mm")
+    if static_mm is not None:
+        a.axvline(static_mm, color="k", ls="--", lw=0.9, label=f"static {static_mm:g} mm")
+    a.set(xlabel="ride height [mm]", ylabel="floor CzS [m^2]", title="floor map")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8, loc="best")
+    fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def map_plot(title: str, fits, path: Path, static_mm=None) -> None:
     """Each fitted map quantity over the data's hull (RRH across, FRH up, as in solve and the
     sweep: nothing painted where there are no points), with the points it was fitted to, the

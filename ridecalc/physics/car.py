@@ -541,8 +541,21 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
     return CarBatch(QUARTER, corner, body, dtab, list(setups), floor=floor)
 
 
+WHY_HALF = {  # what a quarter car lacks for each command that needs a half car
+    "lap": "the lap needs the car's drag and its front and rear loads, and a quarter car has one ride height, "
+           "a floor's downforce and no drag",
+    "sweep": "the sweep's grid is front x rear static heights and its rule holds the balance, which a quarter "
+             "car (one ride height, no balance) has not; vary its static_ride_height_mm with a study of a half car",
+    "optimise": "the rule holds the balance, which a quarter car has not",
+    "target": "a target is a front and rear dynamic height or a balance",
+    "calibrate": "the calibration fits front and rear ride heights",
+}
+
+
 def require_half(setup, command: str) -> HalfCarSetup:
-    """The setup itself if it is a half car; otherwise a clear error naming the command."""
+    """The setup itself if it is a half car; otherwise a clear error naming the command and why."""
     if not isinstance(setup, HalfCarSetup):
-        raise InputError(f"{command} needs a half-car setup (with aero maps); {setup.name!r} is a quarter car")
+        why = WHY_HALF.get(command.split()[0])
+        raise InputError(f"{command} needs a half-car setup (with aero maps); {setup.name!r} is a quarter car"
+                         + (f": {why}" if why else ""))
     return setup
