@@ -162,3 +162,11 @@ def test_a_floor_map_is_drawn_as_its_curve_with_the_static_height(tmp_path, monk
 def test_a_quarter_car_refused_says_why():
     r = runner.invoke(app, ["lap", str(CONFIGS / "quarter_dynamic.yaml")])
     assert r.exit_code == 2 and "no drag" in r.stderr
+
+
+def test_a_studys_panels_keep_front_and_rear_apart():
+    from ridecalc.output.plots import short_names
+
+    assert short_names(["suspension.front.spring_n_per_mm", "suspension.rear.spring_n_per_mm",
+                        "static_ride_height_mm.front", "a.b.c.x", "d.b.c.x"]) == [
+        "front spring_n_per_mm", "rear spring_n_per_mm", "static_ride_height_mm front", "a b c x", "d b c x"]

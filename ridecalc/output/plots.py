@@ -455,6 +455,19 @@ def map_plot(title: str, fits, path: Path, static_mm=None) -> None:
     _save(fig, path)
 
 
+def short_names(keys: list[str]) -> list[str]:
+    """Each key's last two parts, with as many more as it takes to tell the keys apart
+    (suspension.front.spring_n_per_mm: front spring_n_per_mm)."""
+    out = []
+    for key in keys:
+        parts = key.split(".")
+        n = min(2, len(parts))  # an axle or a group and the quantity
+        while n < len(parts) and sum(k.split(".")[-n:] == parts[-n:] for k in keys) > 1:
+            n += 1
+        out.append(" ".join(parts[-n:]))
+    return out
+
+
 def study_plot(res, path: Path) -> None:
     """A design study: the porpoising onset against each varied key (no onset in the analysed
     range drawn at that range's end, hollow), points that qualify in colour, the base and the
@@ -479,7 +492,7 @@ def study_plot(res, path: Path) -> None:
         a.plot(x[res.base_index, j], y[res.base_index], "ks", mfc="none", ms=11, mew=1.4)
         if res.best >= 0:
             a.plot(x[res.best, j], y[res.best], "w*", ms=15, mec="k")
-        a.set(xlabel=key, title=key.rsplit(".", 1)[-1])
+        a.set(xlabel=key, title=short_names(keys)[j])
         a.grid(alpha=0.3)
     axes[0][0].set_ylabel("porpoising onset [kph]")
     fig.suptitle(f"{res.base.name}: {x.shape[0]} points\nblue: qualify; hollow: no onset up to {reach:g} kph; "
