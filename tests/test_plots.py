@@ -170,3 +170,17 @@ def test_a_studys_panels_keep_front_and_rear_apart():
     assert short_names(["suspension.front.spring_n_per_mm", "suspension.rear.spring_n_per_mm",
                         "static_ride_height_mm.front", "a.b.c.x", "d.b.c.x"]) == [
         "front spring_n_per_mm", "rear spring_n_per_mm", "static_ride_height_mm front", "a b c x", "d b c x"]
+
+
+def test_the_lap_map_marks_the_porpoising_stretches(tmp_path, monkeypatch):
+    from ridecalc.output import plots
+
+    drawn = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    r = runner.invoke(app, ["lap", str(CONFIGS / "setup2_porpoising.yaml"), "--seeds", "1", "--plot",
+                            str(tmp_path / "lap.png")])
+    assert r.exit_code == 0, r.stderr
+    track = [a for a in drawn[0].axes if a.get_xlabel() == "x [m]"][0]
+    red = [ln for ln in track.get_lines() if ln.get_color() == "tab:red"]
+    assert len(red) >= 4   # #2 porpoises at the end of each of Sakhir's four long straights

@@ -357,7 +357,7 @@ def lap_plot(o, path: Path, accel_scale_g: float | None = None) -> None:
     fig.colorbar(lc, ax=m, label="speed [kph]", shrink=0.6)
     for p in o.stretches:
         sel = (track.s_m >= p.start_m) & (track.s_m <= p.end_m)
-        m.plot(x[sel], y[sel], color="tab:red", lw=6, alpha=0.6, solid_capstyle="round")
+        m.plot(x[:-1][sel], y[:-1][sel], color="tab:red", lw=6, alpha=0.6, solid_capstyle="round")
     for k, e in enumerate(ends[:-1]):
         i = int(np.searchsorted(track.s_m, e))
         i = min(i, x.size - 1)
