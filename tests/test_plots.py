@@ -13,6 +13,17 @@ runner = CliRunner()
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the command draws, kept (each is still saved)."""
+    from ridecalc.output import plots
+
+    figs = []
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: (figs.append(fig), real(fig, path)))
+    return figs
+
+
 @pytest.mark.parametrize("args", [["solve", str(CONFIGS / "setup1_baseline.yaml")],
                                   ["stability", str(CONFIGS / "setup2_porpoising.yaml")],
                                   ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--duration", "3"],
@@ -36,14 +47,10 @@ def test_plot_needs_a_picture_format(tmp_path):
     assert r.exit_code == 2 and ".png, .pdf or .svg" in r.stderr
 
 
-def test_the_trace_names_its_ride_heights_and_has_a_grid(tmp_path, monkeypatch):
+def test_the_trace_names_its_ride_heights_and_has_a_grid(tmp_path, drawn):
     """Each panel of a half car's trace has a grid, and the ride-height panel says which line is
     the front and which the rear (the legend was once drawn only over a logged run)."""
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--duration", "3", "--seeds", "1",
                             "--plot", str(tmp_path / "t.png")])
     assert r.exit_code == 0, r.stderr
@@ -56,14 +63,10 @@ def test_the_trace_names_its_ride_heights_and_has_a_grid(tmp_path, monkeypatch):
                                   ["sweep", str(CONFIGS / "setup2_porpoising.yaml"), "--front", "0:5:5",
                                    "--rear", "0:10:10", "--no-time-domain"],
                                   ["map", str(CONFIGS / "setup2_porpoising.yaml")]])
-def test_every_ride_height_map_has_rrh_across_and_frh_up(tmp_path, monkeypatch, args):
+def test_every_ride_height_map_has_rrh_across_and_frh_up(tmp_path, drawn, args):
     """One orientation for every picture over FRH x RRH (solve, sweep, map), and solve's picture
     has the balance and the efficiency against speed."""
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, args + ["--plot", str(tmp_path / "p.png")])
     assert r.exit_code == 0, r.stderr
     maps = [a for a in drawn[0].axes if "RRH" in a.get_xlabel() or "FRH" in a.get_xlabel()]
@@ -73,12 +76,8 @@ def test_every_ride_height_map_has_rrh_across_and_frh_up(tmp_path, monkeypatch, 
         assert {"front balance [%]", "efficiency [-]"} <= labels
 
 
-def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_scale(tmp_path, monkeypatch):
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_scale(tmp_path, drawn):
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     for extra in ([], ["--accel-scale-g", "1.5"]):
         r = runner.invoke(app, ["lap", str(CONFIGS / "setup1_baseline.yaml"), "--no-time-domain",
                                 "--plot", str(tmp_path / "lap.png"), *extra])
@@ -96,12 +95,8 @@ def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_sc
     assert (x[0], y[0]) == (x[-1], y[-1])            # the lap closes
 
 
-def test_stability_kerb_draws_the_kerb_figure(tmp_path, monkeypatch):
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+def test_stability_kerb_draws_the_kerb_figure(tmp_path, drawn):
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, ["stability", str(CONFIGS / "quarter_stall_kerb.yaml"), "--kerb", "--plot",
                             str(tmp_path / "k.png")])
     assert r.exit_code == 0, r.stderr
@@ -110,12 +105,8 @@ def test_stability_kerb_draws_the_kerb_figure(tmp_path, monkeypatch):
     assert max(line.get_ydata()) == 20.0   # the 20 mm kerb at 180 kph
 
 
-def test_simulate_draws_every_road_and_the_plank_strikes(tmp_path, monkeypatch):
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+def test_simulate_draws_every_road_and_the_plank_strikes(tmp_path, drawn):
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--plot", str(tmp_path / "s.png")])
     assert r.exit_code == 0, r.stderr
     texts = [t.get_text() for t in drawn[0].axes[0].get_legend().get_texts()]
@@ -123,12 +114,8 @@ def test_simulate_draws_every_road_and_the_plank_strikes(tmp_path, monkeypatch):
     assert any(t.startswith("plank strike (") for t in texts)     # #2 strikes the plank at the end of its ramp
 
 
-def test_map_paints_the_fit_only_over_the_data_and_marks_the_static_point(tmp_path, monkeypatch):
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+def test_map_paints_the_fit_only_over_the_data_and_marks_the_static_point(tmp_path, drawn):
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, ["map", str(CONFIGS / "setup_f1_scan.yaml"), "--plot", str(tmp_path / "m.png")])
     assert r.exit_code == 0, r.stderr
     fig = drawn[0]
@@ -145,12 +132,8 @@ def test_map_paints_the_fit_only_over_the_data_and_marks_the_static_point(tmp_pa
     assert corners.tolist() == [False, False, True]
 
 
-def test_a_floor_map_is_drawn_as_its_curve_with_the_static_height(tmp_path, monkeypatch):
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+def test_a_floor_map_is_drawn_as_its_curve_with_the_static_height(tmp_path, drawn):
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, ["map", str(CONFIGS / "quarter_dynamic.yaml"), "--plot", str(tmp_path / "f.png")])
     assert r.exit_code == 0, r.stderr
     a = drawn[0].axes[0]
@@ -172,12 +155,8 @@ def test_a_studys_panels_keep_front_and_rear_apart():
         "front spring_n_per_mm", "rear spring_n_per_mm", "static_ride_height_mm front", "a b c x", "d b c x"]
 
 
-def test_the_lap_map_marks_the_porpoising_stretches(tmp_path, monkeypatch):
-    from ridecalc.output import plots
-
-    drawn = []
-    real = plots._save
-    monkeypatch.setattr(plots, "_save", lambda fig, path: (drawn.append(fig), real(fig, path)))
+def test_the_lap_map_marks_the_porpoising_stretches(tmp_path, drawn):
+    from ridecalc.output import plots  # noqa: F401 - some tests use its helpers
     r = runner.invoke(app, ["lap", str(CONFIGS / "setup2_porpoising.yaml"), "--seeds", "1", "--plot",
                             str(tmp_path / "lap.png")])
     assert r.exit_code == 0, r.stderr
