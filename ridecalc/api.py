@@ -310,6 +310,10 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     from ridecalc.output import report
     from ridecalc.physics import car as carmod
 
+    if _is_quarter(_setup(setup)):
+        return _quarter_sweep(_setup(setup), front_mm, time_domain, ref_speeds_kph, top_speed_kph, decision_kph,
+                              margin_kph, rh_tolerance_mm, min_clearance_mm, objective, vary, seed, seeds, roughness,
+                              progress)
     s, top = _ruled(setup, "sweep", seed, roughness, seeds, top_speed_kph, margin_kph, objective)
     cfg = s.sweep
     refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
@@ -350,6 +354,32 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
         eng.close()
     picture = ("study_plot" if res.varied_keys else "sweep_plot", (res,), {})
     return _result(report.sweep_report(res), "sweep", picture, data=res)
+
+
+def _quarter_sweep(s, heights_mm, time_domain, ref_speeds_kph, top_speed_kph, decision_kph, margin_kph,
+                   rh_tolerance_mm, min_clearance_mm, objective, vary, seed, seeds, roughness, progress) -> Result:
+    """A quarter car's sweep: its one static height over ``heights_mm`` (start, stop, step; default
+    the base +-10 mm in 1 mm steps) by the sweep's rule."""
+    from ridecalc.analysis import ride_height_sweep as sweepmod
+    from ridecalc.errors import InputError
+    from ridecalc.output import report
+
+    if vary or objective != "downforce":
+        raise InputError("sweep of a quarter car: its static height only, by downforce (no --vary, no lap time: a "
+                         "quarter car has no lap)")
+    s = with_road(s, seed, roughness, seeds)
+    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
+    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < top + margin_kph:
+        from ridecalc.input.config import MAX_KPH, default_manoeuvre
+
+        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(top + margin_kph, MAX_KPH))})
+    h0 = s.static_ride_height_mm
+    spec = heights_mm if heights_mm is not None else (max(h0 - 10.0, 1.0), h0 + 10.0, 1.0)
+    heights = sweepmod.axis(spec, "--front (a quarter car's static heights, mm)")
+    refs = list(s.sweep.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
+    res = sweepmod.quarter_run(s, heights, refs, top, decision_kph, time_domain, margin_kph, rh_tolerance_mm,
+                               min_clearance_mm, progress)
+    return _result(report.quarter_sweep_report(res), "sweep", ("quarter_sweep_plot", (res,), {}), data=res)
 
 
 def _ruled(setup, what: str, seed, roughness, seeds, top_speed_kph, margin_kph: float, objective: str):

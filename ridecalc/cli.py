@@ -522,7 +522,22 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     _road_options(seed, roughness, seeds)
-    s = carmod.require_half(_load(setup, output, plot, in_scenario=False), "sweep")
+    s = _load(setup, output, plot, in_scenario=False)
+    if not isinstance(s, carmod.HalfCarSetup):  # a quarter car: its one static height, --front START:STOP:STEP
+        if rear is not None or vary or samples is not None or STATE["scenario"]:
+            raise InputError("sweep of a quarter car: its one static height (--front START:STOP:STEP, absolute mm); "
+                             "no --rear, --vary, --samples or --scenario")
+        refs = None if ref is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
+                                         for v in _floats(ref, "--ref-speeds")]
+        with _progress("quarter-car sweep") as tick:
+            r = api.sweep(s, front_mm=_triple(front, "--front") if front else None, time_domain=not no_time_domain,
+                          ref_speeds_kph=refs, top_speed_kph=top, decision_kph=at, margin_kph=margin,
+                          rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance, objective=objective.value,
+                          seed=seed, seeds=seeds, roughness=roughness, progress=tick)
+        emit(r.report, fmt, output)
+        if plot is not None:
+            draw_result(r, plot)
+        return
     cfg = s.sweep
     fa = _triple(front, "--front") if front else None
     ra = _triple(rear, "--rear") if rear else None

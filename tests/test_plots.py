@@ -163,3 +163,12 @@ def test_the_lap_map_marks_the_porpoising_stretches(tmp_path, drawn):
     track = [a for a in drawn[0].axes if a.get_xlabel() == "x [m]"][0]
     red = [ln for ln in track.get_lines() if ln.get_color() == "tab:red"]
     assert len(red) >= 4   # #2 porpoises at the end of each of Sakhir's four long straights
+
+
+def test_a_quarter_cars_sweep_draws_onset_and_downforce_against_its_height(tmp_path, drawn):
+    r = runner.invoke(app, ["sweep", str(CONFIGS / "quarter_dynamic.yaml"), "--front", "50:60:2", "--margin-kph", "0",
+                            "--no-time-domain", "--plot", str(tmp_path / "q.png")])
+    assert r.exit_code == 0, r.stderr
+    a, b = drawn[0].axes
+    assert a.get_xlabel() == b.get_xlabel() == "static ride height [mm]"
+    assert a.get_ylabel() == "porpoising onset [kph]" and b.get_ylabel().startswith("downforce at")

@@ -104,9 +104,11 @@ def test_bad_grid_options(opts, text):
     assert text in r.stderr and "Traceback" not in r.stderr
 
 
-def test_sweep_refuses_a_quarter_car():
-    r = runner.invoke(app, ["sweep", str(CONFIGS / "quarter_dynamic.yaml")])
-    assert r.exit_code == 2 and "half-car" in r.stderr
+def test_a_quarter_cars_sweep_refuses_what_it_has_not():
+    """A quarter car sweeps its one static height (below); a rear axis, a study or a scenario it has not."""
+    for extra in (["--rear", "0:4:2"], ["--vary", "suspension.spring_n_per_mm=100:200:50"], ["--objective", "laptime"]):
+        r = runner.invoke(app, ["sweep", str(CONFIGS / "quarter_dynamic.yaml"), *extra])
+        assert r.exit_code == 2 and "quarter car" in r.stderr, (extra, r.output)
 
 
 def test_absolute_grid():
@@ -193,3 +195,27 @@ def test_the_floor_clearance_is_part_of_the_rule():
             assert row["ruled_out"] == "clearance" and "floor comes down" in row["ruled_out_detail"]
     assert any(r["ruled_out"] == "clearance" for r in tight["rows"])
     assert sum(r["eligible"] for r in tight["rows"]) < sum(r["eligible"] for r in free["rows"])
+
+
+def test_a_quarter_car_sweeps_its_one_static_height_by_the_same_rule():
+    """The pick: the most downforce at the decision speed among heights whose onset clears the top
+    speed plus the margin, still so 1 mm either way (checked here with the stability analysis)."""
+    import ridecalc
+    from ridecalc.analysis import runs
+
+    s = ridecalc.load_setup(CONFIGS / "quarter_dynamic.yaml")
+    r = ridecalc.sweep(s, front_mm=(50, 66, 2), margin_kph=0.0, time_domain=False)
+    res = r.data
+    assert res.heights_mm[0] == 40.0 and res.base_index == 0        # the base's own height is a point
+    speeds = np.arange(0.0, 250 + 20 + 1e-9, 5.0)
+
+    def onset(h):
+        st, _ = runs.stability_of([s.model_copy(update={"static_ride_height_mm": h})],
+                                  np.unique(np.concatenate([speeds, [250.0]])), bottoming_ends=True)
+        return float(np.fmin(st.onset_kph[0], st.divergence_kph[0]))
+
+    k = res.ref_kph.index(res.decision_kph)
+    holds = [h for h in res.heights_mm if all(np.nan_to_num(onset(h + d), nan=np.inf) >= 250 for d in (-1, 0, 1))]
+    best = max(holds, key=lambda h: res.downforce_n[list(res.heights_mm).index(h), k])
+    assert res.heights_mm[res.best] == best
+    assert r.summary["recommended_rh_mm"] == best and r.report.rows[res.best][-1] == ""

@@ -527,3 +527,127 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
                 f"{seeds} roads; --min-clearance-mm {clearance_mm:g})", spent, seeds,
                 "clearance" if bad[0] <= len(hood) else code(bad[0]))
     return True, "", spent, seeds, ""
+
+
+# --- the quarter car: one static height ----------------------------------------------------------
+@dataclass
+class QuarterSweep:
+    """A quarter car's static ride heights by the sweep's rule (no balance: one ride height)."""
+
+    base: object
+    heights_mm: np.ndarray
+    ref_kph: list
+    decision_kph: float
+    top_kph: float
+    margin_kph: float
+    rh_tolerance_mm: float
+    min_clearance_mm: float
+    downforce_n: np.ndarray        # (P, R)
+    lowest_mm: np.ndarray          # (P,) lowest quasi-static ride height over the reference speeds (-inf: plank)
+    stab_onset_kph: np.ndarray     # flutter or divergence, NaN: none up to stab_max_kph
+    td_onset_kph: np.ndarray       # NaN: none (or no time domain)
+    stab_max_kph: float
+    td_max_kph: float
+    base_index: int
+    eligible: np.ndarray
+    ruled_out: list
+    best: int = -1
+    checked: list = field(default_factory=list)
+    coverage_warning: str | None = None
+    seeds: int = 1
+
+    @property
+    def onset_kph(self) -> np.ndarray:
+        return np.fmin(self.stab_onset_kph, self.td_onset_kph)
+
+
+def quarter_run(base, heights_mm, ref_kph, top_kph: float, decision_kph: float | None = None,
+                time_domain: bool = True, margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0,
+                min_clearance_mm: float = 0.0, progress=None) -> QuarterSweep:
+    """Each static height of a quarter car through the sweep's rule: the most downforce at the
+    decision speed among the heights whose onset (linear and time domain) clears the top speed by
+    the margin and whose floor stays above the clearance; the pick must still qualify with its
+    height ``rh_tolerance_mm`` either way, in every scenario and on every road."""
+    from ridecalc.analysis import coverage, scenarios
+
+    tick = progress or (lambda stage, frac: None)
+    # the base's own height is always a point: "against the base" is the base
+    heights = np.unique(np.append(np.asarray(heights_mm, float), float(base.static_ride_height_mm)))
+    if (heights <= 0).any():
+        raise InputError(f"sweep: static ride heights must be > 0 mm (found {heights.min():g})")
+
+    def at(s, h):
+        return s.model_copy(update={"static_ride_height_mm": float(h)})
+
+    setups = [at(base, h) for h in heights]
+    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
+    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
+    k = ref.index(decision)
+    clear = top_kph + margin_kph
+    speeds = stability_speeds(top_kph, margin_kph)
+
+    def figures(group):
+        _, qsres = runs.solve(group, ref)
+        good = runs.usable(qsres).all(axis=1)
+        low = np.where(qsres.plank_contact.any(axis=1), -np.inf, qsres["rh"].min(axis=1) / 1e-3)
+        st, _ = runs.stability_of(group, speeds, bottoming_ends=True)
+        return qsres["aero"], np.where(good, low, -np.inf), np.fmin(st.onset_kph, st.divergence_kph)
+
+    tick("heights", 0.1)
+    fz, low, stab = figures(setups)
+    td = np.full(heights.size, np.nan)
+    td_max, warning, seeds = np.inf, None, 1
+    if time_domain:
+        out = runs.simulate(setups, seeds=1)
+        td = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
+        td_max = float(out.sim.speed_kph.max())
+        warning = coverage.short_of(td_max, clear, "the time domain's manoeuvre",
+                                    f"a ramp to {clear:g} kph or more: manoeuvre.to_kph, or --margin-kph")
+    onset = np.fmin(stab, td)
+    ok = ~_short_of(onset, clear) & (low > min_clearance_mm) & (not warning)
+    why = []
+    for i in range(heights.size):
+        if np.isfinite(onset[i]) and onset[i] < clear - 1e-9:
+            why.append("onset" if onset[i] < top_kph else "margin")
+        elif warning:
+            why.append("coverage")
+        elif low[i] <= min_clearance_mm:
+            why.append("clearance")
+        else:
+            why.append("")
+    res = QuarterSweep(base, heights, ref, decision, top_kph, margin_kph, rh_tolerance_mm, min_clearance_mm, fz,
+                       low, stab, td, float(speeds[-1]), td_max,
+                       int(np.argmin(np.abs(heights - base.static_ride_height_mm))), ok, why, coverage_warning=warning)
+    tick("candidates", 0.6)
+    for cand in [int(i) for i in np.argsort(-fz[:, k], kind="stable") if ok[i]][:MAX_CANDIDATES]:
+        h = heights[cand]
+        others = ([at(setups[cand], h + d) for d in (-rh_tolerance_mm, rh_tolerance_mm)] if rh_tolerance_mm > 0
+                  else []) + scenarios.all_of(setups[cand])
+        names = [f"at {d:+g} mm" for d in (-rh_tolerance_mm, rh_tolerance_mm)][:len(others)] + \
+            [f"in scenario {n}" for n in setups[cand].scenarios]
+        held, said = True, ""
+        if others:
+            _, olow, ostab = figures(others)
+            bad = np.flatnonzero(_short_of(ostab, clear) | (olow <= min_clearance_mm))
+            if bad.size:
+                held = False
+                said = (f"porpoises from {ostab[bad[0]]:.0f} kph {names[bad[0]]} (linear)" if _short_of(
+                    ostab[bad[:1]], clear)[0] else f"the floor comes down to {olow[bad[0]]:.1f} mm {names[bad[0]]}")
+        if held and time_domain:
+            group = [setups[cand]] + others
+            out = runs.simulate(group)
+            seeds = len(runs.road_seeds(base))
+            tdo = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
+            bad = np.flatnonzero(_short_of(tdo, clear))
+            if bad.size:
+                held = False
+                said = (f"porpoises from {tdo[bad[0]]:.0f} kph " + (["itself, on another road"] + names)[bad[0]]
+                        + " (time domain)")
+        res.checked.append((cand, held, said))
+        res.seeds = seeds
+        if held:
+            res.best = cand
+            break
+        res.ruled_out[cand] = "tolerance" if "at " in said else "seeds" if "another road" in said else "scenario"
+    tick("done", 1.0)
+    return res

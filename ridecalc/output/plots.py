@@ -573,3 +573,35 @@ def calibration_plot(c, path: Path) -> None:
                  fontsize=9)
     fig.tight_layout()
     _save(fig, path)
+
+
+def quarter_sweep_plot(res, path: Path) -> None:
+    """A quarter car's sweep: the onset (both analyses) and the downforce against the static height,
+    the top speed and the margin, the base and the pick marked."""
+    plt = _pyplot()
+    h = res.heights_mm
+    k = res.ref_kph.index(res.decision_kph)
+    reach = min(res.stab_max_kph, res.td_max_kph)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for y, lab, style in ((res.stab_onset_kph, "linear stability", "o-"), (res.td_onset_kph, "time domain", "s--")):
+        ax[0].plot(h, np.where(np.isfinite(y), y, np.nan), style, ms=4, label=lab)
+    none = ~np.isfinite(res.onset_kph)
+    ax[0].plot(h[none], np.full(none.sum(), reach), "^", mfc="none", mec="0.4", label=f"no onset up to {reach:g}")
+    ax[0].axhline(res.top_kph, color="k", lw=0.8, label="top speed")
+    ax[0].axhline(res.top_kph + res.margin_kph, color="k", lw=0.8, ls="--", label="+ margin")
+    ax[1].plot(h, res.downforce_n[:, k], "o-", ms=4, color="tab:green")
+    ok = np.asarray(res.eligible, bool)
+    ax[1].plot(h[~ok], res.downforce_n[~ok, k], "x", color="tab:red", ms=7, label="ruled out")
+    for a, y in ((ax[0], None), (ax[1], res.downforce_n[:, k])):
+        yb = res.onset_kph if y is None else y
+        a.plot(h[res.base_index], np.nan_to_num(yb[res.base_index], nan=reach), "ks", mfc="none", ms=11, label="base")
+        if res.best >= 0:
+            a.plot(h[res.best], np.nan_to_num(yb[res.best], nan=reach), "w*", ms=15, mec="k", label="recommended")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc="best")
+    ax[0].set(xlabel="static ride height [mm]", ylabel="porpoising onset [kph]", title="onset")
+    ax[1].set(xlabel="static ride height [mm]", ylabel=f"downforce at {res.decision_kph:g} kph [N]",
+              title="downforce")
+    fig.suptitle(f"{res.base.name}: quarter-car sweep")
+    fig.tight_layout()
+    _save(fig, path)

@@ -1092,3 +1092,50 @@ def porpoising_calibration_report(base, run, p: dict) -> Report:
 GRID_NOTE = ("grids of 7 x 7 setups over the keys' ranges, then a cell either side of the best, three times, each "
              "one batch of time-domain runs driven by the log's speed and judged by the same detector as the log; "
              "the miss weighs 5 kph of onset as 0.25 Hz of frequency")
+
+
+def quarter_sweep_report(res) -> Report:
+    """A quarter car's static heights by the sweep's rule: the pick first, a row per height."""
+    k = res.ref_kph.index(res.decision_kph)
+    clear = res.top_kph + res.margin_kph
+    rows, marks = [], {}
+    for i, h in enumerate(res.heights_mm):
+        rows.append([i, float(h), float(res.downforce_n[i, k]), float(res.lowest_mm[i]), res.stab_onset_kph[i],
+                     res.td_onset_kph[i], res.onset_kph[i], res.ruled_out[i]])
+        label = " ".join(x for x, on in (("base", i == res.base_index), ("BEST", i == res.best)) if on)
+        if label:
+            marks[i] = label
+    b, b0 = res.best, res.base_index
+    if b >= 0:
+        notes = [f"recommended: static RH {res.heights_mm[b]:g} mm ({res.heights_mm[b] - res.heights_mm[b0]:+g} mm from "
+                 f"the base)",
+                 f"  downforce {res.downforce_n[b, k]:.0f} N at {res.decision_kph:g} kph "
+                 f"({res.downforce_n[b, k] - res.downforce_n[b0, k]:+.0f} N against the base's "
+                 f"{res.downforce_n[b0, k]:.0f}); lowest ride height {res.lowest_mm[b]:.1f} mm quasi-static",
+                 "  onset " + (f"{res.onset_kph[b]:.0f} kph" if np.isfinite(res.onset_kph[b]) else
+                               f"none up to {min(res.stab_max_kph, res.td_max_kph):g} kph")
+                 + f", and still at least {clear:g} with the height {res.rh_tolerance_mm:g} mm either way"
+                 + (f", in every scenario and on {res.seeds} roads" if res.seeds > 1 else "")]
+    else:
+        notes = [f"recommended: none: no height clears {clear:g} kph with the floor above {res.min_clearance_mm:g} mm"
+                 + (f" ({res.coverage_warning})" if res.coverage_warning else "")]
+    for i, passed, why in res.checked:
+        if not passed:
+            notes.append(f"  {res.heights_mm[i]:g} mm ruled out: {why}")
+    first = len(notes)
+    notes.append(f"rule: most downforce at {res.decision_kph:g} kph among heights whose onset (linear stability"
+                 + (" and time domain" if np.isfinite(res.td_max_kph) else "") + f") is at least {res.margin_kph:g} "
+                 f"kph over the top speed {res.top_kph:g}, the floor above {res.min_clearance_mm:g} mm, still so "
+                 f"{res.rh_tolerance_mm:g} mm either way and in every scenario (a quarter car has no balance)")
+    cols = ["point", "static_rh_mm", f"downforce_{res.decision_kph:g}kph_n", "lowest_rh_mm", "stability_onset_kph",
+            "td_onset_kph", "onset_kph", "ruled_out"]
+    summary = {"setup": res.base.name, "points": int(res.heights_mm.size), "recommended_point": b if b >= 0 else None,
+               "recommended_rh_mm": float(res.heights_mm[b]) if b >= 0 else None, "base_point": b0,
+               "decision_kph": res.decision_kph, "top_kph": res.top_kph, "margin_kph": res.margin_kph}
+    return Report(f"{res.base.name}: static ride-height sweep of a quarter car ({res.heights_mm.size} heights)", cols,
+                  rows, notes, summary, marks=marks, table_columns=[c for c in cols if c not in (
+                      "stability_onset_kph", "td_onset_kph")],
+                  digits={"static_rh_mm": 1, "lowest_rh_mm": 1, "stability_onset_kph": 0,
+                                                       "td_onset_kph": 0, "onset_kph": 0,
+                                                       f"downforce_{res.decision_kph:g}kph_n": 0},
+                  warnings=[res.coverage_warning] if res.coverage_warning else [], notes_first=first, note_width=118)
