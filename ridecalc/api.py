@@ -154,7 +154,11 @@ def set_values(setup, values: dict) -> Setup:
 
 
 def load_setup(path: str | Path) -> Setup:
-    """Read and validate a setup (and its car and maps' paths); raises ``InputError`` naming each problem."""
+    """Read and validate a setup (and its car and maps' paths); raises ``InputError`` naming each problem.
+
+        s = ridecalc.load_setup("configs/setup2_porpoising.yaml")
+        s.static_ride_height_mm.front    # 14.0 [mm]
+    """
     return _load_setup(path)
 
 
@@ -209,7 +213,11 @@ def solve(setup, speeds_kph=None, partial: bool = False) -> Result:
     """Quasi-static ride heights, loads, balance and efficiency at each speed [kph] (``ridecalc
     solve``); against the logged ride heights (``extra["vs_log"]``) when the manoeuvre is a log.
     A speed that does not converge raises ``ConvergenceError``; with ``partial`` the result holds
-    the speeds that did and says why in ``failure``."""
+    the speeds that did and says why in ``failure``.
+
+        r = ridecalc.solve(s, speeds_kph=range(0, 291, 10))
+        r.frh_mm, r.downforce_n, r.balance_front_pct    # one value per speed [mm, N, %]
+    """
     from ridecalc.analysis import runs
     from ridecalc.errors import ConvergenceError
     from ridecalc.output import report
@@ -237,7 +245,11 @@ def solve(setup, speeds_kph=None, partial: bool = False) -> Result:
 
 def stability(setup, speeds_kph=None, kerb: bool = False) -> Result:
     """Modes (frequency [Hz], damping ratio) at each speed and the onset (``ridecalc stability``);
-    ``kerb``: also the smallest kerb that sets off porpoising at each stable speed."""
+    ``kerb``: also the smallest kerb that sets off porpoising at each stable speed.
+
+        st = ridecalc.stability(s)
+        st.summary["onset_kph"], st.summary["onset_hz"]   # 249 kph, 6.6 Hz for #2
+    """
     from ridecalc.analysis import runs
     from ridecalc.output import report
 
@@ -268,7 +280,12 @@ def simulate(setup, duration_s: float | None = None, seed: int | None = None, se
              roughness: float | None = None) -> Result:
     """Time-domain run of the setup's manoeuvre over its seed ensemble: the trace of the first
     road (``time_s``, ``frh_mm``, ...) as the columns, the verdict in ``summary`` (``ridecalc
-    simulate``), against the logged ride heights (``extra["vs_log"]``) when the manoeuvre is a log."""
+    simulate``), against the logged ride heights (``extra["vs_log"]``) when the manoeuvre is a log.
+
+        sim = ridecalc.simulate(s, seeds=3)
+        sim.summary["porpoising"], sim.summary["onset_kph"]   # the verdict over 3 roads
+        sim.time_s, sim.frh_mm                                 # the first road's trace [s, mm]
+    """
     from ridecalc.analysis import runs
     from ridecalc.output import report
 
@@ -303,7 +320,13 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     ``vary`` (a list of ``KEY=A:B:S`` or ``KEY=a,b,c``, or a dict ``{key: [a, b, c] | (lo, hi) |
     (lo, hi, step)}``) makes it a design study over any numeric keys (``samples``: a Latin-hypercube
     or random design; stepped and listed keys are sampled among their values); ``workers`` or ``scheduler`` run the
-    points on a Dask cluster. ``progress(stage, fraction)`` is told how far it got."""
+    points on a Dask cluster. ``progress(stage, fraction)`` is told how far it got.
+
+        sw = ridecalc.sweep(s)                      # the setup's sweep: section
+        sw.summary["recommended_frh_mm"], sw.summary["recommended_rrh_mm"]
+        st = ridecalc.sweep(s, vary={"suspension.rear.spring_n_per_mm": (300, 700, 100)}, time_domain=False)
+        st.to_pandas()[["suspension.rear.spring_n_per_mm", "onset_kph"]]
+    """
     from ridecalc.analysis import engines
     from ridecalc.analysis import ride_height_sweep as sweepmod
     from ridecalc.errors import InputError
@@ -602,7 +625,11 @@ def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, se
         roughness: float | None = None, accel_scale_g: float | None = None) -> Result:
     """Lap time on a track (default the setup's ``lap.track``): the trace vs distance
     (``distance_m``, ``speed_kph``, ``downforce_n``, ...) as the columns, lap and sector times and
-    porpoising's cost in ``summary`` (``ridecalc lap``)."""
+    porpoising's cost in ``summary`` (``ridecalc lap``).
+
+        lp = ridecalc.lap(s)
+        lp.summary["lap_time_s"], lp.summary["time_lost_in_time_domain_s"]   # [s]
+    """
     from ridecalc.analysis import lap_time
     from ridecalc.output import report
     from ridecalc.physics import car as carmod
@@ -616,7 +643,11 @@ def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, se
 
 def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:
     """Figures of two or more setups side by side with their deltas against the first (``ridecalc
-    compare``), and which of their inputs differ (``summary["differs"]``)."""
+    compare``), and which of their inputs differ (``summary["differs"]``).
+
+        c = ridecalc.compare(a, b, speeds_kph=[150, 250])
+        c.to_pandas().set_index("figure").loc["downforce_250kph_n"]   # a, b and delta_b [N]
+    """
     from ridecalc.analysis import comparison as comparemod
     from ridecalc.output import report
 
