@@ -242,7 +242,7 @@ OPTION_CASES = [
     (["solve", S1, "-f", "json", "-o", "x.csv"], "contradicts"), (["solve", S1, "-f", "xml"], "xml"),
     (["solve", S1, "--plot", "p.txt"], ".png"), (["solve", S1, "--bogus"], "--bogus"), (["solve"], "SETUP"),
     (["solve", S1, S1], "extra argument"), (["nosuchcommand"], "nosuchcommand"),
-    (["sweep", CONFIGS / "quarter_dynamic.yaml"], "half-car"),
+    (["sweep", CONFIGS / "quarter_dynamic.yaml", "--rear", "0:4:2"], "quarter car"),
 ]
 
 
