@@ -215,6 +215,7 @@ class ThirdElementCfg(_Model):
     preload_n: NonNeg = 0.0
     gap_mm: Mm = 0.0
     bump_stop: BumpStopCfg | None = None
+    damper: DamperCfg | None = None   # a heave damper on the third element's travel (always connected)
 
 
 class UnitCfg(_Model):

@@ -58,7 +58,10 @@ def _record(*fields) -> np.dtype:
 SPRING = _record("preload", "k", "d_bump", "e1", "e2", "e3", "e4", "k_stop")
 # third (heave) element of the axle: motion ratio (0: there is none), preload [N], rate [N/m],
 # travel at which it engages [m], its own bump stop (contact [m] and law); droop rate: the spring's
-THIRD = _record("mr", "preload", "k", "d_engage", "d_bump", "e1", "e2", "e3", "e4")
+DAMPER_FIELDS = ("c_bump", "c_rebound", "knee", "c_bump_high", "c_rebound_high", "mult")
+# the third element: its spring and bump stop, and its heave damper (mult 0: none)
+THIRD = _record("mr", "preload", "k", "d_engage", "d_bump", "e1", "e2", "e3", "e4",
+                *(f"damper_{n}" for n in DAMPER_FIELDS))
 # damper at the spring: bump and rebound slopes [N s/m], knee [m/s], slopes past the knee, multiplier
 DAMPER = _record("c_bump", "c_rebound", "knee", "c_bump_high", "c_rebound_high", "mult")
 # tyre (Eqs. 15-16): stiffness terms k0 [N/m], t2, t3; growth terms t7, t8; damping c [N s/m]
@@ -134,7 +137,10 @@ def _corner(u: UnitCfg, t: TyreCfg, unsprung_kg: float) -> Corner:
     if u.third_element is not None:
         te = u.third_element
         tbs = None if te.bump_stop is None else BumpStop(te.bump_stop.gap_mm, tuple(te.bump_stop.coefficients))
-        third = ThirdElement(te.spring_n_per_mm, te.motion_ratio, te.preload_n, te.gap_mm, tbs)
+        td = te.damper
+        tdamp = None if td is None else Damper(td.bump_n_s_per_mm, td.rebound_n_s_per_mm, td.knee_mm_per_s,
+                                               td.bump_high_n_s_per_mm, td.rebound_high_n_s_per_mm, td.multiplier)
+        third = ThirdElement(te.spring_n_per_mm, te.motion_ratio, te.preload_n, te.gap_mm, tbs, tdamp)
     return Corner(unit, damper, tyre, third, unsprung_kg)
 
 
@@ -417,6 +423,8 @@ def _corner_values(c: Corner, static_tyre_n: float, rhs_m: float, rhref_m: float
         vals.update({"third.mr": t.motion_ratio, "third.preload": t.preload_n, "third.k": t.spring_n_per_mm * 1e3,
                      "third.d_engage": ws / t.motion_ratio + t.gap_mm * MM, "third.d_bump": tbs,
                      "third.e1": te[0], "third.e2": te[1], "third.e3": te[2], "third.e4": te[3]})
+        if t.damper is not None:
+            vals.update({f"third.damper_{n}": v for n, v in zip(DAMPER_FIELDS, t.damper.si())})
     for name, v in zip(DAMPER.names, c.damper.si()):
         vals["damper." + name] = v
     k0, t2, t3, t7, t8 = c.tyre.si()

@@ -76,11 +76,15 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     fw, _, s, _ = wheel_force(c, dtab, w)
     d = c.damper
     fd = damper_force(s * vw, d.c_bump, d.c_rebound, d.knee, d.c_bump_high, d.c_rebound_high, d.mult) * s
+    t = c.third
+    if t.mr > 0.0 and t.damper_mult > 0.0:  # a heave damper on the third element's travel w / mr: half per wheel
+        fd += 0.5 * damper_force(vw / t.mr, t.damper_c_bump, t.damper_c_rebound, t.damper_knee, t.damper_c_bump_high,
+                                 t.damper_c_rebound_high, t.damper_mult) / t.mr
     dr = c.dr_static + zr - zu
-    t = c.tyre
-    ft = tyre_force(dr, v, t.k0, t.t2, t.t3, t.t7, t.t8)
+    ty = c.tyre
+    ft = tyre_force(dr, v, ty.k0, ty.t2, ty.t3, ty.t7, ty.t8)
     if ft > 0.0:
-        ft = max(ft + t.c * (vzr - vu), 0.0)
+        ft = max(ft + ty.c * (vzr - vu), 0.0)
     return 2.0 * (fw + fd), 2.0 * ft, dr
 
 

@@ -242,13 +242,15 @@ class Tyre:
 
 @dataclass(frozen=True)
 class ThirdElement:
-    """Heave spring acting on an axle's heave travel, with its own preload, gap and bump stop."""
+    """Heave spring acting on an axle's heave travel, with its own preload, gap and bump stop, and
+    optionally a heave damper on the same travel (connected whatever the spring's gap)."""
 
     spring_n_per_mm: float
     motion_ratio: float = 1.0
     preload_n: float = 0.0
     gap_mm: float = 0.0
     bump_stop: BumpStop | None = None
+    damper: "Damper | None" = None
 
 
 @dataclass(frozen=True)
