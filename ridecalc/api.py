@@ -43,12 +43,15 @@ class Result:
 
     def column(self, name: str) -> np.ndarray:
         """A column by its name as in the CSV (``"frh_mm"``, ``"suspension.rear.spring_n_per_mm"``):
-        float (NaN where a number is missing) when every value is a number or missing, else objects."""
+        bool when every value is a truth value, float (NaN where a number is missing) when every
+        value is a number or missing, else objects."""
         cols = object.__getattribute__(self, "columns")
         if name not in cols:
             raise KeyError(f"{type(self).__name__} has no column {name!r} (columns: {', '.join(cols)})")
         i = cols.index(name)
         values = [r[i] for r in object.__getattribute__(self, "rows")]
+        if values and all(isinstance(v, (bool, np.bool_)) for v in values):
+            return np.array(values, dtype=bool)
         if all(v is None or (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_)))
                for v in values):
             return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
@@ -574,22 +577,26 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
     st = stability(s)
     part("Stability: modes against speed", st, "frequency and damping of each mode against speed")
     answer = []
+    given = [f"the setup as given: {st.notes[0]}" if st.notes else ""]
     if time_domain:
         tick("time domain", 0.25)
         sim = simulate(s)
-        sections.append(("Time domain: " + sim.report.title.split(": ", 1)[-1],
-                         debrief.table(sim.report) + debrief.notes(sim.report.notes)
-                         + debrief.figure(sim, "the run's ride heights, pitch and acceleration")))
+        sections.append(("Time domain", debrief.table(sim.report) + debrief.notes(sim.report.notes)
+                         + debrief.figure(sim, "the run's ride heights" + ("" if not half else ", pitch")
+                                          + " and acceleration, every road")))
         rows.append(["Time domain", sim.report.notes[0] if sim.report.notes else ""])
+        if sim.report.notes:
+            given.append(f"  in the time domain: {sim.report.notes[0]}")
+    tick("sweep", 0.4)
+    sw = sweep(s, time_domain=time_domain)
+    first = sw.report.notes_first
+    answer = [line for line in sw.report.notes[:first] if "\n" not in line][:8]
+    sections.append(("Static ride-height sweep", debrief.notes(sw.report.notes[:first]) +
+                     debrief.table(sw.report) + debrief.notes(sw.report.notes[first:])
+                     + debrief.figure(sw, "the sweep: onset and downforce, the pick")))
+    rows.append(["Sweep", answer[0] if answer else ""])
+    answer = [g for g in given if g] + answer
     if half:
-        tick("sweep", 0.4)
-        sw = sweep(s, time_domain=time_domain)
-        first = sw.report.notes_first
-        answer = [line for line in sw.report.notes[:first] if "\n" not in line][:8]
-        sections.append(("Static ride-height sweep", debrief.notes(sw.report.notes[:first]) +
-                         debrief.table(sw.report) + debrief.notes(sw.report.notes[first:])
-                         + debrief.figure(sw, "the sweep's grid: onset and the pick")))
-        rows.append(["Sweep", answer[0] if answer else ""])
         if s.lap.track is not None or track is not None:
             tick("lap", 0.8)
             lp = lap(s, track=track, time_domain=time_domain)
@@ -606,7 +613,7 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
     from ridecalc.analysis import mapinfo
 
     check, _ = mapinfo.check_report(s)
-    sections.append(("Resolved configuration", "<details><summary>every key as the run used it</summary>"
+    sections.append(("Resolved configuration", "<details open><summary>every key as the run used it</summary>"
                      + debrief.table(check) + "</details>"))
     tick("page", 0.95)
     page = debrief.document(s, sections, inputs, answer, __version__)

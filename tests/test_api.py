@@ -107,3 +107,10 @@ def test_columns_are_typed_and_readable_by_a_python_name():
         return x is None or type(x) in (int, float, str, bool)
 
     assert plain(lap.summary) and plain(r.summary)
+
+
+def test_truth_columns_are_bool():
+    import ridecalc
+
+    r = ridecalc.solve(ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml"), speeds_kph=[0, 250])
+    assert r["plank_contact"].dtype == bool and r.to_pandas()["converged"].dtype == bool

@@ -20,7 +20,7 @@ def test_the_tutorial_runs(tmp_path):
     nbformat = pytest.importorskip("nbformat", reason="the notebook test needs the test extra (nbclient)")
     nbclient = pytest.importorskip("nbclient", reason="the notebook test needs the test extra (nbclient)")
     nb = nbformat.read(NOTEBOOK, as_version=4)
-    # run where the notebook is (it finds configs/ beside it), writing its picture into a temporary copy
+    # run where the notebook is (it finds configs/ beside it), in a temporary folder
     work = tmp_path / "examples"
     work.mkdir()
     (tmp_path / "configs").symlink_to(ROOT / "configs")
@@ -31,4 +31,6 @@ def test_the_tutorial_runs(tmp_path):
     assert all(not any(o.get("output_type") == "error" for o in c.outputs) for c in outputs)
     last = outputs[-1].outputs[-1]["data"]["text/plain"]
     assert "aero.correlation.czs_scale" in last and "'frh'" in last   # the calibration's values and RMS
-    assert (work / "study_onset.png").stat().st_size > 10_000
+    # the user's own plot is drawn inline, and nothing is written beside the notebook
+    assert any("image/png" in o.get("data", {}) for c in outputs for o in c.outputs)
+    assert list(work.iterdir()) == []

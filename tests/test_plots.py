@@ -100,7 +100,7 @@ def test_stability_kerb_draws_the_kerb_figure(tmp_path, drawn):
     r = runner.invoke(app, ["stability", str(CONFIGS / "quarter_stall_kerb.yaml"), "--kerb", "--plot",
                             str(tmp_path / "k.png")])
     assert r.exit_code == 0, r.stderr
-    kerb = [a for a in drawn[0].axes if a.get_ylabel() == "kerb_trigger_mm [mm]"]
+    kerb = [a for a in drawn[0].axes if a.get_ylabel() == "kerb height [mm] (kerb_trigger_mm)"]
     line = [ln for ln in kerb[0].get_lines() if ln.get_label().startswith("smallest kerb")][0]
     assert max(line.get_ydata()) == 20.0   # the 20 mm kerb at 180 kph
 

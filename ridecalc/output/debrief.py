@@ -13,6 +13,7 @@ import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
+from ridecalc.errors import InputError
 from ridecalc.output.report import Report, _cell
 
 CSS = """
@@ -32,6 +33,7 @@ figure { margin: 0.8em 0; page-break-inside: avoid; } figure svg { max-width: 10
 details summary { cursor: pointer; color: #2b6cb0; }
 .scroll { overflow-x: auto; }
 @media print { body { margin: 0; max-width: none; } .scroll { overflow: visible; }
+               table { font-size: 6.5pt; width: 100%; } th, td { padding: 1px 3px; white-space: normal; }
                h2 { page-break-after: avoid; } table { page-break-inside: auto; } tr { page-break-inside: avoid; } }
 """
 
@@ -77,6 +79,8 @@ def svg_of(result) -> str | None:
             result.plot(path)
         except TypeError:  # a result without a picture
             return None
+        except InputError:  # a picture this kind of car has not (a quarter car's solve)
+            return ""
         text = path.read_text()
     text = re.sub(r"^<\?xml[^>]*>\s*", "", text)
     text = re.sub(r"<!DOCTYPE[^>]*>\s*", "", text)
@@ -85,8 +89,14 @@ def svg_of(result) -> str | None:
 
 def figure(result, caption: str) -> str:
     svg = svg_of(result)
+    if svg == "":
+        return ""
     if svg is None:
-        return "<p class=meta>(no picture: the plot extra, matplotlib, is not installed)</p>"
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            return "<p class=meta>(no picture: the plot extra, matplotlib, is not installed)</p>"
+        return ""
     return f"<figure>{svg}<figcaption class=meta>{_e(caption)}</figcaption></figure>"
 
 

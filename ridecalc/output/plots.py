@@ -145,7 +145,7 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0, log=None) 
         lo = ax[0].get_ylim()[0]
         ax[0].plot(s.t_s[strikes], np.full(strikes.sum(), lo), "|", color="tab:red", ms=10, mew=1.2,
                    label=f"plank strike ({outcome.verdicts[b].plank_strikes} in all)")
-    ax[0].legend(loc="upper left", fontsize=7, ncol=2)
+    ax[0].legend(loc="lower left", fontsize=7, ncol=3, framealpha=0.85)
     if log is not None and log.has_ride_heights:  # the logged ride heights over the model's, in black
         for y, lab, ls in ((log.frh_mm, "front logged" if not quarter else "RH logged", "-"),
                            (None if quarter else log.rrh_mm, "rear logged", "--")):
@@ -265,14 +265,17 @@ def stability_plot(name: str, st, path: Path, b: int = 0, bump_kph=None, kerb_mm
         from ridecalc.analysis.runs import KERB_HEIGHTS_MM
 
         k = np.asarray(kerb_mm, float)
-        ok = np.isfinite(k)
         top = max(KERB_HEIGHTS_MM)
-        ax[2].plot(st.speed_kph[ok], k[ok], "o-", color="tab:brown", ms=3,
-                   label="smallest kerb that sets it off (0: unstable without one)")
-        ax[2].plot(st.speed_kph[~ok], np.full((~ok).sum(), top), "x", color="0.5", ms=4,
-                   label=f"none up to {top:g} mm")
-        ax[2].set(xlabel="speed [kph]", ylabel="kerb_trigger_mm [mm]", title="kerb that sets off porpoising",
-                  ylim=(-1, top * 1.08))
+        kerbed = np.isfinite(k) & (k > 0)
+        unstable = np.isfinite(k) & (k == 0)
+        ax[2].plot(st.speed_kph[kerbed], k[kerbed], "o-", color="tab:brown", ms=3,
+                   label="smallest kerb that sets it off")
+        ax[2].plot(st.speed_kph[unstable], k[unstable], "s", color="tab:red", ms=3,
+                   label="unstable: no kerb needed")
+        ax[2].plot(st.speed_kph[~np.isfinite(k)], np.full((~np.isfinite(k)).sum(), top), "^", mfc="none", mec="0.5",
+                   ms=5, label=f"none of the kerbs tried (up to {top:g} mm)")
+        ax[2].set(xlabel="speed [kph]", ylabel="kerb height [mm] (kerb_trigger_mm)",
+                  title="kerb that sets off porpoising", ylim=(-1, top * 1.08))
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc="best")
@@ -354,7 +357,7 @@ def lap_plot(o, path: Path, accel_scale_g: float | None = None) -> None:
     lc = LineCollection(segs, cmap="viridis", linewidths=3)
     lc.set_array(speed)
     m.add_collection(lc)
-    fig.colorbar(lc, ax=m, label="speed [kph]", shrink=0.6)
+    fig.colorbar(lc, ax=m, label="speed [kph]", fraction=0.046, pad=0.04, shrink=0.5)
     for p in o.stretches:
         sel = (track.s_m >= p.start_m) & (track.s_m <= p.end_m)
         m.plot(x[:-1][sel], y[:-1][sel], color="tab:red", lw=6, alpha=0.6, solid_capstyle="round")
@@ -362,7 +365,7 @@ def lap_plot(o, path: Path, accel_scale_g: float | None = None) -> None:
         i = int(np.searchsorted(track.s_m, e))
         i = min(i, x.size - 1)
         m.plot(x[i], y[i], "k|" if k else "ks", ms=9, mew=2)
-        m.annotate("start" if k == 0 else f"S{k + 1}", (x[i], y[i]), xytext=(6, 6), textcoords="offset points",
+        m.annotate("start" if k == 0 else f"S{k + 1}", (x[i], y[i]), xytext=(6, -12), textcoords="offset points",
                    fontsize=8)
     m.set_aspect("equal")
     m.autoscale()
