@@ -90,8 +90,10 @@ def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_sc
     assert [t.get_text() for t in speed.texts] == ["S1", "S2", "S3"]
     track = [a for a in quiet.axes if a.get_xlabel() == "x [m]"][0]
     assert "speed" in track.get_title() and any(a.get_ylabel() == "speed [kph]" for a in quiet.axes if a is not speed)
-    x, y = plots.track_xy(__import__("ridecalc").lap(__import__("ridecalc").load_setup(
-        CONFIGS / "setup1_baseline.yaml"), time_domain=False).data.lap.track)
+    import ridecalc
+
+    x, y = plots.track_xy(ridecalc.lap(ridecalc.load_setup(CONFIGS / "setup1_baseline.yaml"),
+                                       time_domain=False).data.lap.track)
     assert (x[0], y[0]) == (x[-1], y[-1])            # the lap closes
 
 
