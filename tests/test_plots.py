@@ -124,7 +124,7 @@ def test_map_paints_the_fit_only_over_the_data_and_marks_the_static_point(tmp_pa
     maps = [a for a in fig.axes if a.get_xlabel() == "RRH [mm]"]
     bars = [a.get_ylabel() for a in fig.axes if a not in maps]
     assert bars == ["CzS [m^2]", "CdS [m^2]", "front balance [%]"]   # the quantity and unit, not "as in the file"
-    assert all([t.get_text() for t in a.get_legend().get_texts()] == ["static"] for a in maps)
+    assert all(any(t.get_text() == "static" for t in a.texts) for a in maps)
     # the scan is scattered: its corners have no points, so the fit is not painted there
     from ridecalc.input.mapfile import read_run_list
 

@@ -71,8 +71,14 @@ def solve_plot(name: str, res, path: Path, b: int = 0, maps=None, log=None) -> N
         a.clabel(c2, fontsize=7, fmt="%.1f %%")
         a.plot([y0, y0, y1, y1, y0], [x0, x1, x1, x0, x0], color="k", lw=0.8, ls=":")
     a.plot(r, f, "o-", color="tab:red", ms=3, lw=1.2, label="ride heights with speed")
-    for k in range(0, res.speed_kph.size, max(1, res.speed_kph.size // 6)):
-        a.annotate(f"{res.speed_kph[k]:g}", (r[k], f[k]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    # speed labels along the path, none closer to the last than a fifth of the path (low speeds bunch up)
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(r), np.diff(f)))])
+    last, total = -np.inf, max(along[-1], 1e-9)
+    for k in range(res.speed_kph.size):
+        final = k == res.speed_kph.size - 1 and along[k] - last > 0.05 * total
+        if along[k] - last >= 0.2 * total or final:
+            a.annotate(f"{res.speed_kph[k]:g}", (r[k], f[k]), fontsize=7, xytext=(6, -3), textcoords="offset points")
+            last = along[k]
     first = res.first_bump_contact(b)
     for label, colour in (("front", "goldenrod"), ("rear", "tab:brown")):
         if label in first:
@@ -438,21 +444,23 @@ def map_plot(title: str, fits, path: Path, static_mm=None) -> None:
         a.contour(gr, gf, z, levels=m.levels, colors="k", linewidths=0.3, alpha=0.4)
         label = UNIT_LABELS.get(f.label, f"{f.label} [{f.unit}]")
         fig.colorbar(m, ax=a, label=label)
-        if static_mm is not None:
+        if static_mm is not None:  # marked and named beside it (a legend box would cover points)
             a.plot(static_mm[1], static_mm[0], "w*", ms=15, mec="k", label="static")
-            a.legend(fontsize=8, loc="lower right")
+            a.annotate("static", (static_mm[1], static_mm[0]), xytext=(8, -4), textcoords="offset points", fontsize=8,
+                       bbox=dict(boxstyle="round,pad=0.15", fc="w", ec="none", alpha=0.8))
         a.plot(f.data.rrh_mm, f.data.frh_mm, "o", ms=3, mfc="w", mec="k", mew=0.5)
         res = (f.data.values - f.surface(f.data.frh_mm, f.data.rrh_mm)) * scale
-        if np.any(res != 0):
-            for k in np.argsort(-np.abs(res))[:3]:
+        if np.any(res != 0):  # the three worst, their labels set apart so that neighbours do not collide
+            for n, k in enumerate(np.argsort(-np.abs(res))[:3]):
                 a.plot(f.data.rrh_mm[k], f.data.frh_mm[k], "o", ms=9, mfc="none", mec="tab:red", mew=1.5)
-                a.annotate(f"{res[k]:+.3g}", (f.data.rrh_mm[k], f.data.frh_mm[k]), xytext=(5, 5),
-                           textcoords="offset points", fontsize=8, color="tab:red",
-                           bbox=dict(boxstyle="round,pad=0.15", fc="w", ec="none", alpha=0.8))
+                a.annotate(f"{res[k]:+.3g}", (f.data.rrh_mm[k], f.data.frh_mm[k]),
+                           xytext=((6, 6), (6, -14), (-40, 6))[n], textcoords="offset points", fontsize=8,
+                           color="tab:red", bbox=dict(boxstyle="round,pad=0.15", fc="w", ec="none", alpha=0.8))
         rms = float(np.sqrt(np.mean(res ** 2)))
         px, py = 0.04 * (x1 - x0), 0.04 * (y1 - y0)  # room for the points on the domain's edge
         a.set(xlabel="RRH [mm]", ylabel="FRH [mm]", xlim=(y0 - py, y1 + py), ylim=(x0 - px, x1 + px),
-              title=(f"{f.label}: " if f.label != title else "") + f"{f.surface.method} fit, rms residual {rms:.3g}")
+              title=(f"{f.label}: " if f.label != title else "") + f"{f.surface.method} fit, rms residual {rms:.3g}"
+              + {"czs": " m^2", "cds": " m^2", "balance": " %-points"}.get(f.label, ""))
     fig.suptitle(title)
     fig.tight_layout()
     _save(fig, path)
