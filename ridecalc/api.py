@@ -334,7 +334,6 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     from ridecalc.analysis import ride_height_sweep as sweepmod
     from ridecalc.errors import InputError
     from ridecalc.output import report
-    from ridecalc.physics import car as carmod
 
     if _is_quarter(_setup(setup)):
         return _quarter_sweep(_setup(setup), front_mm, time_domain, ref_speeds_kph, top_speed_kph, decision_kph,
@@ -393,12 +392,8 @@ def _quarter_sweep(s, heights_mm, time_domain, ref_speeds_kph, top_speed_kph, de
     if vary or objective != "downforce":
         raise InputError("sweep of a quarter car: its static height only, by downforce (no --vary, no lap time: a "
                          "quarter car has no lap)")
-    s = with_road(s, seed, roughness, seeds)
     top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
-    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < top + margin_kph:
-        from ridecalc.input.config import MAX_KPH, default_manoeuvre
-
-        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(top + margin_kph, MAX_KPH))})
+    s = _reaching(with_road(s, seed, roughness, seeds), top + margin_kph)
     h0 = s.static_ride_height_mm
     spec = heights_mm if heights_mm is not None else (max(h0 - 10.0, 1.0), h0 + 10.0, 1.0)
     heights = sweepmod.axis(spec, "--front (a quarter car's static heights, mm)")
@@ -406,6 +401,16 @@ def _quarter_sweep(s, heights_mm, time_domain, ref_speeds_kph, top_speed_kph, de
     res = sweepmod.quarter_run(s, heights, refs, top, decision_kph, time_domain, margin_kph, rh_tolerance_mm,
                                min_clearance_mm, progress)
     return _result(report.quarter_sweep_report(res), "sweep", ("quarter_sweep_plot", (res,), {}), data=res)
+
+
+def _reaching(s, clear_kph: float):
+    """The setup whose default ramp (no manoeuvre given) reaches what the rule needs, whatever
+    --top-speed or --margin-kph say."""
+    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < clear_kph:
+        from ridecalc.input.config import MAX_KPH, default_manoeuvre
+
+        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(clear_kph, MAX_KPH))})
+    return s
 
 
 def _ruled(setup, what: str, seed, roughness, seeds, top_speed_kph, margin_kph: float, objective: str):
@@ -416,11 +421,7 @@ def _ruled(setup, what: str, seed, roughness, seeds, top_speed_kph, margin_kph: 
 
     s = with_road(carmod.require_half(_setup(setup), what), seed, roughness, seeds)
     top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
-    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < top + margin_kph:
-        from ridecalc.input.config import MAX_KPH, default_manoeuvre
-
-        # the default ramp reaches what the rule needs, whatever --top-speed or --margin-kph say
-        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(top + margin_kph, MAX_KPH))})
+    s = _reaching(s, top + margin_kph)
     if objective not in ("downforce", "laptime"):
         raise InputError(f"objective {objective!r}: expected downforce or laptime")
     if objective == "laptime" and s.lap.track is None:

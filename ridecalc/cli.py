@@ -513,7 +513,6 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
     from ridecalc import api
     from ridecalc.analysis import ride_height_sweep as sweepmod
-    from ridecalc.input.config import MAX_KPH
     from ridecalc.output import report
     from ridecalc.physics import car as carmod
 
@@ -527,8 +526,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         if rear is not None or vary or samples is not None or STATE["scenario"]:
             raise InputError("sweep of a quarter car: its one static height (--front START:STOP:STEP, absolute mm); "
                              "no --rear, --vary, --samples or --scenario")
-        refs = None if ref is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
-                                         for v in _floats(ref, "--ref-speeds")]
+        refs = _ref_speeds(ref)
         with _progress("quarter-car sweep") as tick:
             r = api.sweep(s, front_mm=_triple(front, "--front") if front else None, time_domain=not no_time_domain,
                           ref_speeds_kph=refs, top_speed_kph=top, decision_kph=at, margin_kph=margin,
@@ -543,8 +541,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     ra = _triple(rear, "--rear") if rear else None
     size = (sweepmod.axis(fa or cfg.front_mm, "--front" if front else "sweep.front_mm").size *
             sweepmod.axis(ra or cfg.rear_mm, "--rear" if rear else "sweep.rear_mm").size)
-    refs = None if ref is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
-                                     for v in _floats(ref, "--ref-speeds")]
+    refs = _ref_speeds(ref)
     top_kph = s.top_speed_kph if top is None else top
     tol = cfg.balance_tolerance_pct if tolerance is None else tolerance
     if top_kph <= 0 or tol < 0 or any(v <= 0 for v in (refs or cfg.reference_speeds_kph)) or (at is not None and at <= 0):
@@ -626,8 +623,7 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     domain, the height tolerance, the scenarios and the road seeds on the finalists."""
     from ridecalc import api
     from ridecalc.analysis import optimiser
-    from ridecalc.input.config import MAX_KPH
-    from ridecalc.output import outfile, report, setupfile
+    from ridecalc.output import outfile, setupfile
     from ridecalc.physics import car as carmod
 
     if output is not None:
@@ -643,8 +639,7 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     if STATE["scenario"]:
         raise InputError("optimise --scenario: the pick must hold in every scenario of the setup already; write "
                          "the scenario's keys into a setup of its own to optimise the car in it")
-    refs = None if ref is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
-                                     for v in _floats(ref, "--ref-speeds")]
+    refs = _ref_speeds(ref)
     _study_size(s, vary, budget, not no_time_domain)  # the keys checked before a cluster is announced
     _cluster_note(workers, scheduler)
     with _progress(f"optimising {len(vary)} keys") as tick:
@@ -785,6 +780,14 @@ def _triple(text: str, name: str) -> list[float]:
     if len(vals) != 3:
         raise InputError(f"{name} {text!r}: expected START:STOP:STEP in mm")
     return vals
+
+
+def _ref_speeds(text: Optional[str]) -> Optional[list[float]]:
+    """--ref-speeds: speeds above 0 kph, comma-separated (None: the setup's)."""
+    from ridecalc.input.config import MAX_KPH
+
+    return None if text is None else [bounded(v, "--ref-speeds", 0.0, MAX_KPH, lo_open=True)
+                                      for v in _floats(text, "--ref-speeds")]
 
 
 def _floats(text: str, name: str) -> list[float]:

@@ -128,16 +128,6 @@ class _Variables:
         return 0.02 * (f.high - f.low) if f.continuous else 1.0
 
 
-def _others(cand, tol_mm: float) -> list:
-    """A point's +-tolerance neighbours (both static heights, eight of them) and its scenarios."""
-    from ridecalc.analysis import scenarios
-
-    f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
-    d = (-tol_mm, 0.0, tol_mm) if tol_mm > 0 else (0.0,)
-    hood = [carmod.with_static_heights(cand, f + a, r + b) for a in d for b in d if (a, b) != (0.0, 0.0)]
-    return hood + scenarios.all_of(cand)
-
-
 def check_ends(base, factors: list[study.Factor]) -> None:
     """Before any work: each key is the car's, and the car takes each of its range's ends and
     catalogue values (in every scenario), the other keys at the base's; a whole-number key has
@@ -164,6 +154,21 @@ def check_ends(base, factors: list[study.Factor]) -> None:
                 raise InputError(f"{where} the car cannot take it: {said}") from None
 
 
+def violations(fig: np.ndarray, rule, reach_kph: float) -> np.ndarray:
+    """(S, 4) how far each point of the search's figures misses each constraint (0: met): the
+    margin (no onset found counts as ``reach_kph``, the last speed analysed), the balance, the
+    clearance and a solve with an equilibrium at every reference speed."""
+    clear_kph, tol_pct, clearance_mm, _ = rule
+    good = fig[:, 4] > 0
+    onset = np.nan_to_num(fig[:, 1], nan=reach_kph)
+    low = np.where(np.isneginf(fig[:, 3]), clearance_mm - 10.0, fig[:, 3])
+    g = np.column_stack([clear_kph - onset, fig[:, 2] - tol_pct, clearance_mm - low, np.zeros(len(fig))])
+    g = np.where(good[:, None], np.maximum(g, 0.0), 0.0)
+    g[~good, 3] = 1.0
+    g[np.abs(g) < 1e-9] = 0.0
+    return g
+
+
 def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: bool, feasible_only: bool,
                  rule) -> np.ndarray:
     """The search's figures of a chunk of points, (P, 6): downforce at the decision speed [N],
@@ -172,22 +177,20 @@ def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: 
     (quasi-statically: cheap, and what the final checks would otherwise rule out), 1 where every
     one of them has an equilibrium at every reference speed, else 0, and the lap time [s] (NaN
     unless computed). A pure function of its arguments: any engine gives the same."""
-    clear_kph, tol_pct, clearance_mm, tol_mm = rule
-    built, invalid = [], []
+    tol_mm = rule[3]
+    built, invalid = [], []  # each point and what it must hold with (its neighbours and scenarios)
     for i in range(len(setups)):
         try:  # a combination of values the car cannot take (each key's own ends were checked) is infeasible
             s = setups[i]
-            _others(s, tol_mm)
-            built.append(s)
+            _, hood, scen = sweepmod.neighbours(s, tol_mm)
+            built.append((s, hood + scen))
         except InputError:
             built.append(None)
             invalid.append(i)
-    if invalid:
-        stand_in = next((s for s in built if s is not None), setups.base)
-        setups = [stand_in if s is None else s for s in built]
-    else:
-        setups = built
-    groups = [_others(c, tol_mm) for c in setups]
+    stand_in = next((b for b in built if b is not None), None) or (setups.base, [])
+    built = [stand_in if b is None else b for b in built]
+    setups = [b[0] for b in built]
+    groups = [b[1] for b in built]
     sizes = np.array([1 + len(g) for g in groups])
     allof = [x for c, g in zip(setups, groups) for x in [c] + g]
     _, qsres = runs.solve(allof, ref, maps)
@@ -204,15 +207,14 @@ def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: 
     low = worst(np.where(qsres.plank_contact.any(axis=1), -np.inf, low), np.minimum)
     st, _ = runs.stability_of(setups, speeds, maps, bottoming_ends=True)
     onset = np.fmin(st.onset_kph, st.divergence_kph)
-    lap = np.full(len(setups), np.nan)
-    if laptime:
-        ok = good & (np.nan_to_num(onset, nan=np.inf) >= clear_kph - 1e-9) & (shift <= tol_pct + 1e-12) & \
-            (low > clearance_mm)
+    fig = np.column_stack([np.where(good, fz, np.nan), onset, np.where(good, shift, np.nan),
+                           np.where(good, low, np.nan), good.astype(float), np.full(len(setups), np.nan)])
+    if laptime:  # the lap of the points the constraints let through (or of every one that solves)
+        ok = ~(violations(fig, rule, float(speeds[-1])) > 0).any(axis=1)
         pick = np.flatnonzero(ok if feasible_only else good)
         if pick.size:
-            lap[pick] = sweepmod._lap_times([setups[i] for i in pick], maps)
-    return np.column_stack([np.where(good, fz, np.nan), onset, np.where(good, shift, np.nan),
-                            np.where(good, low, np.nan), good.astype(float), lap])
+            fig[pick, 5] = sweepmod._lap_times([setups[i] for i in pick], maps)
+    return fig
 
 
 class Search:
@@ -253,15 +255,7 @@ class Search:
 
     def violations(self, fig: np.ndarray) -> np.ndarray:
         """(S, 4) how far each point misses each constraint (0: met)."""
-        clear_kph, tol_pct, clearance_mm, _ = self.rule
-        good = fig[:, 4] > 0
-        onset = np.nan_to_num(fig[:, 1], nan=float(self.speeds[-1]))
-        low = np.where(np.isneginf(fig[:, 3]), clearance_mm - 10.0, fig[:, 3])
-        g = np.column_stack([clear_kph - onset, fig[:, 2] - tol_pct, clearance_mm - low, np.zeros(len(fig))])
-        g = np.where(good[:, None], np.maximum(g, 0.0), 0.0)
-        g[~good, 3] = 1.0
-        g[np.abs(g) < 1e-9] = 0.0
-        return g
+        return violations(fig, self.rule, float(self.speeds[-1]))
 
     def energy_of(self, fig: np.ndarray) -> np.ndarray:
         """What the optimiser minimises: -downforce or the lap time, scaled by the base's."""

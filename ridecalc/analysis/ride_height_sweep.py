@@ -422,23 +422,28 @@ class LinearCheck:
         return f"scenario:{self.names[i - 1 - len(self.offs)]}" if i > len(self.offs) else "tolerance"
 
 
+def neighbours(cand, tol_mm: float) -> tuple[list, list, list]:
+    """What a candidate must hold with: the eight (front, rear) offsets of ``tol_mm`` either way
+    (none when it is 0), the setups at them, and the candidate in each of its scenarios."""
+    from ridecalc.analysis import scenarios
+
+    d = (-tol_mm, 0.0, tol_mm)
+    offs = [(df, dr) for df in d for dr in d if (df, dr) != (0.0, 0.0)] if tol_mm > 0 else []
+    f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
+    return offs, [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs], scenarios.all_of(cand)
+
+
 def linear_holds(cands: list, ref, speeds, maps, clear_kph, tolerance_pct, base_bal, tol_mm,
                  clearance_mm=0.0, strict: bool = True) -> list[LinearCheck]:
     """The quasi-static and linear part of :func:`_holds` for many candidates in one batch: the
     balance and clearance of each one's neighbours and scenarios, then their stability. A
     neighbour without an equilibrium at a reference speed is an error (``strict``), else rules
     its candidate out."""
-    from ridecalc.analysis import scenarios
-
-    offs = [(df, dr) for df in (-tol_mm, 0.0, tol_mm) for dr in (-tol_mm, 0.0, tol_mm) if (df, dr) != (0.0, 0.0)]
-    if tol_mm <= 0:
-        offs = []
     out, others, span = [], [], []
     for cand in cands:
-        f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
-        hood = [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs]
+        offs, hood, scen = neighbours(cand, tol_mm)
         c = LinearCheck(True, "", "", [], hood, offs, list(cand.scenarios), {})
-        c.group = [cand] + hood + scenarios.all_of(cand)
+        c.group = [cand] + hood + scen
         if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
             c.passed, c.why, c.code = False, f"a static height {tol_mm:g} mm lower is <= 0 mm", "tolerance"
         elif len(c.group) > 1:

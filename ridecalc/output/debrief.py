@@ -68,7 +68,8 @@ def notes(lines) -> str:
 
 
 def svg_of(result) -> str | None:
-    """A result's picture as inline SVG (None: no picture, or matplotlib is not installed)."""
+    """A result's picture as inline SVG; "" when it has none (or not for this kind of car: a
+    quarter car's solve), None when matplotlib is not installed."""
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -77,9 +78,7 @@ def svg_of(result) -> str | None:
         path = Path(tmp) / "picture.svg"
         try:
             result.plot(path)
-        except TypeError:  # a result without a picture
-            return None
-        except InputError:  # a picture this kind of car has not (a quarter car's solve)
+        except (TypeError, InputError):  # a result without a picture, or one this kind of car has not
             return ""
         text = path.read_text()
     text = re.sub(r"^<\?xml[^>]*>\s*", "", text)
@@ -89,15 +88,9 @@ def svg_of(result) -> str | None:
 
 def figure(result, caption: str) -> str:
     svg = svg_of(result)
-    if svg == "":
-        return ""
     if svg is None:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            return "<p class=meta>(no picture: the plot extra, matplotlib, is not installed)</p>"
-        return ""
-    return f"<figure>{svg}<figcaption class=meta>{_e(caption)}</figcaption></figure>"
+        return "<p class=meta>(no picture: the plot extra, matplotlib, is not installed)</p>"
+    return f"<figure>{svg}<figcaption class=meta>{_e(caption)}</figcaption></figure>" if svg else ""
 
 
 def document(setup, sections: list[tuple[str, str]], inputs: list[tuple[str, str]], answer: list[str],

@@ -1022,15 +1022,16 @@ def calibration_report(c) -> Report:
                      f"autocorrelation ({c.autocorrelation:.2f})")
     lines = ["model - log RMS per 20 kph bin [mm]:", "    speed  samples" + "".join(
         f"  {a.upper()} before  after" for a in c.logged_mm)]
-    for k, v in enumerate(after.bins_kph):
-        lo = v - logs_bin() / 2
-        sel = c.used & (c.speed_kph >= lo) & (c.speed_kph < lo + logs_bin())
+    width = cal.logs.BIN_KPH
+    for v in after.bins_kph:
+        lo = v - width / 2
+        sel = c.used & (c.speed_kph >= lo) & (c.speed_kph < lo + width)
         parts = []
         for a in c.logged_mm:
             d0 = c.before_mm[a][sel] - c.logged_mm[a][sel]
             d1 = c.after_mm[a][sel] - c.logged_mm[a][sel]
             parts.append(f"  {np.sqrt(np.mean(d0 ** 2)):10.2f} {np.sqrt(np.mean(d1 ** 2)):6.2f}")
-        lines.append(f"  {lo:3.0f}-{lo + logs_bin():<3.0f} {int(sel.sum()):8d}" + "".join(parts))
+        lines.append(f"  {lo:3.0f}-{lo + width:<3.0f} {int(sel.sum()):8d}" + "".join(parts))
     notes.append("\n".join(lines))
     names = list(c.fitted)
     summary = {"setup": c.base.name, "log": c.run.file, "samples": int(c.speed_kph.size), "used": used,
@@ -1045,12 +1046,6 @@ def calibration_report(c) -> Report:
     return Report(f"{c.base.name}: calibrated to {c.run.kind} log {c.run.file}",
                   ["key", "before", "after", "ci95", "low", "high", "status"], rows, notes, summary,
                   digits={u.key: SIGNIFICANT_4 for u in c.unknowns}, notes_first=first, note_width=118)
-
-
-def logs_bin() -> float:
-    from ridecalc.analysis import logs
-
-    return logs.BIN_KPH
 
 
 def porpoising_calibration_report(base, run, p: dict) -> Report:
