@@ -424,6 +424,9 @@ def test_map_of_a_run_list_names_its_columns_and_hints_when_it_is_not_named(tmp_
 
     frh, rrh, vals = read_run_list(scan, {"frh": "hRideF", "rrh": "hRideR", "front": "CLiftBodyF"}, "m")
     assert rows[("front", "points")] == frh.size and rows[("front", "frh_min_mm")] == pytest.approx(frh.min())
+    # metres read as millimetres: the scan's ride heights span 0.05 "mm"
+    r = runner.invoke(app, ["map", str(scan), "--columns", "frh=hRideF,rrh=hRideR,front=CLiftBodyF"])
+    assert r.exit_code == 2 and "--ride-height-unit m" in r.stderr
     for bad in (["--columns", "frh=hRideF,front=CLiftBodyF"], ["--columns", "frh=a,rrh=b"],
                 ["--ride-height-unit", "m"], ["--columns", "frh=hRideF,rrh=hRideR,x=nope"]):
         r = runner.invoke(app, ["map", str(scan), *bad])

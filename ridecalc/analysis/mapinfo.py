@@ -104,6 +104,9 @@ def fitted_file(path, choice: aero.FitChoice, columns: dict | None = None, unit:
 
     if columns is not None:
         frh, rrh, vals = read_run_list(path, columns, unit)
+        if frh.size:
+            carmod.check_span([("FRH", frh.min(), frh.max()), ("RRH", rrh.min(), rrh.max())], str(path),
+                              "if its ride heights are in metres, say so: --ride-height-unit m")
         return [Fitted(name, f"as in column {col}", MapData(str(path), frh, rrh, vals[name], quantity=name),
                        aero.fit(MapData(str(path), frh, rrh, vals[name], quantity=name), choice), choice)
                 for name, col in columns.items() if name not in ("frh", "rrh")]

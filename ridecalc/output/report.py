@@ -911,7 +911,9 @@ def optimise_report(o) -> Report:
     gens = len(o.history) - 1
     unit, fmt = ("s", "{:.3f}") if o.objective == "laptime" else ("N", "{:.0f}")
     seen, held = o.screened
-    stop = ("the budget was spent" if "Maximum number" in o.message or "callback" in o.message else
+    stop = (f"the budget of {o.budget} distinct points was reached" if "callback" in o.message else
+            "the generations the budget allows ran (repeated points are proposed again, not evaluated again)"
+            if "Maximum number" in o.message else
             "the population settled on one point" if "successfully" in o.message else
             "no point met every constraint" if "does not satisfy the constraints" in o.message else
             o.message.rstrip("."))

@@ -275,18 +275,28 @@ def load_maps(setup: HalfCarSetup) -> Maps:
 MIN_MAP_SPAN_MM = 1.0  # a map whose ride heights span less is in the wrong unit
 
 
+UNIT_HINT = "if its ride heights are in metres, say so (ride_height_unit: m on a run list), or convert the file to mm"
+
+
+def check_span(axes, where: str, hint: str = UNIT_HINT) -> None:
+    """Refuse a map whose ride heights span under a millimetre on an axis ((name, lo, hi), mm): no
+    car's map does; metres read as millimetres do."""
+    for name, lo, hi in axes:
+        span = hi - lo
+        if span < MIN_MAP_SPAN_MM:
+            raise InputError(f"{where}: the map's {name} spans only {lo:.4g}-{hi:.4g} mm ({span:.3g} mm): {hint}")
+
+
 def check_domain(setup, domain: tuple, where: str) -> None:
     """Refuse a map whose ride heights cannot be the car's: spanning under a millimetre, or with the
     static heights further outside it than its own size (a unit slip: metres read as millimetres)."""
     x0, x1, y0, y1 = domain
     sr = setup.static_ride_height_mm
     axes = [("FRH", x0, x1, sr.front), ("RRH", y0, y1, sr.rear)] if hasattr(sr, "front") else [("RH", x0, x1, sr)]
-    hint = ("if its ride heights are in metres, say so (ride_height_unit: m on a run list), or convert the file "
-            "to mm")
+    hint = UNIT_HINT
+    check_span([(name, lo, hi) for name, lo, hi, _ in axes], where)
     for name, lo, hi, static in axes:
         span = hi - lo
-        if span < MIN_MAP_SPAN_MM:
-            raise InputError(f"{where}: the map's {name} spans only {lo:.4g}-{hi:.4g} mm ({span:.3g} mm): {hint}")
         off = max(lo - static, static - hi, 0.0)
         if off > span:
             raise InputError(f"{where}: the static {name} {static:g} mm lies {off:.4g} mm outside the map's "
