@@ -21,7 +21,6 @@ from numba import njit, prange
 from ridecalc.physics.aero import eval_floor
 from ridecalc.physics.car import FRONT, REAR, CarBatch
 from ridecalc.physics.dynamics import Q_LAG, Q_Z, Q_ZU, X_LAG_F, X_LAG_R, X_TH, X_Z, X_ZU_F, X_ZU_R
-from ridecalc.physics.models import HALF, QUARTER
 from ridecalc.physics.elements import MM, G, plank_force, tyre_growth, tyre_rate
 from ridecalc.physics.forces import (
     A_BAL,
@@ -319,7 +318,7 @@ def solve(batch: CarBatch, speed_kph) -> QSResult:
 def equilibrium_states(batch: CarBatch, res: QSResult) -> np.ndarray:
     """Half-car state vectors (B, K, 10) at the quasi-static equilibria, on a flat road."""
     a, bb, L = batch.col("a"), batch.col("b"), batch.col("wheelbase")
-    x = np.zeros(res.raw.shape[:2] + (HALF.n_states,))
+    x = np.zeros(res.raw.shape[:2] + (batch.model.n_states,))
     zbf = res["frh"] - batch.col("rh_static", 0)[:, None]
     zbr = res["rrh"] - batch.col("rh_static", 1)[:, None]
     x[..., X_Z] = (bb[:, None] * zbf + a[:, None] * zbr) / L[:, None]
@@ -422,7 +421,7 @@ class QuarterQS:
 
 def solve_model(batch: CarBatch, speed_kph):
     """The quasi-static solution of a batch of either model (a :class:`QSResult` or a :class:`QuarterQS`)."""
-    if batch.model is HALF:
+    if batch.model.half:
         return solve(batch, speed_kph)
     return QuarterQS(np.asarray(speed_kph, float), solve_quarter(batch, speed_kph))
 
@@ -436,7 +435,7 @@ def solve_quarter(batch: CarBatch, speed_kph) -> np.ndarray:
 
 def quarter_states(batch: CarBatch, out: np.ndarray, speed_kph) -> np.ndarray:
     """Quarter-car state vectors (B, K, 5) at the quasi-static equilibria."""
-    x = np.zeros(out.shape[:2] + (QUARTER.n_states,))
+    x = np.zeros(out.shape[:2] + (batch.model.n_states,))
     x[..., Q_Z] = out[..., QC_RH] - batch.col("rh_static", 0)[:, None]
     x[..., Q_ZU] = x[..., Q_Z] + out[..., QC_W] - batch.col("w_static", 0)[:, None]
     # the lag state holds the floor share only; the upper-body load is not lagged

@@ -15,7 +15,7 @@ from numba import njit
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.physics.car import CarBatch
 from ridecalc.physics.dynamics import CH, NO, Q_Z, Q_ZU, X_TH, X_Z, X_ZU_F, X_ZU_R, DriveArrays, integrate, rhs
-from ridecalc.physics.models import HALF, Layout
+from ridecalc.physics.models import Layout
 from ridecalc.errors import ConvergenceError
 
 
@@ -57,7 +57,7 @@ def initial_state(batch: CarBatch, speed_kph: float, zf0, zr0, setup_of=None) ->
     zf0 = np.broadcast_to(np.asarray(zf0, float), sel.shape)
     zr0 = np.broadcast_to(np.asarray(zr0, float), sel.shape)
     # the same equilibrium relative to the road under each axle at t = 0
-    if batch.model is HALF:
+    if batch.model.half:
         a, b, L = batch.col("a")[sel], batch.col("b")[sel], batch.col("wheelbase")[sel]
         x[:, X_Z] += (b * zf0 + a * zr0) / L
         x[:, X_TH] += (zf0 - zr0) / L

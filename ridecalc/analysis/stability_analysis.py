@@ -19,6 +19,7 @@ from numba import njit, prange
 
 from ridecalc.physics.car import CarBatch
 from ridecalc.physics.dynamics import NO, rhs
+from ridecalc.physics.elements import motion_ratio_map
 from ridecalc.physics.models import HALF, QUARTER
 
 # A complex pair this close to critical damping is two nearly equal real roots split by
@@ -29,6 +30,7 @@ OVERDAMPED = 0.99
 # mode riding on the body, say).
 MIN_SHARE = 0.2
 _N_MECH_HALF, _N_MECH_QUARTER, _HALF_CODE = HALF.n_mechanical, QUARTER.n_mechanical, HALF.code
+_N_LAG_HALF, _N_LAG_QUARTER = len(HALF.lags), len(QUARTER.lags)
 
 
 @dataclass
@@ -65,6 +67,7 @@ def jacobians(car, x_eq, v, out):
     speed v[k] (constant speed, flat road): out[b, k] is n x n."""
     nb, nk, n = x_eq.shape
     n_mech = _N_MECH_HALF if car.model == _HALF_CODE else _N_MECH_QUARTER
+    n_lag = _N_LAG_HALF if car.model == _HALF_CODE else _N_LAG_QUARTER
     for job in prange(nb * nk):
         b = job // nk
         k = job % nk
@@ -73,7 +76,8 @@ def jacobians(car, x_eq, v, out):
         u = (v[k], 0.0, 0.0, 0.0, 0.0, 0.0)  # the inputs (INPUTS): constant speed, flat road
         x = x_eq[b, k].copy()
         for i in range(n):
-            h = 1e-7 if i < n_mech else 1e-4 * max(10.0, abs(x[i]))
+            # positions and rates (a mass damper's too) by 1e-7; aero lags [N] relative to their size
+            h = 1e-4 * max(10.0, abs(x[i])) if n_mech <= i < n_mech + n_lag else 1e-7
             xi = x[i]
             for side in range(2):  # one call site of the (inlined) right-hand side
                 x[i] = xi + h if side == 0 else xi - h
@@ -84,11 +88,26 @@ def jacobians(car, x_eq, v, out):
 
 
 def _masses(batch: CarBatch) -> np.ndarray:
-    """(B, M) masses and inertia of the position coordinates, for naming modes by kinetic energy."""
-    if batch.model is HALF:
-        return np.stack([batch.col("m_sprung"), batch.col("i_pitch"), 2 * batch.col("m_unsprung", 0),
-                         2 * batch.col("m_unsprung", 1)], axis=1)
-    return np.stack([batch.col("m_sprung"), batch.col("m_unsprung", 0)], axis=1)
+    """(B, M) masses and inertia of the coordinates modes are named after (``Layout.coordinates``),
+    for naming modes by kinetic energy; an inerter's inertance counts with its axle, a mass
+    damper's mass with its own travel."""
+    if batch.model.half:
+        cols = [batch.col("m_sprung"), batch.col("i_pitch"), 2 * batch.col("m_unsprung", 0) + _inertance(batch, 0),
+                2 * batch.col("m_unsprung", 1) + _inertance(batch, 1)]
+    else:
+        cols = [batch.col("m_sprung"), batch.col("m_unsprung", 0) + 0.5 * _inertance(batch, 0)]
+    if batch.model.extras:
+        cols.append(batch.col("md_mass"))
+    return np.stack(cols, axis=1)
+
+
+def _inertance(batch: CarBatch, axle: int) -> np.ndarray:
+    """An axle's inerters' inertance seen at the wheel travel at static [kg, both wheels]."""
+    c = batch.corner[:, axle]
+    s = np.array([motion_ratio_map(w, t)[1] for w, t in zip(c["w_static"], batch.dtab[:, axle])])
+    mr3 = c["third"]["mr"]
+    heave = np.where(mr3 > 0, c["third"]["inerter"] / np.where(mr3 > 0, mr3, 1.0) ** 2, 0.0)
+    return 2 * c["inerter"] * s ** 2 + heave
 
 
 EIG_THREADS_FROM = 2000  # matrices from which the eigenvalues are split over two threads
@@ -111,7 +130,9 @@ def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> Stabili
     """Modes of every setup (axis 0 of ``x_eq``) at every speed (axis 1), all at once."""
     nb, nk, nx = x_eq.shape
     lay = batch.model
-    nm, names = lay.n_positions, lay.modes
+    names = lay.modes
+    nm = len(names)
+    vel = np.array([v for _, v in lay.coordinates])
     jac = np.zeros((nb, nk, nx, nx))
     jacobians(batch.arrays, np.ascontiguousarray(x_eq), np.asarray(speed_kph, float) / 3.6, jac)
     ok = np.isfinite(jac).all(axis=(2, 3))
@@ -127,7 +148,7 @@ def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> Stabili
     # name each mode by where its kinetic energy is (velocity part of the eigenvector), one mode
     # per coordinate, so that a column is one mode across speeds even where two cross in frequency
     m = _masses(batch)[:, None, :, None]                          # (B, 1, M, 1)
-    energy = m * np.abs(vec[:, :, nm:2 * nm, :]) ** 2                # (B, K, M, n)
+    energy = m * np.abs(vec[:, :, vel, :]) ** 2                      # (B, K, M, n)
     share = energy / np.maximum(energy.sum(axis=2, keepdims=True), 1e-300)
     col = _assign(share, osc, lam.imag)                              # (B, K, n): coordinate or -1
     freq = np.full((nb, nk, nm), np.nan)

@@ -209,6 +209,9 @@ MotionRatioCfg = Union[Ratio, Annotated[list[Annotated[list[num(ge=-50, le=150)]
                                         Field(min_length=2, max_length=1000)]]
 
 
+Inertance = num(ge=0, le=1e5)  # kg, at the element: a real inerter is 0-1000 kg
+
+
 class ThirdElementCfg(_Model):
     spring_n_per_mm: NonNeg
     motion_ratio: Ratio = 1.0
@@ -216,6 +219,7 @@ class ThirdElementCfg(_Model):
     gap_mm: Mm = 0.0
     bump_stop: BumpStopCfg | None = None
     damper: DamperCfg | None = None   # a heave damper on the third element's travel (always connected)
+    inerter_kg: Inertance = 0.0       # a heave inerter on the same travel (inertance at the element)
 
 
 class UnitCfg(_Model):
@@ -227,6 +231,8 @@ class UnitCfg(_Model):
     damper: DamperCfg = DamperCfg(bump_n_s_per_mm=0.0, rebound_n_s_per_mm=0.0)
     third_element: ThirdElementCfg | None = None
     droop_stop_n_per_mm: Pos = 1.0e4
+    inerter_kg: Inertance = 0.0                  # an inerter beside the spring: inertance at the spring
+    inerter_damping_n_s_per_mm: NonNeg = 0.0     # its parasitic damping, at the spring
 
     @field_validator("motion_ratio")
     @classmethod
@@ -384,6 +390,17 @@ class Integration(_Model):
         return self
 
 
+class MassDamperCfg(_Model):
+    """A tuned mass damper on the body: a mass on its own spring and damper, tuned by the mass's own
+    natural frequency and damping ratio; part of the sprung mass and its pitch inertia (a point
+    mass ``x_from_cg_m`` ahead of the sprung centre of gravity; a quarter car: 0)."""
+
+    mass_kg: num(ge=0, le=1e4)
+    frequency_hz: num(gt=0, le=200)
+    damping_ratio: num(ge=0, le=10)
+    x_from_cg_m: num(ge=-10, le=10) = 0.0
+
+
 class _Common(_Model):
     name: str = "unnamed"
     car: str | None = None
@@ -398,6 +415,7 @@ class _Common(_Model):
     description: str = ""
     # named sets of key overrides (fuel loads, plank wear): see ridecalc.analysis.scenarios
     scenarios: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]{0,39}$")], dict[str, Any]] = {}
+    mass_damper: MassDamperCfg | None = None  # a tuned mass damper on the body (within the sprung mass)
 
     @model_validator(mode="after")
     def _reach(self):

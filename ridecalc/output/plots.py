@@ -12,7 +12,6 @@ import numpy as np
 
 from ridecalc.output import outfile
 from ridecalc.errors import InputError
-from ridecalc.physics.models import QUARTER
 
 MM = 1e-3
 
@@ -125,7 +124,7 @@ def trace_plot(name: str, outcome, pitch_deg, path: Path, b: int = 0, log=None) 
     plt = _pyplot()
     s = outcome.sim
     setup = outcome.setups[b]
-    quarter = s.model is QUARTER
+    quarter = not s.model.half
     thr = setup.porpoising
     panels = ([("ride height [mm]", [(s["frh"][b] / MM, "RH")])] if quarter else
               [("ride height [mm]", [(s["frh"][b] / MM, "front"), (s["rrh"][b] / MM, "rear")]),

@@ -19,7 +19,6 @@ import numpy as np
 
 from ridecalc.output import outfile
 from ridecalc.errors import InputError
-from ridecalc.physics.models import QUARTER
 
 MM = 1e-3
 
@@ -353,7 +352,7 @@ def bump_text(v) -> str:
 def simulate_report(name: str, outcome, b: int = 0) -> Report:
     v = outcome.verdicts[b]
     rows = [[f, getattr(v, f)] for f in VERDICT_FIELDS]
-    if outcome.sim.model is QUARTER:  # one ride height, no pitch
+    if not outcome.sim.model.half:  # one ride height, no pitch
         one = {"frh_pp_mm": "rh_pp_mm", "min_frh_mm": "min_rh_mm"}
         rows = [[one.get(f, f), x] for f, x in rows if f not in ("rrh_pp_mm", "pitch_pp_deg", "min_rrh_mm")]
     td, qs_mean = outcome.mean_downforce_n(b)
@@ -390,7 +389,7 @@ QUARTER_TRACE_COLUMNS = ["time_s", "speed_kph", "rh_mm", "downforce_n", "accel_v
 def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
     s = outcome.sim
     batch_ws = outcome.static_travel_m(b)
-    if s.model is QUARTER:  # the quarter car: one corner, one ride height, no pitch
+    if not s.model.half:  # the quarter car: one corner, one ride height, no pitch
         cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["aero_f"][b], s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM,
                 s["dr_f"][b] / MM, s["tyre_f"][b], s["plank"][b]]
         return Report(f"{name}: time histories", QUARTER_TRACE_COLUMNS, [list(r) for r in zip(*cols)])

@@ -60,25 +60,29 @@ SPRING = _record("preload", "k", "d_bump", "e1", "e2", "e3", "e4", "k_stop")
 # travel at which it engages [m], its own bump stop (contact [m] and law); droop rate: the spring's
 DAMPER_FIELDS = ("c_bump", "c_rebound", "knee", "c_bump_high", "c_rebound_high", "mult")
 # the third element: its spring and bump stop, and its heave damper (mult 0: none)
+# and its heave inerter [kg at the element]
 THIRD = _record("mr", "preload", "k", "d_engage", "d_bump", "e1", "e2", "e3", "e4",
-                *(f"damper_{n}" for n in DAMPER_FIELDS))
+                *(f"damper_{n}" for n in DAMPER_FIELDS), "inerter")
 # damper at the spring: bump and rebound slopes [N s/m], knee [m/s], slopes past the knee, multiplier
 DAMPER = _record("c_bump", "c_rebound", "knee", "c_bump_high", "c_rebound_high", "mult")
 # tyre (Eqs. 15-16): stiffness terms k0 [N/m], t2, t3; growth terms t7, t8; damping c [N s/m]
 TYRE = _record("k0", "t2", "t3", "t7", "t8", "c")
 # one axle's corner (per wheel unless named): the elements; unsprung mass [kg]; static ride height,
-# wheel travel and tyre deflection [m]; static suspension and tyre loads [N]; decay reference [m]
+# wheel travel and tyre deflection [m]; static suspension and tyre loads [N]; decay reference [m];
+# the inerter beside the spring: inertance [kg] and parasitic damping [N s/m], both at the spring
 CORNER = _record(("spring", SPRING), ("third", THIRD), ("damper", DAMPER), ("tyre", TYRE),
-                 "m_unsprung", "rh_static", "w_static", "dr_static", "f_static", "f_tyre_static", "rh_ref")
+                 "m_unsprung", "rh_static", "w_static", "dr_static", "f_static", "f_tyre_static", "rh_ref",
+                 "inerter", "inerter_c")
 # the whole car: sprung mass [kg], CG to front and rear axle and wheelbase [m], pitch inertia
 # [kg m^2], CG height [m], total mass [kg], driver's seat ahead of the CG [m]; air density [kg/m^3],
 # drag height [m], 1/decay exponent (0: no decay), aero lag as a time constant [s] or a length
 # [m] (tau = length / V; both 0: no lag), the quarter car's upper-body CzS [m^2]; plank contact
 # stiffness [N/m] and damping [N s/m]; the maps' correlation: CzS and CdS factors, balance shift
-# (a fraction, added)
+# (a fraction, added); a tuned mass damper: its mass [kg] (0: none; within m_sprung and i_pitch),
+# spring [N/m] and damping [N s/m], its place ahead of the CG [m]
 BODY = _record("m_sprung", "a", "b", "wheelbase", "i_pitch", "h_cg", "m_total", "seat",
                "rho", "h_drag", "inv_decay", "lag_time", "lag_length", "upper_czs", "k_plank", "c_plank",
-               "czs_scale", "cds_scale", "bal_shift")
+               "czs_scale", "cds_scale", "bal_shift", "md_mass", "md_k", "md_c", "md_x")
 AXLES = ("front", "rear")
 # Axle indices for the compiled kernels, typed int64: a literal 0 or 1 at a call site would make
 # numba compile a separate copy of every corner function for each axle.
@@ -121,6 +125,8 @@ class Corner:
     tyre: Tyre
     third: ThirdElement | None
     unsprung_kg: float
+    inerter_kg: float = 0.0                  # beside the spring, at the spring
+    inerter_damping_n_s_per_mm: float = 0.0
 
 
 def _corner(u: UnitCfg, t: TyreCfg, unsprung_kg: float) -> Corner:
@@ -140,8 +146,8 @@ def _corner(u: UnitCfg, t: TyreCfg, unsprung_kg: float) -> Corner:
         td = te.damper
         tdamp = None if td is None else Damper(td.bump_n_s_per_mm, td.rebound_n_s_per_mm, td.knee_mm_per_s,
                                                td.bump_high_n_s_per_mm, td.rebound_high_n_s_per_mm, td.multiplier)
-        third = ThirdElement(te.spring_n_per_mm, te.motion_ratio, te.preload_n, te.gap_mm, tbs, tdamp)
-    return Corner(unit, damper, tyre, third, unsprung_kg)
+        third = ThirdElement(te.spring_n_per_mm, te.motion_ratio, te.preload_n, te.gap_mm, tbs, tdamp, te.inerter_kg)
+    return Corner(unit, damper, tyre, third, unsprung_kg, u.inerter_kg, u.inerter_damping_n_s_per_mm)
 
 
 def _static_wheel_travel(corner: Corner, load_n: float, dtab: np.ndarray) -> tuple[float, float]:
@@ -435,13 +441,14 @@ def _corner_values(c: Corner, static_tyre_n: float, rhs_m: float, rhref_m: float
                      "third.e1": te[0], "third.e2": te[1], "third.e3": te[2], "third.e4": te[3]})
         if t.damper is not None:
             vals.update({f"third.damper_{n}": v for n, v in zip(DAMPER_FIELDS, t.damper.si())})
+        vals["third.inerter"] = t.inerter_kg
     for name, v in zip(DAMPER.names, c.damper.si()):
         vals["damper." + name] = v
     k0, t2, t3, t7, t8 = c.tyre.si()
     vals.update({"tyre.k0": k0, "tyre.t2": t2, "tyre.t3": t3, "tyre.t7": t7, "tyre.t8": t8,
                  "tyre.c": c.tyre.damping_n_s_per_mm * 1e3, "m_unsprung": c.unsprung_kg, "rh_static": rhs_m,
                  "w_static": ws, "dr_static": static_tyre_n / k0, "f_static": fs, "f_tyre_static": static_tyre_n,
-                 "rh_ref": rhref_m})
+                 "rh_ref": rhref_m, "inerter": c.inerter_kg, "inerter_c": c.inerter_damping_n_s_per_mm * 1e3})
     return vals
 
 
@@ -452,6 +459,22 @@ def _lag(unsteady) -> tuple[float, float]:
     if unsteady.time_constant_s is not None:
         return unsteady.time_constant_s, 0.0
     return 0.0, unsteady.convective_lengths
+
+
+def _mass_damper_values(setup) -> dict:
+    """The BODY fields of a setup's tuned mass damper: its mass, spring and damping from its own
+    natural frequency and damping ratio, its place (none: all 0)."""
+    md = setup.mass_damper
+    if md is None or md.mass_kg == 0:
+        return {"md_mass": 0.0, "md_k": 0.0, "md_c": 0.0, "md_x": 0.0}
+    omega = 2 * np.pi * md.frequency_hz
+    return {"md_mass": md.mass_kg, "md_k": md.mass_kg * omega ** 2, "md_c": 2 * md.damping_ratio * md.mass_kg * omega,
+            "md_x": md.x_from_cg_m}
+
+
+def _layout(model: Layout, setups: list) -> Layout:
+    """A batch's layout: with a mass damper's states when any of its setups has the section."""
+    return model.with_mass_damper() if any(s.mass_damper is not None for s in setups) else model
 
 
 def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
@@ -487,8 +510,8 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
                            k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
                            c_plank=s.plank.contact_damping_n_s_per_mm * 1e3,
                            czs_scale=s.aero.correlation.czs_scale, cds_scale=s.aero.correlation.cds_scale,
-                           bal_shift=s.aero.correlation.balance_shift_pct / 100.0))
-    return CarBatch(HALF, corner, body, dtab, list(setups), maps=maps)
+                           bal_shift=s.aero.correlation.balance_shift_pct / 100.0, **_mass_damper_values(s)))
+    return CarBatch(_layout(HALF, setups), corner, body, dtab, list(setups), maps=maps)
 
 
 def static_tyre_loads_n(setup: HalfCarSetup) -> tuple[float, float]:
@@ -525,7 +548,36 @@ def static_problems(setup) -> list[tuple[tuple, str]]:
             _static_corner(c, load, key)
         except InputError as exc:
             problems.append((exc.key, str(exc)))
+    problems += _mass_damper_problems(setup)
     return problems
+
+
+def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
+    """A mass damper is part of the sprung mass and its pitch inertia: what is left for the body
+    must be a positive mass with a positive inertia about its own centre of gravity."""
+    md = setup.mass_damper
+    if md is None:
+        return []
+    if isinstance(setup, HalfCarSetup):
+        m = setup.mass
+        ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
+        inertia = m.sprung_pitch_inertia_kg_m2
+    else:
+        ms, inertia = setup.mass.sprung_kg, 0.0
+        if md.x_from_cg_m != 0:
+            return [(("mass_damper", "x_from_cg_m"), "a quarter car has no pitch: its mass damper sits on the sprung "
+                                                     "mass (x_from_cg_m 0)")]
+    if md.mass_kg >= ms:
+        return [(("mass_damper", "mass_kg"), f"the mass damper ({md.mass_kg:g} kg) is part of the sprung mass "
+                                             f"({ms:.1f} kg) and must be lighter than it")]
+    # the body's own inertia about its own centre of gravity (parallel axes): I - m x^2 - m^2 x^2 / (ms - m)
+    own = inertia - md.mass_kg * md.x_from_cg_m ** 2 * (1 + md.mass_kg / (ms - md.mass_kg))
+    if isinstance(setup, HalfCarSetup) and own <= 0:
+        return [(("mass_damper", "x_from_cg_m"), f"a {md.mass_kg:g} kg mass damper {md.x_from_cg_m:g} m from the "
+                                                 f"centre of gravity holds more than the sprung pitch inertia "
+                                                 f"({inertia:g} kg m^2): bring it nearer the CG or check "
+                                                 "mass.sprung_pitch_inertia_kg_m2")]
+    return []
 
 
 def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) -> HalfCarSetup:
@@ -555,8 +607,9 @@ def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
                            lag_length=kconv * s.aero.floor_length_m, upper_czs=s.aero.upper_czs_m2,
                            k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
                            c_plank=s.plank.contact_damping_n_s_per_mm * 1e3,
-                           czs_scale=s.aero.correlation.czs_scale, cds_scale=1.0, bal_shift=0.0))
-    return CarBatch(QUARTER, corner, body, dtab, list(setups), floor=floor)
+                           czs_scale=s.aero.correlation.czs_scale, cds_scale=1.0, bal_shift=0.0,
+                           **_mass_damper_values(s)))
+    return CarBatch(_layout(QUARTER, setups), corner, body, dtab, list(setups), floor=floor)
 
 
 WHY_HALF = {  # what a quarter car lacks for each command that needs a half car

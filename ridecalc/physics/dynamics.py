@@ -7,6 +7,18 @@ the axles move by z + a theta (front) and z - b theta (rear). Quarter car states
 heave, 1 unsprung heave, 2-3 velocities, 4 lagged floor downforce. :mod:`ridecalc.physics.models`
 holds these layouts (positions, lags, mode names) for the code that starts, linearises and names.
 
+Devices (the paper's next step). An inerter between an axle and the body (beside the springs, and
+a heave inerter on the third element) adds inertance to the mass matrix: with ``w`` an axle's wheel
+travel, its force on the body is ``F = B w'' + E w'^2`` (B the axle's inertance seen at the wheel,
+E from a travel-dependent motion ratio). The accelerations without the inerters, ``y = M0^-1 f``,
+are corrected by the two axle forces, found from a 2 x 2 system: ``(1 + B S) F = B (g' y) + E w'^2``
+with ``S = g' M0^-1 g`` (Woodbury's identity on ``M0 + sum B g g'``): scalars, no allocation, the
+motion ratio read at the current travel. A tuned mass damper (its travel ``r`` relative to the
+body point it hangs from, and its rate, after the lag states) is part of the sprung mass: the body
+that moves on its own is the sprung mass less the damper's, so the body's 2 x 2 mass matrix about
+the sprung centre of gravity has the off-diagonal ``-m x``; at rest its spring carries its weight
+and nothing else changes. Without them the right-hand side is the one it always was.
+
 The element laws are those of :mod:`ridecalc.physics.elements` through :mod:`ridecalc.physics.forces`; the
 integrator is classical RK4 with a fixed step, compiled, looping over every setup of a batch with
 the same inputs (speed trace, road).
@@ -21,7 +33,7 @@ from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
 from ridecalc.physics.car import FRONT, REAR
-from ridecalc.physics.elements import G, damper_force, plank_force, tyre_force
+from ridecalc.physics.elements import G, damper_force, motion_ratio_map, plank_force, tyre_force
 from ridecalc.physics.forces import axle_loads, wheel_force
 from ridecalc.physics.models import HALF, QUARTER
 
@@ -30,6 +42,9 @@ _HALF_CODE = HALF.code  # a module-level int: a constant in the compiled code
 # state indices by name (physics.models holds the layouts)
 (X_Z, X_TH, X_ZU_F, X_ZU_R, X_VZ, X_VTH, X_VZU_F, X_VZU_R, X_LAG_F, X_LAG_R) = (HALF.index(n) for n in HALF.states)
 (Q_Z, Q_ZU, Q_VZ, Q_VZU, Q_LAG) = (QUARTER.index(n) for n in QUARTER.states)
+# a mass damper's travel and rate, after the lag states
+X_MD, X_VMD = (HALF.with_mass_damper().index(n) for n in ("mass damper", "mass damper rate"))
+Q_MD, Q_VMD = (QUARTER.with_mass_damper().index(n) for n in ("mass damper", "mass damper rate"))
 
 # the inputs of one right-hand-side evaluation (a drive's channels at one instant), by name:
 # speed [m/s], longitudinal acceleration [m/s^2], road height and its rate under each axle [m, m/s]
@@ -76,6 +91,8 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     fw, _, s, _ = wheel_force(c, dtab, w)
     d = c.damper
     fd = damper_force(s * vw, d.c_bump, d.c_rebound, d.knee, d.c_bump_high, d.c_rebound_high, d.mult) * s
+    if c.inerter_c > 0.0:  # the inerter's parasitic damping, at the spring
+        fd += c.inerter_c * s * vw * s
     t = c.third
     if t.mr > 0.0 and t.damper_mult > 0.0:  # a heave damper on the third element's travel w / mr: half per wheel
         fd += 0.5 * damper_force(vw / t.mr, t.damper_c_bump, t.damper_c_rebound, t.damper_knee, t.damper_c_bump_high,
@@ -86,6 +103,37 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     if ft > 0.0:
         ft = max(ft + ty.c * (vzr - vu), 0.0)
     return 2.0 * (fw + fd), 2.0 * ft, dr
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _inertance(c, dtab, w, vw):
+    """An axle's inertance seen at the wheel travel [kg, both wheels] and its inerters' force from
+    the motion ratio's change with travel [N]: the inerter beside each spring (at the spring's ratio
+    at travel ``w``), and the heave inerter at the third element's ratio."""
+    bw = 0.0
+    e = 0.0
+    if c.inerter > 0.0:
+        _, s, ds = motion_ratio_map(w, dtab)
+        bw = 2.0 * c.inerter * s * s
+        e = 2.0 * c.inerter * s * ds * vw * vw
+    t = c.third
+    if t.mr > 0.0 and t.inerter > 0.0:
+        bw += t.inerter / (t.mr * t.mr)
+    return bw, e
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _inerter_forces(bf, ef, hf, br, er, hr, s11, s12, s22):
+    """The front and rear inerter forces [N] from (1 + B S) F = B h + E: ``h`` the axles' relative
+    accelerations without them, ``S`` the relative accelerations per unit force."""
+    a11 = 1.0 + bf * s11
+    a12 = bf * s12
+    a21 = br * s12
+    a22 = 1.0 + br * s22
+    r1 = bf * hf + ef
+    r2 = br * hr + er
+    det = a11 * a22 - a12 * a21
+    return (r1 * a22 - a12 * r2) / det, (a11 * r2 - a21 * r1) / det
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -133,10 +181,61 @@ def rhs_half(car, b, x, u, dx, rec):
     dx[X_TH] = x[X_VTH]
     dx[X_ZU_F] = x[X_VZU_F]
     dx[X_ZU_R] = x[X_VZU_R]
-    dx[X_VZ] = fz / ms
-    dx[X_VTH] = my / body.i_pitch
-    dx[X_VZU_F] = (ft_f - fs_f - 2.0 * cf.m_unsprung * G) / (2.0 * cf.m_unsprung)
-    dx[X_VZU_R] = (ft_r - fs_r - 2.0 * cr.m_unsprung * G) / (2.0 * cr.m_unsprung)
+    mu_f = 2.0 * cf.m_unsprung
+    mu_r = 2.0 * cr.m_unsprung
+    md = body.md_mass
+    xd = body.md_x
+    if md > 0.0:
+        # the damper pulls on the body with its spring and damper (its weight is in fz's ms G); the
+        # body alone is ms - md with the first moment -md xd about the sprung CG
+        qd = body.md_k * x[X_MD] + body.md_c * x[X_VMD]
+        fz += qd
+        my += xd * qd
+        m11 = ms - md
+        m12 = -md * xd
+        m22 = body.i_pitch - md * xd * xd
+        det = m11 * m22 - m12 * m12
+        i11 = m22 / det
+        i12 = -m12 / det
+        i22 = m11 / det
+        az = i11 * fz + i12 * my
+        ath = i12 * fz + i22 * my
+    else:
+        i11 = 1.0 / ms
+        i12 = 0.0
+        i22 = 1.0 / body.i_pitch
+        az = fz / ms
+        ath = my / body.i_pitch
+        qd = 0.0
+    auf = (ft_f - fs_f - mu_f * G) / mu_f
+    aur = (ft_r - fs_r - mu_r * G) / mu_r
+    if cf.inerter > 0.0 or cr.inerter > 0.0 or cf.third.inerter > 0.0 or cr.third.inerter > 0.0:
+        vwf = x[X_VZU_F] - vbf
+        vwr = x[X_VZU_R] - vbr
+        bf, ef = _inertance(cf, car.dtab[b, FRONT], w_f, vwf)
+        br, er = _inertance(cr, car.dtab[b, REAR], w_r, vwr)
+        # g_f = (-1, -a, 1, 0), g_r = (-1, b, 0, 1) on (z, theta, front axle, rear axle)
+        s11 = i11 + 2.0 * a * i12 + a * a * i22 + 1.0 / mu_f
+        s22 = i11 - 2.0 * bb * i12 + bb * bb * i22 + 1.0 / mu_r
+        s12 = i11 + (a - bb) * i12 - a * bb * i22
+        ff_, fr_ = _inerter_forces(bf, ef, auf - az - a * ath, br, er, aur - az + bb * ath, s11, s12, s22)
+        gz = -ff_ - fr_
+        gth = -a * ff_ + bb * fr_
+        az -= i11 * gz + i12 * gth
+        ath -= i12 * gz + i22 * gth
+        auf -= ff_ / mu_f
+        aur -= fr_ / mu_r
+    dx[X_VZ] = az
+    dx[X_VTH] = ath
+    dx[X_VZU_F] = auf
+    dx[X_VZU_R] = aur
+    if x.shape[0] > X_MD:  # a batch with mass dampers: the damper's travel relative to its body point
+        if md > 0.0:
+            dx[X_MD] = x[X_VMD]
+            dx[X_VMD] = -qd / md - az - xd * ath
+        else:  # none on this setup: inert states that stay at rest
+            dx[X_MD] = -x[X_MD]
+            dx[X_VMD] = -x[X_VMD]
     rec[_R_FRH] = rh_f
     rec[_R_RRH] = rh_r
     rec[_R_PITCH] = x[X_TH]
@@ -186,8 +285,32 @@ def rhs_quarter(car, b, x, u, dx, rec):
     mu = c.m_unsprung
     dx[Q_Z] = x[Q_VZ]
     dx[Q_ZU] = x[Q_VZU]
-    dx[Q_VZ] = (fs + pl - up - ff - ms * G) / ms
-    dx[Q_VZU] = (ft - fs - mu * G) / mu
+    md = body.md_mass
+    if md > 0.0:  # the damper's pull on the body; the body alone is ms - md
+        qd = body.md_k * x[Q_MD] + body.md_c * x[Q_VMD]
+        mb = ms - md
+        az = (fs + pl - up - ff - ms * G + qd) / mb
+    else:
+        qd = 0.0
+        mb = ms
+        az = (fs + pl - up - ff - ms * G) / ms
+    au = (ft - fs - mu * G) / mu
+    if c.inerter > 0.0 or c.third.inerter > 0.0:
+        bw, e = _inertance(c, car.dtab[b, FRONT], w, x[Q_VZU] - x[Q_VZ])
+        bw *= 0.5  # _inertance counts two wheels
+        e *= 0.5
+        fi = (bw * (au - az) + e) / (1.0 + bw * (1.0 / mb + 1.0 / mu))
+        az += fi / mb
+        au -= fi / mu
+    dx[Q_VZ] = az
+    dx[Q_VZU] = au
+    if x.shape[0] > Q_MD:
+        if md > 0.0:
+            dx[Q_MD] = x[Q_VMD]
+            dx[Q_VMD] = -qd / md - az
+        else:
+            dx[Q_MD] = -x[Q_MD]
+            dx[Q_VMD] = -x[Q_VMD]
     rec[_R_FRH] = rh
     rec[_R_RRH] = rh
     rec[_R_PITCH] = 0.0

@@ -243,7 +243,8 @@ class Tyre:
 @dataclass(frozen=True)
 class ThirdElement:
     """Heave spring acting on an axle's heave travel, with its own preload, gap and bump stop, and
-    optionally a heave damper on the same travel (connected whatever the spring's gap)."""
+    optionally a heave damper and a heave inerter on the same travel (connected whatever the spring's
+    gap)."""
 
     spring_n_per_mm: float
     motion_ratio: float = 1.0
@@ -251,6 +252,7 @@ class ThirdElement:
     gap_mm: float = 0.0
     bump_stop: BumpStop | None = None
     damper: "Damper | None" = None
+    inerter_kg: float = 0.0  # a heave inerter on the same travel [kg at the element]
 
 
 @dataclass(frozen=True)
