@@ -398,8 +398,11 @@ def test_runs_are_deterministic(capsys):
 @pytest.mark.parametrize("delay_s", [0.15, 0.3, 0.8])
 def test_ctrl_c_never_shows_a_traceback(delay_s, tmp_path):
     out = tmp_path / "sweep.csv"
+    # a shell's background job ignores SIGINT, and Python keeps an ignored SIGINT ignored: the
+    # child gets the terminal's default, as a user's ridecalc at the prompt has
     proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "sweep", str(SETUP2), "-o", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(delay_s)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)

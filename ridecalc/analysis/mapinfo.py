@@ -260,6 +260,30 @@ def applies(setup: Setup, key: str) -> bool:
     return True
 
 
+def _device_rows(b) -> list[list]:
+    """What the devices come to on the car at rest: each axle's inertance at the wheel travel, a
+    mass damper's own spring and damper and the body that moves on its own."""
+    from ridecalc.analysis.stability_analysis import inertance_at_wheel_kg
+
+    rows = []
+    labels = ("front", "rear") if b.model.half else ("",)
+    for axle, label in enumerate(labels):
+        inert = inertance_at_wheel_kg(b, axle)[0] * (1.0 if b.model.half else 0.5)
+        if inert > 0:
+            name = f"derived.{label}.axle_inertance_at_wheel_kg" if label else "derived.inertance_at_wheel_kg"
+            rows.append([name, inert])
+    if b.col("md_mass")[0] > 0:
+        md, x = b.col("md_mass")[0], b.col("md_x")[0]
+        ms = b.col("m_sprung")[0]
+        rows += [["derived.mass_damper.spring_n_per_mm", b.col("md_k")[0] * MM],
+                 ["derived.mass_damper.damping_n_s_per_mm", b.col("md_c")[0] * MM],
+                 ["derived.mass_damper.body_alone_kg", ms - md]]
+        if b.model.half:
+            own = b.col("i_pitch")[0] - md * x * x * (1 + md / (ms - md))
+            rows.append(["derived.mass_damper.body_alone_pitch_inertia_kg_m2", own])
+    return rows
+
+
 def check_report(setup: Setup) -> tuple[Report, list[str]]:
     """The resolved configuration the run will use, key by key, plus what follows from it at rest."""
     rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))
@@ -281,6 +305,7 @@ def check_report(setup: Setup) -> tuple[Report, list[str]]:
         b = carmod.quarter_batch([setup])
         rows += [["derived.floor_peak_rh_mm", b.floor.peak_rh_mm], ["derived.floor_peak_czs_m2", b.floor.peak_czs_m2],
                  ["derived.static_wheel_travel_mm", b.col("w_static", 0)[0] / MM]]
+    rows += _device_rows(b)
     from ridecalc.output.report import AS_GIVEN, SIGNIFICANT_4
 
     digits = {r[0]: SIGNIFICANT_4 if r[0].startswith("derived.") else AS_GIVEN for r in rows}

@@ -92,16 +92,16 @@ def _masses(batch: CarBatch) -> np.ndarray:
     for naming modes by kinetic energy; an inerter's inertance counts with its axle, a mass
     damper's mass with its own travel."""
     if batch.model.half:
-        cols = [batch.col("m_sprung"), batch.col("i_pitch"), 2 * batch.col("m_unsprung", 0) + _inertance(batch, 0),
-                2 * batch.col("m_unsprung", 1) + _inertance(batch, 1)]
+        cols = [batch.col("m_sprung"), batch.col("i_pitch")] + [2 * batch.col("m_unsprung", i) + inertance_at_wheel_kg(
+            batch, i) for i in (0, 1)]
     else:
-        cols = [batch.col("m_sprung"), batch.col("m_unsprung", 0) + 0.5 * _inertance(batch, 0)]
+        cols = [batch.col("m_sprung"), batch.col("m_unsprung", 0) + 0.5 * inertance_at_wheel_kg(batch, 0)]
     if batch.model.extras:
         cols.append(batch.col("md_mass"))
     return np.stack(cols, axis=1)
 
 
-def _inertance(batch: CarBatch, axle: int) -> np.ndarray:
+def inertance_at_wheel_kg(batch: CarBatch, axle: int) -> np.ndarray:
     """An axle's inerters' inertance seen at the wheel travel at static [kg, both wheels]."""
     c = batch.corner[:, axle]
     s = np.array([motion_ratio_map(w, t)[1] for w, t in zip(c["w_static"], batch.dtab[:, axle])])
