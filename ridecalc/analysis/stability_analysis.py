@@ -19,7 +19,6 @@ from numba import njit, prange
 
 from ridecalc.physics.car import CarBatch
 from ridecalc.physics.dynamics import NO, rhs
-from ridecalc.physics.elements import motion_ratio_map
 from ridecalc.physics.models import HALF, QUARTER
 
 # A complex pair this close to critical damping is two nearly equal real roots split by
@@ -103,11 +102,7 @@ def _masses(batch: CarBatch) -> np.ndarray:
 
 def inertance_at_wheel_kg(batch: CarBatch, axle: int) -> np.ndarray:
     """An axle's inerters' inertance seen at the wheel travel at static [kg, both wheels]."""
-    c = batch.corner[:, axle]
-    s = np.array([motion_ratio_map(w, t)[1] for w, t in zip(c["w_static"], batch.dtab[:, axle])])
-    mr3 = c["third"]["mr"]
-    heave = np.where(mr3 > 0, c["third"]["inerter"] / np.where(mr3 > 0, mr3, 1.0) ** 2, 0.0)
-    return 2 * c["inerter"] * s ** 2 + heave
+    return batch.corner[:, axle]["inerter_wheel"]
 
 
 EIG_THREADS_FROM = 2000  # matrices from which the eigenvalues are split over two threads

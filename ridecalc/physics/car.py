@@ -36,6 +36,7 @@ from ridecalc.physics.elements import (
     ThirdElement,
     Tyre,
     bump_force,
+    motion_ratio_map,
     stop_si,
     third_element_force,
     tyre_rate,
@@ -69,10 +70,12 @@ DAMPER = _record("c_bump", "c_rebound", "knee", "c_bump_high", "c_rebound_high",
 TYRE = _record("k0", "t2", "t3", "t7", "t8", "c")
 # one axle's corner (per wheel unless named): the elements; unsprung mass [kg]; static ride height,
 # wheel travel and tyre deflection [m]; static suspension and tyre loads [N]; decay reference [m];
-# the inerter beside the spring: inertance [kg] and parasitic damping [N s/m], both at the spring
+# the inerter beside the spring: inertance [kg] and parasitic damping [N s/m], both at the spring;
+# the axle's inertance at the wheel travel (both wheels, the heave inerter's too) [kg], and 1 where
+# that changes with travel (a tabled motion ratio: the kernel reads the ratio at each step), else 0
 CORNER = _record(("spring", SPRING), ("third", THIRD), ("damper", DAMPER), ("tyre", TYRE),
                  "m_unsprung", "rh_static", "w_static", "dr_static", "f_static", "f_tyre_static", "rh_ref",
-                 "inerter", "inerter_c")
+                 "inerter", "inerter_c", "inerter_wheel", "inerter_tabled")
 # the whole car: sprung mass [kg], CG to front and rear axle and wheelbase [m], pitch inertia
 # [kg m^2], CG height [m], total mass [kg], driver's seat ahead of the CG [m]; air density [kg/m^3],
 # drag height [m], 1/decay exponent (0: no decay), aero lag as a time constant [s] or a length
@@ -442,6 +445,12 @@ def _corner_values(c: Corner, static_tyre_n: float, rhs_m: float, rhref_m: float
         if t.damper is not None:
             vals.update({f"third.damper_{n}": v for n, v in zip(DAMPER_FIELDS, t.damper.si())})
         vals["third.inerter"] = t.inerter_kg
+        heave_wheel = t.inerter_kg / t.motion_ratio ** 2
+    else:
+        heave_wheel = 0.0
+    mr_static = 1.0 / motion_ratio_map(ws, c.unit.motion_ratio.deflection_table())[1]
+    vals["inerter_wheel"] = 2 * c.inerter_kg / mr_static ** 2 + heave_wheel
+    vals["inerter_tabled"] = float(c.inerter_kg > 0 and not c.unit.motion_ratio.is_constant)
     for name, v in zip(DAMPER.names, c.damper.si()):
         vals["damper." + name] = v
     k0, t2, t3, t7, t8 = c.tyre.si()

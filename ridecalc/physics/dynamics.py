@@ -12,8 +12,8 @@ a heave inerter on the third element) adds inertance to the mass matrix: with ``
 travel, its force on the body is ``F = B w'' + E w'^2`` (B the axle's inertance seen at the wheel,
 E from a travel-dependent motion ratio). The accelerations without the inerters, ``y = M0^-1 f``,
 are corrected by the two axle forces, found from a 2 x 2 system: ``(1 + B S) F = B (g' y) + E w'^2``
-with ``S = g' M0^-1 g`` (Woodbury's identity on ``M0 + sum B g g'``): scalars, no allocation, the
-motion ratio read at the current travel. A tuned mass damper (its travel ``r`` relative to the
+with ``S = g' M0^-1 g`` (Woodbury's identity on ``M0 + sum B g g'``): scalars, no allocation; B is
+the record's constant where the motion ratio is, else read at the current travel. A tuned mass damper (its travel ``r`` relative to the
 body point it hangs from, and its rate, after the lag states) is part of the sprung mass: the body
 that moves on its own is the sprung mass less the damper's, so the body's 2 x 2 mass matrix about
 the sprung centre of gravity has the off-diagonal ``-m x``; at rest its spring carries its weight
@@ -108,14 +108,14 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
 @njit(cache=True, inline="always", error_model="numpy")
 def _inertance(c, dtab, w, vw):
     """An axle's inertance seen at the wheel travel [kg, both wheels] and its inerters' force from
-    the motion ratio's change with travel [N]: the inerter beside each spring (at the spring's ratio
-    at travel ``w``), and the heave inerter at the third element's ratio."""
-    bw = 0.0
-    e = 0.0
-    if c.inerter > 0.0:
-        _, s, ds = motion_ratio_map(w, dtab)
-        bw = 2.0 * c.inerter * s * s
-        e = 2.0 * c.inerter * s * ds * vw * vw
+    the motion ratio's change with travel [N]: the record's constant where the ratio is constant;
+    else the inerter beside each spring at the spring's ratio at travel ``w``, with the heave
+    inerter at the third element's ratio."""
+    if c.inerter_tabled == 0.0:
+        return c.inerter_wheel, 0.0
+    _, s, ds = motion_ratio_map(w, dtab)
+    bw = 2.0 * c.inerter * s * s
+    e = 2.0 * c.inerter * s * ds * vw * vw
     t = c.third
     if t.mr > 0.0 and t.inerter > 0.0:
         bw += t.inerter / (t.mr * t.mr)
@@ -209,7 +209,7 @@ def rhs_half(car, b, x, u, dx, rec):
         qd = 0.0
     auf = (ft_f - fs_f - mu_f * G) / mu_f
     aur = (ft_r - fs_r - mu_r * G) / mu_r
-    if cf.inerter > 0.0 or cr.inerter > 0.0 or cf.third.inerter > 0.0 or cr.third.inerter > 0.0:
+    if cf.inerter_wheel > 0.0 or cr.inerter_wheel > 0.0:
         vwf = x[X_VZU_F] - vbf
         vwr = x[X_VZU_R] - vbr
         bf, ef = _inertance(cf, car.dtab[b, FRONT], w_f, vwf)
@@ -295,7 +295,7 @@ def rhs_quarter(car, b, x, u, dx, rec):
         mb = ms
         az = (fs + pl - up - ff - ms * G) / ms
     au = (ft - fs - mu * G) / mu
-    if c.inerter > 0.0 or c.third.inerter > 0.0:
+    if c.inerter_wheel > 0.0:
         bw, e = _inertance(c, car.dtab[b, FRONT], w, x[Q_VZU] - x[Q_VZ])
         bw *= 0.5  # _inertance counts two wheels
         e *= 0.5

@@ -174,6 +174,10 @@ class MotionRatio:
     def constant(cls, mr: float) -> "MotionRatio":
         return cls(((0.0, mr), (1.0, mr)))
 
+    @property
+    def is_constant(self) -> bool:
+        return len({r[1] for r in self.table}) == 1
+
     def at(self, w_m):
         """MR at wheel travel ``w_m`` [m]: a monotone (PCHIP) curve through the table's rows, so
         that it has no kinks; held at the end values beyond the table."""
