@@ -1,6 +1,6 @@
 """ridecalc: trackside ride-height, aero-balance and porpoising tool for ground-effect cars."""
 
-__version__ = "0.8.0"
+__version__ = "0.9.0"
 
 
 def _interrupted_at_start() -> None:

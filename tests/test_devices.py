@@ -336,3 +336,55 @@ def test_the_time_domain_grows_at_the_linearisation_s_rate_near_an_onset(tmp_pat
     peaks, _ = find_peaks(np.abs(y[later]))
     slope = np.polyfit(t[later][peaks], np.log(np.abs(y[later][peaks])), 1)[0]
     assert slope == pytest.approx(sigma, rel=0.01)
+
+
+def test_a_mass_damper_the_body_cannot_carry_is_refused_with_its_key(tmp_path):
+    from ridecalc.errors import InputError
+
+    for text, key, words in (
+            ("mass_damper: {mass_kg: 700, frequency_hz: 7, damping_ratio: 0.1}", "mass_damper.mass_kg", "lighter"),
+            ("mass_damper: {mass_kg: 100, frequency_hz: 7, damping_ratio: 0.1, x_from_cg_m: 3.5}",
+             "mass_damper.x_from_cg_m", "pitch inertia"),
+            ("suspension: {rear: {inerter_kg: -5}}", "suspension.rear.inerter_kg", "greater than or equal")):
+        p = tmp_path / "bad.yaml"
+        p.write_text(f"car: {CONFIGS / 'setup2_porpoising.yaml'}\n{text}\n")
+        with pytest.raises(InputError) as exc:
+            ridecalc.load_setup(p)
+        msg = "\n".join([str(exc.value)] + list(exc.value.problems or []))
+        assert key in msg and words in msg, msg
+    p = tmp_path / "q.yaml"
+    p.write_text(f"car: {CONFIGS / 'quarter_dynamic.yaml'}\n"
+                 "mass_damper: {mass_kg: 5, frequency_hz: 7, damping_ratio: 0.1, x_from_cg_m: 0.5}\n")
+    with pytest.raises(InputError) as exc:
+        ridecalc.load_setup(p)
+    assert "no pitch" in "\n".join(exc.value.problems)
+
+
+def test_studies_and_the_optimiser_take_the_devices_keys():
+    """A study of the bundled mass-damper car's tuning, and of the inerter on #2; the optimiser
+    searches the damper's frequency; the onsets move with the keys."""
+    md = ridecalc.sweep(CONFIGS / "setup2_mass_damper.yaml", vary={"mass_damper.mass_kg": [5, 20]},
+                        time_domain=False)
+    onset = md["stability_onset_kph"]
+    assert onset[1] > onset[0] + 20   # 20 kg delays it more than 5 kg
+    inr = ridecalc.sweep(CONFIGS / "setup2_porpoising.yaml", vary={"suspension.rear.inerter_kg": [0, 400]},
+                         time_domain=False)
+    assert inr["stability_onset_kph"][1] > inr["stability_onset_kph"][0] + 10
+    plain = ridecalc.stability(CONFIGS / "setup2_porpoising.yaml").summary["onset_kph"]
+    assert inr["stability_onset_kph"][0] == pytest.approx(plain, abs=0.1)  # on the sweep's own speed grid
+    opt = ridecalc.optimise(CONFIGS / "setup2_mass_damper.yaml", vary={"mass_damper.frequency_hz": (5.0, 9.0)},
+                            budget=40, seed=1)
+    assert opt.summary["evaluations"] > 10
+    assert list(opt["key"]) == ["mass_damper.frequency_hz"]
+
+
+def test_check_shows_the_devices():
+    from ridecalc.analysis import mapinfo
+
+    s = ridecalc.set_values(ridecalc.load_setup(CONFIGS / "setup2_mass_damper.yaml"),
+                            {"suspension.rear.inerter_kg": 90})
+    rows = dict((r[0], r[1]) for r in mapinfo.check_report(s)[0].rows)
+    assert rows["mass_damper.frequency_hz"] == 7.5
+    assert rows["derived.rear.axle_inertance_at_wheel_kg"] == pytest.approx(2 * 90 / 1.5 ** 2)
+    assert rows["derived.mass_damper.spring_n_per_mm"] == pytest.approx(10 * (2 * np.pi * 7.5) ** 2 / 1e3)
+    assert rows["derived.mass_damper.body_alone_kg"] == pytest.approx(700 - 2 * 18 - 2 * 22 - 10)
