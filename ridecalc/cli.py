@@ -16,7 +16,15 @@ from typing import Optional
 import typer
 
 from ridecalc import __version__
-from ridecalc.errors import EXIT_INTERNAL, CheckFailed, ConvergenceError, InputError, RidecalcError
+from ridecalc.errors import (
+    EXIT_INTERNAL,
+    CheckFailed,
+    ConvergenceError,
+    InputError,
+    RidecalcError,
+    install_interrupt_handler,
+    raise_if_interrupted,
+)
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
                   help="Ride heights, aero balance and porpoising of ground-effect race cars.",
@@ -70,14 +78,27 @@ def _interrupted(exc: BaseException) -> bool:
     return False
 
 
+def _swallowed_interrupt() -> bool:
+    try:
+        raise_if_interrupted()
+    except KeyboardInterrupt:
+        return True
+    return False
+
+
 def guarded(fn):
     """Turn ridecalc's errors into one message and an exit code; anything else is an internal error."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
-            return fn(*args, **kwargs)
-        except typer.Exit:
+            out = fn(*args, **kwargs)
+            raise_if_interrupted()  # a Ctrl-C a library swallowed is still an interrupt
+            return out
+        except typer.Exit as exc:
+            if exc.exit_code != 130 and _swallowed_interrupt():
+                _err("interrupted")
+                raise typer.Exit(130) from None
             raise
         except RidecalcError as exc:
             if STATE["debug"]:
@@ -1122,6 +1143,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     except ImportError:  # pragma: no cover - older typer on plain click
         from click import exceptions as click
 
+    install_interrupt_handler()
     try:
         rv = app(args=hoist_global_flags(sys.argv[1:] if argv is None else list(argv)), prog_name="ridecalc",
                  standalone_mode=False)

@@ -42,3 +42,35 @@ class CheckFailed(RidecalcError):
     """A check the user asked for (``--fail-if``, ``--fail-on-porpoising``) holds."""
 
     exit_code = EXIT_CHECK_FAILED
+
+
+# --- Ctrl-C that a library swallows --------------------------------------------------------------
+# A KeyboardInterrupt raised while numba loads or compiles a kernel can land in a ctypes callback,
+# which prints "Exception ignored" and carries on: the command would finish as if never stopped.
+# The command-line's SIGINT handler therefore also remembers the interrupt; a command checks it
+# before it writes an output and before it reports success.
+_INTERRUPTED = [False]
+
+
+def on_interrupt(signum, frame) -> None:
+    """SIGINT: remember it, then interrupt as Python does."""
+    _INTERRUPTED[0] = True
+    raise KeyboardInterrupt
+
+
+def install_interrupt_handler() -> None:
+    """Use :func:`on_interrupt` for SIGINT where Python's own handler is in place (an ignored
+    SIGINT, as a background job has, stays ignored); from the main thread only."""
+    import signal
+    import threading
+
+    _INTERRUPTED[0] = False
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, on_interrupt)
+
+
+def raise_if_interrupted() -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C came and was swallowed on the way."""
+    if _INTERRUPTED[0]:
+        raise KeyboardInterrupt

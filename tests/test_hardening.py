@@ -428,6 +428,38 @@ def test_an_interrupt_a_library_wrapped_is_still_an_interrupt(monkeypatch, capsy
     assert "interrupted" in err and "internal error" not in err
 
 
+def test_a_ctrl_c_a_library_swallowed_still_stops_the_command(monkeypatch, tmp_path, capsys):
+    """numba can catch a KeyboardInterrupt in a ctypes callback while it loads a kernel ("Exception
+    ignored ..."): the command then finished with 0 and wrote its file (seen once with a cold
+    cache). The handler remembers the Ctrl-C: exit 130, nothing written."""
+    import signal
+
+    from ridecalc import api, errors
+
+    real = api.solve
+
+    def swallowing(*args, **kwargs):
+        try:
+            signal.getsignal(signal.SIGINT)(signal.SIGINT, None)   # the handler cli.main installed
+        except KeyboardInterrupt:
+            pass                                                   # what numba's callback does
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(api, "solve", swallowing)
+    previous = signal.getsignal(signal.SIGINT)
+    try:
+        out = tmp_path / "solve.csv"
+        assert cli.main(["solve", str(SETUP2), "-o", str(out)]) == 130
+        assert "interrupted" in capsys.readouterr().err
+        assert not out.exists() and not list(tmp_path.iterdir())
+        assert signal.getsignal(signal.SIGINT) is errors.on_interrupt
+        # the next command in this process starts afresh
+        monkeypatch.setattr(api, "solve", real)
+        assert cli.main(["solve", str(SETUP2), "-o", str(out)]) == 0 and out.exists()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 # --- outputs never destroy inputs, inputs are regular files (#22) ---------------------------------
 def _copy_bundle(tmp_path):
     """The bundled car, setups and maps in a folder of the test's own (they get overwritten there if

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import CONFIGS
 from typer.testing import CliRunner
@@ -72,8 +73,13 @@ def test_every_ride_height_map_has_rrh_across_and_frh_up(tmp_path, drawn, args):
     maps = [a for a in drawn[0].axes if "RRH" in a.get_xlabel() or "FRH" in a.get_xlabel()]
     assert maps and all("RRH" in a.get_xlabel() and "FRH" in a.get_ylabel() for a in maps)
     if args[0] == "solve":
-        labels = {a.get_ylabel() for a in drawn[0].axes}
-        assert {"front balance [%]", "efficiency [-]"} <= labels
+        labels = {a.get_ylabel(): a for a in drawn[0].axes}
+        assert {"front balance [%]", "efficiency [-]"} <= set(labels)
+        # the twin axes, alike in shape, each in its own line's colour
+        from matplotlib.colors import to_rgba
+        for name in ("front balance [%]", "efficiency [-]"):
+            a = labels[name]
+            assert to_rgba(a.yaxis.label.get_color()) == to_rgba(a.get_lines()[0].get_color())
 
 
 def test_the_lap_picture_has_its_sectors_a_track_map_and_a_fixed_acceleration_scale(tmp_path, drawn):
@@ -174,3 +180,22 @@ def test_a_quarter_cars_sweep_draws_onset_and_downforce_against_its_height(tmp_p
     a, b = drawn[0].axes
     assert a.get_xlabel() == b.get_xlabel() == "static ride height [mm]"
     assert a.get_ylabel() == "porpoising onset [kph]" and b.get_ylabel().startswith("downforce at")
+    # the base (40 mm) lies outside the grid 50-60: a point of its own, not joined to the grid
+    line = next(ln for ln in b.get_lines() if ln.get_label() == "downforce")
+    x = line.get_xdata()
+    assert np.isnan(x).sum() == 1 and x[0] == 40 and np.isnan(x[1])
+
+
+def test_a_vector_picture_draws_its_dense_traces_as_pixels(tmp_path, monkeypatch):
+    """simulate's five roads of thousands of samples: in an SVG the traces are embedded images,
+    the axes and text stay vectors; the file is much smaller than all-vector."""
+    from ridecalc.output import plots
+
+    args = ["simulate", str(CONFIGS / "setup2_porpoising.yaml"), "--duration", "6", "--plot"]
+    assert runner.invoke(app, args + [str(tmp_path / "t.svg")]).exit_code == 0
+    monkeypatch.setattr(plots, "DENSE_POINTS", 10 ** 9)  # everything as vectors
+    assert runner.invoke(app, args + [str(tmp_path / "all.svg")]).exit_code == 0
+    small, big = (tmp_path / "t.svg").read_text(), (tmp_path / "all.svg").read_text()
+    assert "<image" in small and "<image" not in big
+    assert "speed [kph]" in small or "time [s]" in small     # the text is still text
+    assert len(small) < 0.7 * len(big)  # 196 vs 322 KB for a 6 s run; the 20 s report: 1.8 MB -> 1.0 MB

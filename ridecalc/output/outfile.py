@@ -31,7 +31,7 @@ import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from ridecalc.errors import InputError
+from ridecalc.errors import InputError, raise_if_interrupted
 from ridecalc.input import safefile
 
 
@@ -171,6 +171,7 @@ def atomic(path: str | Path) -> Iterator[str]:
     os.close(fd)
     try:
         yield tmp
+        raise_if_interrupted()  # a Ctrl-C a library swallowed: nothing is written
         os.chmod(tmp, _mode_for(path))
         os.replace(tmp, path)
     except OSError as exc:

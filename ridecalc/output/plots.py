@@ -38,9 +38,32 @@ def check(path: Path) -> None:
     _pyplot()
 
 
+DENSE_POINTS = 1000  # a line or patch with more vertices than this is drawn as pixels in a vector file
+
+
+def _rasterize_dense(fig) -> None:
+    """In a vector picture (SVG, PDF) draw the dense traces (a run's thousands of samples, a filled
+    band of five roads) as an embedded image at the picture's resolution, and everything else
+    (axes, text, sparse lines) as vectors: the file stays a tenth the size and prints the same."""
+    for ax in fig.axes:
+        for artist in list(ax.lines) + list(ax.collections):
+            if artist.get_rasterized():
+                continue
+            if hasattr(artist, "get_xydata"):
+                n = len(artist.get_xydata())
+            else:
+                paths = artist.get_paths() if hasattr(artist, "get_paths") else []
+                n = sum(len(p.vertices) for p in paths)
+                n = max(n, len(getattr(artist, "get_offsets", lambda: [])()))
+            if n > DENSE_POINTS:
+                artist.set_rasterized(True)
+
+
 def _save(fig, path: Path) -> None:
     """Whole or not at all, like every output file: a temporary file beside the target, renamed."""
     outfile.check_target(path, PICTURE_SUFFIXES, "a plot")
+    if Path(path).suffix.lower() in (".svg", ".pdf"):
+        _rasterize_dense(fig)
     with outfile.atomic(path) as tmp:
         fig.savefig(tmp, dpi=130, bbox_inches="tight")
     _pyplot().close(fig)  # every picture is drawn once: free it
@@ -109,6 +132,10 @@ def solve_plot(name: str, res, path: Path, b: int = 0, maps=None, log=None) -> N
         eff = fz / res["drag"][b]
     e.plot(res.speed_kph[moving], eff[moving], color="tab:green", ls="--", label="efficiency")
     e.set_ylabel("efficiency [-]")
+    # each axis in its line's colour: two curves of one shape must not be read on the wrong scale
+    for axis, colour in ((d, "tab:purple"), (e, "tab:green")):
+        axis.yaxis.label.set_color(colour)
+        axis.tick_params(axis="y", colors=colour)
     lines = d.get_lines() + e.get_lines()
     d.legend(lines, [ln.get_label() for ln in lines], fontsize=8, loc="lower right")
     fig.suptitle(name)
@@ -585,6 +612,18 @@ def calibration_plot(c, path: Path) -> None:
     _save(fig, path)
 
 
+def _gapped(x, y):
+    """``x``, ``y`` with a break (NaN) where ``x`` jumps by more than 1.5 of its smallest step: a
+    base height outside the grid is a point of its own, not joined to the grid by a line."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.size < 3:
+        return x, y
+    steps = np.diff(x)
+    jump = np.flatnonzero(steps > 1.5 * steps[steps > 0].min())
+    return np.insert(x, jump + 1, np.nan), np.insert(y, jump + 1, np.nan)
+
+
 def quarter_sweep_plot(res, path: Path) -> None:
     """A quarter car's sweep: the onset (both analyses) and the downforce against the static height,
     the top speed and the margin, the base and the pick marked."""
@@ -593,13 +632,16 @@ def quarter_sweep_plot(res, path: Path) -> None:
     k = res.ref_kph.index(res.decision_kph)
     reach = min(res.stab_max_kph, res.td_max_kph)
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
-    for y, lab, style in ((res.stab_onset_kph, "linear stability", "o-"), (res.td_onset_kph, "time domain", "s--")):
-        ax[0].plot(h, np.where(np.isfinite(y), y, np.nan), style, ms=4, label=lab)
-    none = ~np.isfinite(res.onset_kph)
-    ax[0].plot(h[none], np.full(none.sum(), reach), "^", mfc="none", mec="0.4", label=f"no onset up to {reach:g}")
+    for y, lab, style, colour, end in ((res.stab_onset_kph, "linear stability", "o-", "tab:blue", res.stab_max_kph),
+                                       (res.td_onset_kph, "time domain", "s--", "tab:orange", res.td_max_kph)):
+        ax[0].plot(*_gapped(h, np.where(np.isfinite(y), y, np.nan)), style, ms=4, color=colour, label=lab)
+        none = ~np.isfinite(y)
+        if none.any():  # none found up to the end of that analysis
+            ax[0].plot(h[none], np.full(none.sum(), end), "^", mfc="none", mec=colour,
+                       label=f"{lab}: no onset up to {end:g}")
     ax[0].axhline(res.top_kph, color="k", lw=0.8, label="top speed")
     ax[0].axhline(res.top_kph + res.margin_kph, color="k", lw=0.8, ls="--", label="+ margin")
-    ax[1].plot(h, res.downforce_n[:, k], "o-", ms=4, color="tab:green")
+    ax[1].plot(*_gapped(h, res.downforce_n[:, k]), "o-", ms=4, color="tab:green", label="downforce")
     ok = np.asarray(res.eligible, bool)
     ax[1].plot(h[~ok], res.downforce_n[~ok, k], "x", color="tab:red", ms=7, label="ruled out")
     for a, y in ((ax[0], None), (ax[1], res.downforce_n[:, k])):
