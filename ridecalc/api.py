@@ -645,8 +645,28 @@ def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, se
     s = with_road(carmod.require_half(_setup(setup), "lap"), seed, roughness, seeds)
     o = lap_time.lap_of(s, lap_time.track_of(s, track), time_domain=time_domain)
     trace = report.lap_trace_report(o)
-    return _result(report.lap_report(o), "lap", ("lap_plot", (o,), {"accel_scale_g": accel_scale_g}), table=trace,
+    rep = report.lap_report(o)
+    _lap_speed_cover(rep, s)
+    return _result(rep, "lap", ("lap_plot", (o,), {"accel_scale_g": accel_scale_g}), table=trace,
                    trace=trace, data=o)
+
+
+def _lap_speed_cover(rep, s) -> None:
+    """The car's verdicts are judged up to its declared top speed (the default ramp and the sweep
+    with their margin over it): a lap faster than that is said, and past the margin warned."""
+    from ridecalc.input.config import DEFAULT_MARGIN_KPH
+
+    fastest = float(rep.summary.get("top_speed_kph", np.nan))
+    if not fastest > s.top_speed_kph + 0.5:
+        return
+    text = (f"the lap reaches {fastest:.1f} kph, faster than the setup's top_speed_kph {s.top_speed_kph:g}, to which "
+            "stability judges the car")
+    if fastest > s.top_speed_kph + DEFAULT_MARGIN_KPH:
+        rep.warnings.append(f"{text}, and past its default ramp and the sweep's margin of {DEFAULT_MARGIN_KPH:g} "
+                            "kph: set top_speed_kph to what the car reaches")
+    else:
+        rep.notes.append(f"{text}; the default ramp and the sweep's margin reach "
+                         f"{s.top_speed_kph + DEFAULT_MARGIN_KPH:g} kph")
 
 
 def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:

@@ -260,3 +260,17 @@ def report_rows(o):
     from ridecalc.output import report
 
     return report.lap_report(o).rows
+
+
+def test_a_lap_faster_than_the_declared_top_speed_is_said(tmp_path):
+    """The car's verdicts stop at its top_speed_kph (the ramp and the sweep 10 kph past it): #1
+    reaches 298.5 kph at Sakhir, a note at 290 and a warning when the setup says 270."""
+    import ridecalc
+
+    p = tmp_path / "slow.yaml"
+    p.write_text(f"car: {CONFIGS / 'setup1_baseline.yaml'}\ntop_speed_kph: 270\n")
+    slow = ridecalc.lap(p, time_domain=False)
+    assert any("faster than the setup's top_speed_kph 270" in w for w in slow.report.warnings)
+    ok = ridecalc.lap(CONFIGS / "setup1_baseline.yaml", time_domain=False)
+    assert not any("top_speed_kph" in w for w in ok.report.warnings)
+    assert any("faster than the setup's top_speed_kph 290" in n for n in ok.report.notes)
