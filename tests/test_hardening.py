@@ -447,6 +447,7 @@ def test_a_ctrl_c_a_library_swallowed_still_stops_the_command(monkeypatch, tmp_p
 
     monkeypatch.setattr(api, "solve", swallowing)
     previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # as at a prompt (a background job ignores it)
     try:
         out = tmp_path / "solve.csv"
         assert cli.main(["solve", str(SETUP2), "-o", str(out)]) == 130
