@@ -388,3 +388,27 @@ def test_check_shows_the_devices():
     assert rows["derived.rear.axle_inertance_at_wheel_kg"] == pytest.approx(2 * 90 / 1.5 ** 2)
     assert rows["derived.mass_damper.spring_n_per_mm"] == pytest.approx(10 * (2 * np.pi * 7.5) ** 2 / 1e3)
     assert rows["derived.mass_damper.body_alone_kg"] == pytest.approx(700 - 2 * 18 - 2 * 22 - 10)
+
+
+def test_a_mass_damper_too_fast_for_the_step_is_refused_and_one_without_mass_is_no_root(tmp_path):
+    """A reviewer's finding: 100 Hz at damping ratio 5 has a root at -6200 1/s, beyond RK4 at 1 ms,
+    and the run blamed the car. Refused at load, naming the step that would do; and a point of a
+    study with mass_kg 0 has the plain car's largest real root (its resting states out of the way)."""
+    from ridecalc.analysis import runs
+    from ridecalc.errors import InputError
+
+    p = tmp_path / "fast.yaml"
+    p.write_text(f"car: {CONFIGS / 'setup2_mass_damper.yaml'}\nmass_damper: {{frequency_hz: 100, damping_ratio: 5}}\n")
+    with pytest.raises(InputError) as exc:
+        ridecalc.load_setup(p)
+    msg = "\n".join(exc.value.problems)
+    assert "mass_damper.damping_ratio" in msg and "integration.step_s" in msg
+    p.write_text(f"car: {CONFIGS / 'setup2_mass_damper.yaml'}\nmass_damper: {{frequency_hz: 100, damping_ratio: 5}}\n"
+                 "integration: {step_s: 0.0002}\n")
+    assert ridecalc.load_setup(p).mass_damper.damping_ratio == 5
+    md = ridecalc.load_setup(CONFIGS / "setup2_mass_damper.yaml")
+    none = ridecalc.set_values(md, {"mass_damper.mass_kg": 0})
+    st, _ = runs.stability_of([none, md], [0.0, 250.0])
+    plain, _ = runs.stability_of([ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml")], [0.0, 250.0])
+    np.testing.assert_array_equal(st.max_real_eig[0], plain.max_real_eig[0])
+    np.testing.assert_array_equal(st.freq_hz[0, :, :4], plain.freq_hz[0])

@@ -105,6 +105,7 @@ def inertance_at_wheel_kg(batch: CarBatch, axle: int) -> np.ndarray:
     return batch.corner[:, axle]["inerter_wheel"]
 
 
+INERT_ROOT = 1e9  # 1/s: where a setup's unused mass-damper states are put in its eigenvalues
 EIG_THREADS_FROM = 2000  # matrices from which the eigenvalues are split over two threads
 
 
@@ -132,6 +133,10 @@ def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> Stabili
     jacobians(batch.arrays, np.ascontiguousarray(x_eq), np.asarray(speed_kph, float) / 3.6, jac)
     ok = np.isfinite(jac).all(axis=(2, 3))
     jac[~ok] = 0.0
+    if lay.extras:  # a setup without a mass damper in a batch with them: its resting states, decoupled,
+        none = np.flatnonzero(batch.col("md_mass") == 0)  # made roots far left so that they are no
+        for i, _ in lay.coordinates[lay.n_positions:]:   # setup's largest real root
+            jac[none[:, None], :, [i, i + 1], [i, i + 1]] = -INERT_ROOT
     lam, vec = _eig(jac)                                             # (B, K, n), (B, K, n, n)
     mag = np.abs(lam)
     with np.errstate(invalid="ignore", divide="ignore"):

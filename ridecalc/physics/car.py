@@ -561,6 +561,9 @@ def static_problems(setup) -> list[tuple[tuple, str]]:
     return problems
 
 
+RK4_ROOT_STEP = 2.0  # |h lambda| a device's own fastest root may reach (RK4 is stable to about 2.8)
+
+
 def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
     """A mass damper is part of the sprung mass and its pitch inertia: what is left for the body
     must be a positive mass with a positive inertia about its own centre of gravity."""
@@ -581,6 +584,16 @@ def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
                                              f"({ms:.1f} kg) and must be lighter than it")]
     # the body's own inertia about its own centre of gravity (parallel axes): I - m x^2 - m^2 x^2 / (ms - m)
     own = inertia - md.mass_kg * md.x_from_cg_m ** 2 * (1 + md.mass_kg / (ms - md.mass_kg))
+    # the damper's own fastest root must be one RK4 integrates at the setup's step (|h lambda| <~ 2.8)
+    omega = 2 * np.pi * md.frequency_hz
+    root = omega * (md.damping_ratio + np.sqrt(max(md.damping_ratio ** 2 - 1.0, 0.0)))
+    step = setup.integration.step_s
+    if md.mass_kg > 0 and root * step > RK4_ROOT_STEP:
+        return [(("mass_damper", "damping_ratio"), f"a mass damper at {md.frequency_hz:g} Hz with damping ratio "
+                                                   f"{md.damping_ratio:g} moves on a time scale of "
+                                                   f"{1e3 / root:.3g} ms, too fast for the time domain's step of "
+                                                   f"{step * 1e3:g} ms: lower frequency_hz or damping_ratio, or "
+                                                   f"set integration.step_s to {RK4_ROOT_STEP / root:.2g} s or less")]
     if isinstance(setup, HalfCarSetup) and own <= 0:
         return [(("mass_damper", "x_from_cg_m"), f"a {md.mass_kg:g} kg mass damper {md.x_from_cg_m:g} m from the "
                                                  f"centre of gravity holds more than the sprung pitch inertia "
