@@ -130,8 +130,10 @@ def _best_row(name, setup, unit, keys, values, stab, td):
         amount = chosen["mass_damper.mass_kg"]
     elif name == "heave dampers":  # multipliers of 5 N s/mm at each element
         amount = 5.0 * sum(chosen.values())
-    else:
+    elif name == "heave inerters":  # one element per axle
         amount = sum(chosen.values())
+    else:  # an inerter beside each of an axle's two springs
+        amount = 2.0 * sum(chosen.values())
     c = costs(with_values(setup, chosen))
     print(f"  best {chosen}: stability {stab[i]:.1f}, td {td[i]:.1f}; {c}", flush=True)
     return name, chosen, amount, unit, stab[i], td[i], c

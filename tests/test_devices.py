@@ -372,10 +372,17 @@ def test_studies_and_the_optimiser_take_the_devices_keys():
     assert inr["stability_onset_kph"][1] > inr["stability_onset_kph"][0] + 10
     plain = ridecalc.stability(CONFIGS / "setup2_porpoising.yaml").summary["onset_kph"]
     assert inr["stability_onset_kph"][0] == pytest.approx(plain, abs=0.1)  # on the sweep's own speed grid
-    opt = ridecalc.optimise(CONFIGS / "setup2_mass_damper.yaml", vary={"mass_damper.frequency_hz": (5.0, 9.0)},
-                            budget=40, seed=1)
-    assert opt.summary["evaluations"] > 10
-    assert list(opt["key"]) == ["mass_damper.frequency_hz"]
+    # the damper's tuning does not move the downforce: where the rule holds either way it stays as it was
+    # (the search's population drifts on a flat key; a reviewer found 7.5 -> 7.585 Hz in best.yaml)
+    opt = ridecalc.optimise(CONFIGS / "setup2_mass_damper.yaml", vary={"mass_damper.frequency_hz": (6.0, 9.0),
+                                                                        "static_ride_height_mm.front": (10, 20, 1),
+                                                                        "static_ride_height_mm.rear": (35, 50, 1)},
+                            budget=90, seed=1, time_domain=False)
+    assert list(opt["key"]) == ["mass_damper.frequency_hz", "static_ride_height_mm.front",
+                                "static_ride_height_mm.rear"]
+    best = dict(zip(opt["key"], opt["best"]))
+    assert best["static_ride_height_mm.rear"] != 35            # the height moved: it buys downforce
+    assert best["mass_damper.frequency_hz"] == 7.5, best       # the tuning bought nothing: left as it was
 
 
 def test_check_shows_the_devices():
@@ -402,7 +409,7 @@ def test_a_mass_damper_too_fast_for_the_step_is_refused_and_one_without_mass_is_
     with pytest.raises(InputError) as exc:
         ridecalc.load_setup(p)
     msg = "\n".join(exc.value.problems)
-    assert "mass_damper.damping_ratio" in msg and "integration.step_s" in msg
+    assert "mass_damper.damping_ratio" in msg and "integration.step_s" in msg  # overdamped: its ratio
     p.write_text(f"car: {CONFIGS / 'setup2_mass_damper.yaml'}\nmass_damper: {{frequency_hz: 100, damping_ratio: 5}}\n"
                  "integration: {step_s: 0.0002}\n")
     assert ridecalc.load_setup(p).mass_damper.damping_ratio == 5

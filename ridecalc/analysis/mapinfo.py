@@ -280,7 +280,7 @@ def _device_rows(b) -> list[list]:
                  ["derived.mass_damper.body_alone_kg", ms - md]]
         if b.model.half:
             own = b.col("i_pitch")[0] - md * x * x * (1 + md / (ms - md))
-            rows.append(["derived.mass_damper.body_alone_pitch_inertia_kg_m2", own])
+            rows.append(["derived.mass_damper.body_alone_pitch_inertia_own_cg_kg_m2", own])
     return rows
 
 

@@ -353,6 +353,7 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
     tick("final checks", 0.7)
     top, screened = _finalists(search, ref, speeds, maps, top_kph + margin_kph, tolerance_pct, base_bal,
                                rh_tolerance_mm, min_clearance_mm)
+    top = _settled(search, top, here) if top.size else top
     top = top[~(top == here[None, :]).all(axis=1)] if top.size else top  # the base is point 0 already
     points = np.vstack([here[None, :], top]) if top.size else here[None, :]
 
@@ -395,6 +396,26 @@ def _finalists(search: Search, ref, speeds, maps, clear_kph, tol_pct, base_bal, 
     if not keep:  # none held: the best few go on, so that the final checks say why
         keep = list(ranked[:FINALISTS // 3])
     return np.array(keep[:FINALISTS]).reshape(-1, len(search.keys)), (seen, held)
+
+
+def _settled(search: Search, points: np.ndarray, here: np.ndarray) -> np.ndarray:
+    """The points with each key that buys nothing set back to the base's value: a key the objective
+    does not depend on where the rule holds either way (a mass damper's tuning under a downforce
+    objective, say) is left where the search's population drifted; back at the base's value, the
+    point is as good and changes less. Key by key, all points at once (quasi-static and linear
+    figures, one batch per key); duplicates merged, order kept."""
+    out = np.array(points, float)
+    for j in range(out.shape[1]):
+        moved = np.flatnonzero(out[:, j] != here[j])
+        if not moved.size:
+            continue
+        trial = out[moved].copy()
+        trial[:, j] = here[j]
+        now, back = search.energy_of(search.figures(out[moved], count=False)), search.figures(trial, count=False)
+        same = (search.energy_of(back) <= now + 1e-12 * np.abs(now)) & ~(search.violations(back) > 0).any(axis=1)
+        out[moved[same], j] = here[j]
+    rows = list(dict.fromkeys(map(tuple, out)))
+    return np.array(rows, float).reshape(-1, out.shape[1])
 
 
 def _binding(search: Search, values: np.ndarray) -> list[tuple[str, str, float, str]]:

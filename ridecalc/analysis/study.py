@@ -172,7 +172,7 @@ def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked:
     """The base with ``keys`` set to ``values``, validated as a file would be (``checked``: its
     static problems were looked for already, when the study began); an error starts with ``said``
     and the values."""
-    from ridecalc.physics.car import HalfCarSetup as Half, static_problems
+    from ridecalc.physics.car import static_problems
 
     data = base.model_dump()
     for k, v in zip(keys, values):
@@ -193,7 +193,7 @@ def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked:
         except InputError as exc:
             first = (getattr(exc, "problems", None) or [str(exc)])[0]
             raise InputError(f"{said} {where}: {first.split(': ', 1)[-1]}") from None
-    problems = [] if checked or not isinstance(s, Half) else static_problems(s)
+    problems = [] if checked else static_problems(s)  # a quarter car's too (its corner, a mass damper)
     if problems:
         key, msg = problems[0]
         raise InputError(f"{said} {where}: {'.'.join(key)}: {msg}")

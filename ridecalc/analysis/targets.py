@@ -139,7 +139,8 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
         raise InputError(f"target: the setup itself cannot be solved at {at_kph:g} kph ({exc})") from None
     for k, col in zip(keys, j0.T):
         if not np.any(np.abs(col) > 1e-9):
-            raise InputError(f"target: {', '.join(names)} at {at_kph:g} kph do not depend on {k} (the quasi-static "
+            raise InputError(f"target: {', '.join(names)} at {at_kph:g} kph {'do' if len(names) > 1 else 'does'} not "
+                             f"depend on {k} (the quasi-static "
                              "model does not use it there): name another --by key")
     try:
         sol = root(fun, x0, jac=True, method="hybr", options={"xtol": 1e-12})

@@ -213,7 +213,7 @@ Inertance = num(ge=0, le=1e5)  # kg, at the element: a real inerter is 0-1000 kg
 
 
 class ThirdElementCfg(_Model):
-    spring_n_per_mm: NonNeg
+    spring_n_per_mm: NonNeg = 0.0       # none: a third element for its heave damper or inerter alone
     motion_ratio: Ratio = 1.0
     preload_n: NonNeg = 0.0
     gap_mm: Mm = 0.0
@@ -607,6 +607,9 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str, root: type)
             msg = f"unknown key {key!r}{hint}" if hidden else f"unknown key '{key}'{hint}"
         elif kind == "missing":
             msg = "required key is missing"
+        elif kind == "model_type":  # a section given as something else than a mapping of keys
+            found = err.get("input")
+            msg = f"expected a mapping of keys (key: value, ...), found {type(found).__name__} {found!r:.60}"
         else:
             found = err.get("input")
             shown = "" if isinstance(found, (dict, list)) else f" (found {found!r})"

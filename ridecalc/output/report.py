@@ -39,6 +39,11 @@ class Report:
     note_width: int | None = None  # a table wraps its one-line notes to this width (never a grid's lines)
 
 
+def counted(n: int, noun: str) -> str:
+    """``1 key``, ``3 keys``."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
 def _clean(v):
     if isinstance(v, (np.bool_, bool)):
         return bool(v)
@@ -669,7 +674,7 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     digits = {"d_front_mm": 0, "d_rear_mm": 0, "frh_static_mm": 1, "rrh_static_mm": 1, "balance_shift_max_pct": 2,
               "td_peak_g": 2, f"efficiency_{d:g}kph": 3, "onset_margin_kph": 0, "lap_time_s": 2,
               "onset_kph": 0} | {f"downforce_{v:g}kph_n": 0 for v in res.ref_kph}
-    title = (f"{res.base.name}: study of {res.frh_mm.size} points over {', '.join(keys)}" if keys else
+    title = (f"{res.base.name}: study of {counted(res.frh_mm.size, 'point')} over {', '.join(keys)}" if keys else
              f"{res.base.name}: static ride-height sweep ({res.frh_mm.size} points)")
     return Report(title, cols, rows, notes, summary,
                   marks, digits, table, warnings=[res.coverage_warning] if res.coverage_warning else [],
@@ -919,7 +924,7 @@ def optimise_report(o) -> Report:
     notes.append(f"search: scipy's differential evolution (seed {o.seed}), {o.evaluations} distinct points evaluated "
                  f"of {o.proposed} proposed in {gens} generations (budget {o.budget}); stopped: {stop}")
     notes.append(f"final checks: {seen} of the best feasible points screened with their +-{res.rh_tolerance_mm:g} mm "
-                 f"neighbours and scenarios (linear), {held} held; {res.frh_mm.size - 1} finalists and the base "
+                 f"neighbours and scenarios (linear), {held} held; {counted(res.frh_mm.size - 1, 'finalist')} and the base "
                  "through the sweep's checks"
                  + (f" ({res.extra_runs} extra time-domain runs on {res.seeds} roads)" if res.extra_runs else ""))
     step = max(1, -(-len(o.history) // 8))
@@ -955,7 +960,7 @@ def optimise_report(o) -> Report:
                                        if key in o.changed()}}
         if res.laps_s is not None:
             summary["base"]["lap_time_s"], summary["best"]["lap_time_s"] = res.laps_s
-    return Report(f"{o.base.name}: optimised over {len(o.factors)} keys", ["key", "base", "best", "change", "values"],
+    return Report(f"{o.base.name}: optimised over {counted(len(o.factors), 'key')}", ["key", "base", "best", "change", "values"],
                   rows, notes, summary, digits={f.key: SIGNIFICANT_4 if f.continuous else AS_GIVEN for f in o.factors},
                   notes_first=first, note_width=118,
                   warnings=[res.coverage_warning] if res.coverage_warning else [])

@@ -583,22 +583,31 @@ def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
         return [(("mass_damper", "mass_kg"), f"the mass damper ({md.mass_kg:g} kg) is part of the sprung mass "
                                              f"({ms:.1f} kg) and must be lighter than it")]
     # the body's own inertia about its own centre of gravity (parallel axes): I - m x^2 - m^2 x^2 / (ms - m)
-    own = inertia - md.mass_kg * md.x_from_cg_m ** 2 * (1 + md.mass_kg / (ms - md.mass_kg))
-    # the damper's own fastest root must be one RK4 integrates at the setup's step (|h lambda| <~ 2.8)
-    omega = 2 * np.pi * md.frequency_hz
-    root = omega * (md.damping_ratio + np.sqrt(max(md.damping_ratio ** 2 - 1.0, 0.0)))
-    step = setup.integration.step_s
-    if md.mass_kg > 0 and root * step > RK4_ROOT_STEP:
-        return [(("mass_damper", "damping_ratio"), f"a mass damper at {md.frequency_hz:g} Hz with damping ratio "
-                                                   f"{md.damping_ratio:g} moves on a time scale of "
-                                                   f"{1e3 / root:.3g} ms, too fast for the time domain's step of "
-                                                   f"{step * 1e3:g} ms: lower frequency_hz or damping_ratio, or "
-                                                   f"set integration.step_s to {RK4_ROOT_STEP / root:.2g} s or less")]
+    body = ms - md.mass_kg
+    own = inertia - md.mass_kg * md.x_from_cg_m ** 2 * (1 + md.mass_kg / body)
     if isinstance(setup, HalfCarSetup) and own <= 0:
         return [(("mass_damper", "x_from_cg_m"), f"a {md.mass_kg:g} kg mass damper {md.x_from_cg_m:g} m from the "
                                                  f"centre of gravity holds more than the sprung pitch inertia "
                                                  f"({inertia:g} kg m^2): bring it nearer the CG or check "
                                                  "mass.sprung_pitch_inertia_kg_m2")]
+    if md.mass_kg == 0:
+        return []
+    # the damper's own fastest root must be one RK4 integrates at the setup's step (|h lambda| <~ 2.8):
+    # its travel relative to the body moves against the damper's mass and the body's in series
+    # (heave and, off the CG, pitch), so a light body quickens it
+    quicken = 1 + md.mass_kg / body + (md.mass_kg * md.x_from_cg_m ** 2 / own if own > 0 else 0.0)
+    omega = 2 * np.pi * md.frequency_hz * np.sqrt(quicken)
+    zeta = md.damping_ratio * np.sqrt(quicken)
+    root = omega * max(1.0, zeta + np.sqrt(max(zeta ** 2 - 1.0, 0.0)))  # |lambda| of the fastest root
+    step = setup.integration.step_s
+    if root * step > RK4_ROOT_STEP:
+        # the key at fault: a mass that leaves the body light, an overdamped damper, else its frequency
+        key = "mass_kg" if quicken > 2 else "damping_ratio" if zeta > 1 else "frequency_hz"
+        return [(("mass_damper", key), f"a {md.mass_kg:g} kg mass damper at {md.frequency_hz:g} Hz with "
+                                  f"damping ratio {md.damping_ratio:g} on a {body:.0f} kg body moves on a time scale of "
+                                  f"{1e3 / root:.3g} ms, too fast for the time domain's step of {step * 1e3:g} ms: "
+                                  f"lower its frequency, damping or mass, or set integration.step_s to "
+                                  f"{RK4_ROOT_STEP / root:.2g} s or less")]
     return []
 
 
