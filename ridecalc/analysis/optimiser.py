@@ -351,6 +351,7 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
                                  integrality=search.vars.integral, vectorized=True, updating="deferred",
                                  x0=search.vars.encode(here), callback=search.generation)
     tick("final checks", 0.7)
+    evaluated = len(search.store)  # the search's points (the budget bounds them); the final steps' come after
     top, screened = _finalists(search, ref, speeds, maps, top_kph + margin_kph, tolerance_pct, base_bal,
                                rh_tolerance_mm, min_clearance_mm)
     top = _settled(search, top, here) if top.size else top
@@ -364,7 +365,7 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
     final = study.run(base, factors, points, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, later,
                       margin_kph, rh_tolerance_mm, objective, engine=InProcess(), validated=False,
                       min_clearance_mm=min_clearance_mm)
-    out = OptimiseResult(base, factors, objective, final, search.history, len(search.store), search.proposed, seed,
+    out = OptimiseResult(base, factors, objective, final, search.history, evaluated, search.proposed, seed,
                          str(res.message), budget=budget, screened=screened)
     if final.best >= 0:
         out.binding = _binding(search, final.varied[final.best])
