@@ -105,7 +105,7 @@ def _corner(c, dtab, w, vw, zr, vzr, zu, vu, v):
     return 2.0 * (fw + fd), 2.0 * ft, dr
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _inertance(c, dtab, w, vw):
     """An axle's inertance seen at the wheel travel [kg, both wheels] and its inerters' force from
     the motion ratio's change with travel [N]: the record's constant where the ratio is constant;
@@ -122,7 +122,7 @@ def _inertance(c, dtab, w, vw):
     return bw, e
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _inerter_forces(bf, ef, hf, br, er, hr, s11, s12, s22):
     """The front and rear inerter forces [N] from (1 + B S) F = B h + E: ``h`` the axles' relative
     accelerations without them, ``S`` the relative accelerations per unit force."""
