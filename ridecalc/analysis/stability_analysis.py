@@ -133,9 +133,11 @@ def analyse(batch: CarBatch, x_eq: np.ndarray, speed_kph: np.ndarray) -> Stabili
     jacobians(batch.arrays, np.ascontiguousarray(x_eq), np.asarray(speed_kph, float) / 3.6, jac)
     ok = np.isfinite(jac).all(axis=(2, 3))
     jac[~ok] = 0.0
-    if lay.extras:  # a setup without a mass damper in a batch with them: its resting states, decoupled,
-        none = np.flatnonzero(batch.col("md_mass") == 0)  # made roots far left so that they are no
-        for i, _ in lay.coordinates[lay.n_positions:]:   # setup's largest real root
+    if lay.extras:
+        # a setup without a mass damper in a batch with them: its damper states rest, decoupled;
+        # their roots go far left, so that they are never that setup's largest real root
+        none = np.flatnonzero(batch.col("md_mass") == 0)
+        for i, _ in lay.coordinates[lay.n_positions:]:
             jac[none[:, None], :, [i, i + 1], [i, i + 1]] = -INERT_ROOT
     lam, vec = _eig(jac)                                             # (B, K, n), (B, K, n, n)
     mag = np.abs(lam)

@@ -76,11 +76,6 @@ class Layout:
     def index(self, name: str) -> int:
         return self.states.index(name)
 
-    @property
-    def base(self) -> "Layout":
-        """The model without a device's own states."""
-        return LAYOUTS[self.code]
-
 
 HALF = Layout(HALF_CODE, "half car", ("heave", "pitch", "front axle", "rear axle"), ("front downforce", "rear downforce"),
               ("heave", "pitch", "front hop", "rear hop"))
