@@ -4,8 +4,9 @@ comes from, and draws benchmarks/figures/devices.png.
 
 Each device is a design study of its key(s) (``ridecalc sweep SETUP --vary ...``, printed), every
 point judged like any study point: the linear stability onset (0-320 kph) and the time-domain
-verdict on the setup's ramp to 300 kph over five rough roads. Its best point is the one with the
-latest stability onset (then the latest time-domain onset, then the least device). What it costs
+verdict on the setup's ramp to 300 kph on its own rough road. Its best point is the one with the
+latest stability onset (then the latest time-domain onset, then the least device); that point's
+time-domain verdict is then ``ridecalc simulate``'s over the five roads. What it costs
 is measured at 150 kph (the ride, little aero) and 240 kph (near #2's onset, still stable) over the
 same five roads for 10 s each: the
 driver's ISO 2631-1 weighted vertical acceleration (Wk RMS at the seat) and the tyre load
@@ -94,6 +95,10 @@ def costs(setup) -> dict:
             out[ch].append(100 * float(np.mean([np.std(sim[ch][m][settled]) / np.mean(sim[ch][m][settled])
                                                 for m in range(sim[ch].shape[0])])))
         out["wk"].append(float(np.mean([r.wk_rms_m_s2 for r in outcome.runs])))
+    ramp = ridecalc.simulate(setup)  # the verdict over the five roads (a study point is judged on its own road)
+    out["td_onset"] = ramp.summary["onset_kph"] if ramp.summary["porpoising"] else np.nan
+    out["td_roads"] = ramp.summary.get("seeds_porpoising", 0)
+    out["stroke"] = ramp.summary.get("mass_damper_stroke_mm")
     pick = ridecalc.sweep(setup)
     k = pick.summary["recommended_point"]
     out.update({"pick": None if k is None else (pick.summary["recommended_frh_mm"], pick.summary["recommended_rrh_mm"]),
@@ -141,16 +146,17 @@ def _best_row(name, setup, unit, keys, values, stab, td):
 
 def _table(b_stab, b_td, base_cost, rows) -> None:
     print()
-    print("| device (best of its study) | stability onset kph | time-domain onset kph | delay per unit | "
+    print("| device (best of its study) | stability onset kph | time-domain onset kph (roads of 5) | delay per unit | "
           "Wk RMS m/s^2 at 150 / 240 kph | tyre load sd F/R % at 150 / 240 kph | the sweep's pick: downforce at "
           "250, lap |")
     print("|---|---|---|---|---|---|---|")
-    print(f"| none (#2) | {b_stab:.0f} | {b_td:.0f} | - | {_ride(base_cost)} | {_pick(base_cost)} |")
+    print(f"| none (#2) | {b_stab:.0f} | {_td(base_cost)} | - | {_ride(base_cost)} | {_pick(base_cost)} |")
     for name, chosen, amount, unit, s, t, c in rows:
         delay = (np.nan_to_num(s, nan=320.0) - b_stab) / amount if amount else np.nan
         what = ", ".join(f"{_short(k)} {v:g}" for k, v in chosen.items())
         more = ">= " if not np.isfinite(s) else ""
-        print(f"| {name}: {what} | {_kph(s, 320)} | {_kph(t, 300)} | {more}{delay:+.2f} kph/{unit} | {_ride(c)} | "
+        stroke = f" (stroke {c['stroke']:.1f} mm)" if c.get("stroke") is not None else ""
+        print(f"| {name}: {what}{stroke} | {_kph(s, 320)} | {_td(c)} | {more}{delay:+.2f} kph/{unit} | {_ride(c)} | "
               f"{_pick(c)} |")
 
 
@@ -163,6 +169,10 @@ def _ride(c):
     wk = " / ".join(f"{w:.3f}" for w in c["wk"])
     tyre = " / ".join(f"{f:.1f}-{r:.1f}" for f, r in zip(c["tyre_f"], c["tyre_r"]))
     return f"{wk} | {tyre}"
+
+
+def _td(c):
+    return _kph(c["td_onset"], 300) + (f" ({c['td_roads']})" if np.isfinite(c["td_onset"]) else "")
 
 
 def _kph(v, limit):

@@ -419,3 +419,14 @@ def test_a_mass_damper_too_fast_for_the_step_is_refused_and_one_without_mass_is_
     plain, _ = runs.stability_of([ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml")], [0.0, 250.0])
     np.testing.assert_array_equal(st.max_real_eig[0], plain.max_real_eig[0])
     np.testing.assert_array_equal(st.freq_hz[0, :, :4], plain.freq_hz[0])
+
+
+def test_simulate_reports_the_mass_damper_s_travel():
+    """The stroke a mass damper needs (not limited in the model): a trace column and the summary's
+    largest travel over the roads; no such column for a car without one."""
+    sim = ridecalc.simulate(CONFIGS / "setup2_mass_damper.yaml", duration_s=4, seeds=2)
+    travel = sim["mass_damper_travel_mm"]
+    assert np.abs(travel).max() > 0.01
+    assert sim.summary["mass_damper_stroke_mm"] >= np.abs(travel).max() - 1e-9
+    plain = ridecalc.simulate(CONFIGS / "setup2_porpoising.yaml", duration_s=4, seeds=1)
+    assert "mass_damper_travel_mm" not in plain.columns and "mass_damper_stroke_mm" not in plain.summary

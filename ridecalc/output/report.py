@@ -377,6 +377,11 @@ def simulate_report(name: str, outcome, b: int = 0) -> Report:
                         if v.porpoising else "none porpoises"))
     if v.bump_response and not v.porpoising:
         notes.append(bump_text(v))
+    if outcome.sim.model.extras and outcome.batch.col("md_mass")[b] > 0:  # what stroke the mass damper needs
+        travel = np.abs(outcome.sim["md_travel"][b::len(outcome.setups)]) / MM
+        rows.append(["mass_damper_stroke_mm", float(travel.max())])
+        notes.append(f"mass damper: travels up to {travel.max():.1f} mm from its rest on the body (over "
+                     f"{travel.shape[0]} road{'s' if travel.shape[0] > 1 else ''}; no stroke limit is modelled)")
     summary = {"setup": name} | {f: x for f, x in rows}
     return Report(f"{name}: time-domain run", ["quantity", "value"], rows, notes, summary, wide_csv=True)
 
@@ -397,12 +402,16 @@ def trace_report(name: str, outcome, pitch_deg, b: int = 0) -> Report:
     if not s.model.half:  # the quarter car: one corner, one ride height, no pitch
         cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["aero_f"][b], s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM,
                 s["dr_f"][b] / MM, s["tyre_f"][b], s["plank"][b]]
-        return Report(f"{name}: time histories", QUARTER_TRACE_COLUMNS, [list(r) for r in zip(*cols)])
-    cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["aero_f"][b], s["aero_r"][b],
-            s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM, (s["w_r"][b] - batch_ws[1]) / MM, s["dr_f"][b] / MM,
-            s["dr_r"][b] / MM, s["tyre_f"][b] / 2, s["tyre_r"][b] / 2, s["plank"][b]]  # tyre loads per wheel, as solve's
-    rows = [list(r) for r in zip(*cols)]
-    return Report(f"{name}: time histories", TRACE_COLUMNS, rows)
+        names = list(QUARTER_TRACE_COLUMNS)
+    else:
+        cols = [s.t_s, s.speed_kph, s["frh"][b] / MM, s["rrh"][b] / MM, pitch_deg, s["aero_f"][b], s["aero_r"][b],
+                s["accel"][b], (s["w_f"][b] - batch_ws[0]) / MM, (s["w_r"][b] - batch_ws[1]) / MM, s["dr_f"][b] / MM,
+                s["dr_r"][b] / MM, s["tyre_f"][b] / 2, s["tyre_r"][b] / 2, s["plank"][b]]  # tyre loads per wheel
+        names = list(TRACE_COLUMNS)
+    if s.model.extras:  # a mass damper's travel relative to the body
+        cols.append(s["md_travel"][b] / MM)
+        names.append("mass_damper_travel_mm")
+    return Report(f"{name}: time histories", names, [list(r) for r in zip(*cols)])
 
 
 def sweep_columns(res) -> list[str]:

@@ -64,14 +64,14 @@ class DriveArrays(NamedTuple):
     vz_rear: np.ndarray
 
 
-# recorded channels (the quarter car writes its one ride height as frh and rrh), in the order of
-# the names unpacked below
+# recorded channels (the quarter car writes its one ride height as frh and rrh; md_travel is a
+# mass damper's travel relative to the body, up, 0 without one), in the order of the names unpacked below
 OUT = ("frh", "rrh", "pitch", "aero_f", "aero_r", "accel", "w_f", "w_r", "dr_f", "dr_r", "tyre_f", "tyre_r",
-       "plank", "drag", "z", "zu_f", "zu_r", "accel_seat")
+       "plank", "drag", "z", "zu_f", "zu_r", "accel_seat", "md_travel")
 NO = len(OUT)
 CH = {name: i for i, name in enumerate(OUT)}  # channel -> its row of ``rec`` and of a result's data
 (_R_FRH, _R_RRH, _R_PITCH, _R_AERO_F, _R_AERO_R, _R_ACCEL, _R_W_F, _R_W_R, _R_DR_F, _R_DR_R, _R_TYRE_F, _R_TYRE_R,
- _R_PLANK, _R_DRAG, _R_Z, _R_ZU_F, _R_ZU_R, _R_ACCEL_SEAT) = range(NO)
+ _R_PLANK, _R_DRAG, _R_Z, _R_ZU_F, _R_ZU_R, _R_ACCEL_SEAT, _R_MD_TRAVEL) = range(NO)
 
 
 @njit(cache=True, error_model="numpy")
@@ -254,6 +254,7 @@ def rhs_half(car, b, x, u, dx, rec):
     rec[_R_ZU_F] = x[X_ZU_F]
     rec[_R_ZU_R] = x[X_ZU_R]
     rec[_R_ACCEL_SEAT] = (dx[X_VZ] + body.seat * dx[X_VTH]) / G
+    rec[_R_MD_TRAVEL] = x[X_MD] if x.shape[0] > X_MD else 0.0  # the mass damper's travel on the body [m]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -329,6 +330,7 @@ def rhs_quarter(car, b, x, u, dx, rec):
     rec[_R_ZU_F] = x[Q_ZU]
     rec[_R_ZU_R] = x[Q_ZU]
     rec[_R_ACCEL_SEAT] = dx[Q_VZ] / G
+    rec[_R_MD_TRAVEL] = x[Q_MD] if x.shape[0] > Q_MD else 0.0
 
 
 @njit(cache=True, error_model="numpy")
