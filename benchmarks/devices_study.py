@@ -205,7 +205,7 @@ def _picture(curves, base_onset, path: Path) -> None:
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))
     for a in ax.flat:
         a.axhline(base_onset, color="0.5", lw=0.8, ls=":")
-        a.set_ylabel("onset [kph] (solid: stability, dashed: time domain)")
+        a.set_ylabel("onset [kph] (solid: stability, dashed: time domain, own road)")
         a.grid(alpha=0.3)
     # 1: inerters beside the springs, along each axle and both together (equal)
     for name, colour in (("rear inerter", "C0"), ("front inerter", "C1")):
