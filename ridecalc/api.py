@@ -577,7 +577,6 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
     tick("stability", 0.15)
     st = stability(s)
     part("Stability: modes against speed", st, "frequency and damping of each mode against speed")
-    answer = []
     given = [f"the setup as given: {st.notes[0]}" if st.notes else ""]
     if time_domain:
         tick("time domain", 0.25)

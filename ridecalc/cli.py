@@ -23,6 +23,7 @@ from ridecalc.errors import (
     InputError,
     RidecalcError,
     install_interrupt_handler,
+    interrupted,
     raise_if_interrupted,
 )
 
@@ -78,14 +79,6 @@ def _interrupted(exc: BaseException) -> bool:
     return False
 
 
-def _swallowed_interrupt() -> bool:
-    try:
-        raise_if_interrupted()
-    except KeyboardInterrupt:
-        return True
-    return False
-
-
 def guarded(fn):
     """Turn ridecalc's errors into one message and an exit code; anything else is an internal error."""
 
@@ -96,7 +89,7 @@ def guarded(fn):
             raise_if_interrupted()  # a Ctrl-C a library swallowed is still an interrupt
             return out
         except typer.Exit as exc:
-            if exc.exit_code != 130 and _swallowed_interrupt():
+            if exc.exit_code != 130 and interrupted():
                 _err("interrupted")
                 raise typer.Exit(130) from None
             raise

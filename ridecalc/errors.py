@@ -70,7 +70,12 @@ def install_interrupt_handler() -> None:
         signal.signal(signal.SIGINT, on_interrupt)
 
 
+def interrupted() -> bool:
+    """Whether a Ctrl-C came since the handler was installed (swallowed on the way or not)."""
+    return _INTERRUPTED[0]
+
+
 def raise_if_interrupted() -> None:
     """Raise KeyboardInterrupt if a Ctrl-C came and was swallowed on the way."""
-    if _INTERRUPTED[0]:
+    if interrupted():
         raise KeyboardInterrupt

@@ -263,23 +263,20 @@ def applies(setup: Setup, key: str) -> bool:
 def _device_rows(b) -> list[list]:
     """What the devices come to on the car at rest: each axle's inertance at the wheel travel, a
     mass damper's own spring and damper and the body that moves on its own."""
-    from ridecalc.analysis.stability_analysis import inertance_at_wheel_kg
-
     rows = []
     labels = ("front", "rear") if b.model.half else ("",)
     for axle, label in enumerate(labels):
-        inert = inertance_at_wheel_kg(b, axle)[0] * (1.0 if b.model.half else 0.5)
+        inert = b.col("inerter_wheel", axle)[0] * (1.0 if b.model.half else 0.5)
         if inert > 0:
             name = f"derived.{label}.axle_inertance_at_wheel_kg" if label else "derived.inertance_at_wheel_kg"
             rows.append([name, inert])
     if b.col("md_mass")[0] > 0:
-        md, x = b.col("md_mass")[0], b.col("md_x")[0]
-        ms = b.col("m_sprung")[0]
+        body, own = carmod.body_alone(b.col("m_sprung")[0], b.col("i_pitch")[0], b.col("md_mass")[0],
+                                      b.col("md_x")[0])
         rows += [["derived.mass_damper.spring_n_per_mm", b.col("md_k")[0] * MM],
                  ["derived.mass_damper.damping_n_s_per_mm", b.col("md_c")[0] * MM],
-                 ["derived.mass_damper.body_alone_kg", ms - md]]
+                 ["derived.mass_damper.body_alone_kg", body]]
         if b.model.half:
-            own = b.col("i_pitch")[0] - md * x * x * (1 + md / (ms - md))
             rows.append(["derived.mass_damper.body_alone_pitch_inertia_own_cg_kg_m2", own])
     return rows
 

@@ -89,20 +89,16 @@ def jacobians(car, x_eq, v, out):
 def _masses(batch: CarBatch) -> np.ndarray:
     """(B, M) masses and inertia of the coordinates modes are named after (``Layout.coordinates``),
     for naming modes by kinetic energy; an inerter's inertance counts with its axle, a mass
-    damper's mass with its own travel."""
+    damper's mass with its own travel (``inerter_wheel``: the axle's inertance at the wheel, both
+    wheels)."""
     if batch.model.half:
-        cols = [batch.col("m_sprung"), batch.col("i_pitch")] + [2 * batch.col("m_unsprung", i) + inertance_at_wheel_kg(
-            batch, i) for i in (0, 1)]
+        cols = [batch.col("m_sprung"), batch.col("i_pitch")] + [2 * batch.col("m_unsprung", i)
+                                                                 + batch.col("inerter_wheel", i) for i in (0, 1)]
     else:
-        cols = [batch.col("m_sprung"), batch.col("m_unsprung", 0) + 0.5 * inertance_at_wheel_kg(batch, 0)]
+        cols = [batch.col("m_sprung"), batch.col("m_unsprung", 0) + 0.5 * batch.col("inerter_wheel", 0)]
     if batch.model.extras:
         cols.append(batch.col("md_mass"))
     return np.stack(cols, axis=1)
-
-
-def inertance_at_wheel_kg(batch: CarBatch, axle: int) -> np.ndarray:
-    """An axle's inerters' inertance seen at the wheel travel at static [kg, both wheels]."""
-    return batch.corner[:, axle]["inerter_wheel"]
 
 
 INERT_ROOT = 1e9  # 1/s: where a setup's unused mass-damper states are put in its eigenvalues

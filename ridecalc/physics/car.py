@@ -302,14 +302,13 @@ def check_domain(setup, domain: tuple, where: str) -> None:
     x0, x1, y0, y1 = domain
     sr = setup.static_ride_height_mm
     axes = [("FRH", x0, x1, sr.front), ("RRH", y0, y1, sr.rear)] if hasattr(sr, "front") else [("RH", x0, x1, sr)]
-    hint = UNIT_HINT
     check_span([(name, lo, hi) for name, lo, hi, _ in axes], where)
     for name, lo, hi, static in axes:
         span = hi - lo
         off = max(lo - static, static - hi, 0.0)
         if off > span:
             raise InputError(f"{where}: the static {name} {static:g} mm lies {off:.4g} mm outside the map's "
-                             f"{lo:.4g}-{hi:.4g} mm, more than the map's own size: {hint}; or check "
+                             f"{lo:.4g}-{hi:.4g} mm, more than the map's own size: {UNIT_HINT}; or check "
                              "static_ride_height_mm")
 
 
@@ -470,6 +469,18 @@ def _lag(unsteady) -> tuple[float, float]:
     return 0.0, unsteady.convective_lengths
 
 
+def sprung_mass_kg(m) -> float:
+    """A half car's sprung mass [kg] from its mass section: the total less four unsprung corners."""
+    return m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
+
+
+def body_alone(ms_kg: float, inertia_kg_m2: float, md_kg: float, x_m: float) -> tuple[float, float]:
+    """The body that moves on its own beside a mass damper of ``md_kg`` at ``x_m`` from the sprung
+    CG: its mass and its pitch inertia about its own CG (parallel axes: I - m x^2 - m^2 x^2 / (ms - m))."""
+    body = ms_kg - md_kg
+    return body, inertia_kg_m2 - md_kg * x_m ** 2 * (1 + md_kg / body)
+
+
 def _mass_damper_values(setup) -> dict:
     """The BODY fields of a setup's tuned mass damper: its mass, spring and damping from its own
     natural frequency and damping ratio, its place (none: all 0)."""
@@ -507,7 +518,7 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
                                                      (hc.rear, tyre_r, rh.rear, ref_r))):
             dtab[b, axle] = c.unit.motion_ratio.deflection_table()
             _put(corner, (b, axle), _corner_values(c, tload, rhs * MM, ref, ("suspension", AXLES[axle])))
-        ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
+        ms = sprung_mass_kg(m)
         sprung_f = 2 * corner[b, 0]["f_static"] / G
         a = L * (1 - sprung_f / ms)
         tau, kconv = _lag(s.aero.unsteady)
@@ -571,9 +582,7 @@ def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
     if md is None:
         return []
     if isinstance(setup, HalfCarSetup):
-        m = setup.mass
-        ms = m.total_kg - 2 * m.unsprung_front_kg - 2 * m.unsprung_rear_kg
-        inertia = m.sprung_pitch_inertia_kg_m2
+        ms, inertia = sprung_mass_kg(setup.mass), setup.mass.sprung_pitch_inertia_kg_m2
     else:
         ms, inertia = setup.mass.sprung_kg, 0.0
         if md.x_from_cg_m != 0:
@@ -582,9 +591,7 @@ def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
     if md.mass_kg >= ms:
         return [(("mass_damper", "mass_kg"), f"the mass damper ({md.mass_kg:g} kg) is part of the sprung mass "
                                              f"({ms:.1f} kg) and must be lighter than it")]
-    # the body's own inertia about its own centre of gravity (parallel axes): I - m x^2 - m^2 x^2 / (ms - m)
-    body = ms - md.mass_kg
-    own = inertia - md.mass_kg * md.x_from_cg_m ** 2 * (1 + md.mass_kg / body)
+    body, own = body_alone(ms, inertia, md.mass_kg, md.x_from_cg_m)
     if isinstance(setup, HalfCarSetup) and own <= 0:
         return [(("mass_damper", "x_from_cg_m"), f"a {md.mass_kg:g} kg mass damper {md.x_from_cg_m:g} m from the "
                                                  f"centre of gravity holds more than the sprung pitch inertia "

@@ -13,11 +13,11 @@ travel, its force on the body is ``F = B w'' + E w'^2`` (B the axle's inertance 
 E from a travel-dependent motion ratio). The accelerations without the inerters, ``y = M0^-1 f``,
 are corrected by the two axle forces, found from a 2 x 2 system: ``(1 + B S) F = B (g' y) + E w'^2``
 with ``S = g' M0^-1 g`` (Woodbury's identity on ``M0 + sum B g g'``): scalars, no allocation; B is
-the record's constant where the motion ratio is, else read at the current travel. A tuned mass damper (its travel ``r`` relative to the
-body point it hangs from, and its rate, after the lag states) is part of the sprung mass: the body
-that moves on its own is the sprung mass less the damper's, so the body's 2 x 2 mass matrix about
-the sprung centre of gravity has the off-diagonal ``-m x``; at rest its spring carries its weight
-and nothing else changes. Without them the right-hand side is the one it always was.
+the record's constant where the motion ratio is, else read at the current travel. A tuned mass
+damper (its travel ``r`` relative to the body point it hangs from, and its rate, after the lag
+states) is part of the sprung mass: the body that moves on its own is the sprung mass less the
+damper's, so the body's 2 x 2 mass matrix about the sprung centre of gravity has the off-diagonal
+``-m x``; at rest its spring carries its weight and nothing else changes. Without them the right-hand side is the one it always was.
 
 The element laws are those of :mod:`ridecalc.physics.elements` through :mod:`ridecalc.physics.forces`; the
 integrator is classical RK4 with a fixed step, compiled, looping over every setup of a batch with
