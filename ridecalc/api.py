@@ -660,12 +660,13 @@ def _lap_speed_cover(rep, s) -> None:
         return
     text = (f"the lap reaches {fastest:.1f} kph, faster than the setup's top_speed_kph {s.top_speed_kph:g}, to which "
             "stability judges the car")
-    if fastest > s.top_speed_kph + DEFAULT_MARGIN_KPH:
-        rep.warnings.append(f"{text}, and past its default ramp and the sweep's margin of {DEFAULT_MARGIN_KPH:g} "
-                            "kph: set top_speed_kph to what the car reaches")
+    reach = s.top_speed_kph + DEFAULT_MARGIN_KPH
+    ramp = "the default ramp and " if "manoeuvre" not in s.model_fields_set else ""  # a ramp of its own: its own reach
+    if fastest > reach:
+        rep.warnings.append(f"{text}, and past {ramp}the sweep's margin of {DEFAULT_MARGIN_KPH:g} kph (to {reach:g} "
+                            "kph): set top_speed_kph to what the car reaches")
     else:
-        rep.notes.append(f"{text}; the default ramp and the sweep's margin reach "
-                         f"{s.top_speed_kph + DEFAULT_MARGIN_KPH:g} kph")
+        rep.notes.append(f"{text}; {ramp}the sweep's margin reach{'' if ramp else 'es'} {reach:g} kph")
 
 
 def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:

@@ -430,3 +430,32 @@ def test_simulate_reports_the_mass_damper_s_travel():
     assert sim.summary["mass_damper_stroke_mm"] >= np.abs(travel).max() - 1e-9
     plain = ridecalc.simulate(CONFIGS / "setup2_porpoising.yaml", duration_s=4, seeds=1)
     assert "mass_damper_travel_mm" not in plain.columns and "mass_damper_stroke_mm" not in plain.summary
+
+
+def test_a_motion_too_fast_for_the_step_is_the_integrator_s_not_the_car_s(tmp_path, capsys):
+    """A reviewer's finding: a 400 N s/mm parasitic damping makes a root the 1 ms step cannot
+    follow, at half the step neither, and the run said "the car itself is unstable". The
+    linearisation's fastest root says it is the step, and which step will do; that step runs."""
+    from ridecalc import cli
+
+    p = tmp_path / "stiff.yaml"
+    p.write_text(f"car: {CONFIGS / 'setup2_porpoising.yaml'}\nsuspension: {{front: {{inerter_damping_n_s_per_mm: 400}}}}\n")
+    assert cli.main(["simulate", str(p), "--duration", "1", "--seeds", "1"]) == 3
+    err = capsys.readouterr().err
+    assert "numerical instability" in err and "the car itself is unstable" not in err
+    step = float(err.split("set integration.step_s to ")[1].split(" s")[0])
+    assert step < 0.001
+    p.write_text(p.read_text() + f"integration: {{step_s: {step}}}\n")
+    assert cli.main(["simulate", str(p), "--duration", "1", "--seeds", "1"]) == 0
+
+
+def test_a_mass_damper_far_from_the_cg_too_fast_for_the_step_names_its_place(tmp_path):
+    from ridecalc.errors import InputError
+
+    p = tmp_path / "far.yaml"
+    p.write_text(f"car: {CONFIGS / 'setup2_porpoising.yaml'}\n"
+                 "mass_damper: {mass_kg: 10, frequency_hz: 7.5, damping_ratio: 0.15, x_from_cg_m: 9.4}\n")
+    with pytest.raises(InputError) as exc:
+        ridecalc.load_setup(p)
+    msg = "\n".join(exc.value.problems)
+    assert "mass_damper.x_from_cg_m" in msg and "nearer the CG" in msg

@@ -227,7 +227,8 @@ def simulate(setups: list[Setup], maps=None, duration_s: float | None = None, se
 
     sim = integrate(s0.integration.step_s)
     if not np.all(np.isfinite(sim.data)):
-        raise ConvergenceError(_divergence(sim, integrate(s0.integration.step_s / 2), s0.integration.step_s))
+        raise ConvergenceError(_divergence(sim, integrate(s0.integration.step_s / 2), s0.integration.step_s,
+                                           lambda run, v_kph: fastest_rate(setups[members[0][run]], v_kph, maps)))
     trend = _trend(b, sim)
     per_run = _detect(sim, b, setups, members[0], trend[members[0], :3], sim.speed_kph, quarter)
     verdicts = [porpoising.ensemble(per_run[i::nb]) for i in range(nb)]
@@ -302,19 +303,55 @@ def kerb_column(setup: Setup, st, b: int = 0) -> np.ndarray:
     return out
 
 
-def _divergence(sim, half, step_s: float) -> str:
-    """Why a run blew up, from the same run at half the step: a physical growth diverges at half
-    the step too, at about the same time; a numerical instability of the integrator does not."""
-    def first_bad(r):
-        bad = ~np.isfinite(r.data).all(axis=(0, 1))  # per sample, over runs and channels
-        return int(np.argmax(bad)) if bad.any() else None
+RK4_REAL_LIMIT = 2.78  # |h lambda| up to which RK4 is stable for a real (damped) root
 
-    i = first_bad(sim)
+
+def fastest_rate(setup, v_kph: float, maps=None) -> float:
+    """The largest |eigenvalue| [1/s] of the setup's linearisation about its equilibrium at
+    ``v_kph``: its fastest motion, which a fixed RK4 step must resolve; NaN where it has no
+    equilibrium there."""
+    try:
+        b, res = solve([setup], [v_kph], maps)
+    except (InputError, ConvergenceError):
+        return float("nan")
+    if not res.converged.all():
+        return float("nan")
+    x = np.ascontiguousarray(res.states(b))
+    jac = np.zeros(x.shape[:2] + (x.shape[2], x.shape[2]))
+    stability.jacobians(b.arrays, x, np.array([v_kph / 3.6]), jac)
+    if not np.isfinite(jac).all():
+        return float("nan")
+    return float(np.abs(np.linalg.eigvals(jac[0, 0])).max())
+
+
+def _divergence(sim, half, step_s: float, rate_at=None) -> str:
+    """Why a run blew up. A motion faster than the step resolves (the linearisation's largest
+    |eigenvalue| ``rate_at(run, kph)`` past RK4's limit) is the integrator's, whatever half the
+    step does; else, from the same run at half the step: a physical growth diverges at half the
+    step too, at about the same time; a numerical instability of the integrator does not."""
+    def first_bad(r):
+        bad = ~np.isfinite(r.data).all(axis=1)  # (runs, samples)
+        if not bad.any():
+            return None
+        at = np.where(bad.any(axis=1), np.argmax(bad, axis=1), bad.shape[1])
+        return int(np.argmin(at)), int(at.min())   # the run that blew up first, and when
+
+    run, i = first_bad(sim)
     t, v = float(sim.t_s[i]), float(sim.speed_kph[i])
-    j = first_bad(half)
-    if j is None:
+    rate = rate_at(run, v) if rate_at is not None else float("nan")
+    if np.isfinite(rate) and rate * step_s > RK4_REAL_LIMIT:
+        need = 0.8 * RK4_REAL_LIMIT / rate           # with room: the motion is faster on the way
+        digit = 10.0 ** np.floor(np.log10(need) - 1)
+        need = np.floor(need / digit) * digit        # two significant digits, rounded down
+        return (f"the time-domain run diverged at t = {t:.2f} s ({v:.0f} kph): the car's fastest motion there moves "
+                f"on a time scale of {1e3 / rate:.3g} ms, too fast for integration.step_s = {step_s:g} s (a stiff damper or a light "
+                f"mass; the stability analysis judges the car): a numerical instability; set integration.step_s to "
+                f"{need:.2g} s or less")
+    later = first_bad(half)
+    if later is None:
         return (f"the time-domain run diverged at t = {t:.2f} s ({v:.0f} kph) with integration.step_s = {step_s:g} s "
                 f"but not at half that step: a numerical instability; set integration.step_s to {step_s / 2:g} or less")
+    j = later[1]
     return (f"the motion grows without bound from about t = {float(half.t_s[j]):.2f} s ({float(half.speed_kph[j]):.0f} kph), "
             f"at integration.step_s = {step_s:g} s and at half of it alike: the car itself is unstable there "
             "(look at its damping and the stability analysis), not the integration")

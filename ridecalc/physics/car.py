@@ -602,18 +602,23 @@ def _mass_damper_problems(setup) -> list[tuple[tuple, str]]:
     # the damper's own fastest root must be one RK4 integrates at the setup's step (|h lambda| <~ 2.8):
     # its travel relative to the body moves against the damper's mass and the body's in series
     # (heave and, off the CG, pitch), so a light body quickens it
-    quicken = 1 + md.mass_kg / body + (md.mass_kg * md.x_from_cg_m ** 2 / own if own > 0 else 0.0)
+    heave, pitch = md.mass_kg / body, (md.mass_kg * md.x_from_cg_m ** 2 / own if own > 0 else 0.0)
+    quicken = 1 + heave + pitch
     omega = 2 * np.pi * md.frequency_hz * np.sqrt(quicken)
     zeta = md.damping_ratio * np.sqrt(quicken)
     root = omega * max(1.0, zeta + np.sqrt(max(zeta ** 2 - 1.0, 0.0)))  # |lambda| of the fastest root
     step = setup.integration.step_s
     if root * step > RK4_ROOT_STEP:
-        # the key at fault: a mass that leaves the body light, an overdamped damper, else its frequency
-        key = "mass_kg" if quicken > 2 else "damping_ratio" if zeta > 1 else "frequency_hz"
+        # the key at fault: a place that leaves the body little pitch inertia, a mass that leaves it
+        # light, an overdamped damper, else its frequency
+        key = ("x_from_cg_m" if pitch > heave else "mass_kg") if quicken > 2 else \
+            "damping_ratio" if zeta > 1 else "frequency_hz"
         return [(("mass_damper", key), f"a {md.mass_kg:g} kg mass damper at {md.frequency_hz:g} Hz with "
                                   f"damping ratio {md.damping_ratio:g} on a {body:.0f} kg body moves on a time scale of "
                                   f"{1e3 / root:.3g} ms, too fast for the time domain's step of {step * 1e3:g} ms: "
-                                  f"lower its frequency, damping or mass, or set integration.step_s to "
+                                  f"lower its frequency, damping or mass"
+                                  + (", bring it nearer the CG" if key == "x_from_cg_m" else "")
+                                  + ", or set integration.step_s to "
                                   f"{RK4_ROOT_STEP / root:.2g} s or less")]
     return []
 
