@@ -22,6 +22,7 @@ import numpy as np
 
 from ridecalc.analysis import engines, study
 from ridecalc.input.config import load_setup
+from ridecalc.input.rule import Rule
 
 ROOT = Path(__file__).resolve().parents[1]
 S2 = ROOT / "configs/setup2_porpoising.yaml"
@@ -33,7 +34,7 @@ def points_per_s(eng, n_spring: int, n_front: int, time_domain: bool, chunk: int
                study.parse_vary(f"static_ride_height_mm.front=10:{10 + 0.1 * (n_front - 1):.1f}:0.1")]
     points = study.design(factors)
     t = time.perf_counter()
-    study.run(base, factors, points, [150.0, 250.0], 290.0, 1.0, time_domain=time_domain, engine=eng,
+    study.run(base, factors, points, Rule(ref_speeds_kph=(150.0, 250.0), top_speed_kph=290.0, balance_tolerance_pct=1.0, time_domain=time_domain), engine=eng,
               chunk_size=chunk, rh_tolerance_mm=0.0)
     dt = time.perf_counter() - t
     return len(points) / dt, dt

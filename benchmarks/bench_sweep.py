@@ -14,6 +14,7 @@ from ridecalc.physics import car as carmod
 from ridecalc.analysis import ride_height_sweep as sweep
 from ridecalc.analysis import runs
 from ridecalc.input.config import load_setup
+from ridecalc.input.rule import Rule
 
 ROOT = Path(__file__).resolve().parents[1]
 N_ALONE = 6
@@ -24,10 +25,10 @@ def main() -> None:
     cfg = base.sweep
     grid = sweep.Grid(sweep.axis(cfg.front_mm, "front"), sweep.axis(cfg.rear_mm, "rear"))
     t0 = time.perf_counter()
-    sweep.run(base, grid, cfg.reference_speeds_kph, base.top_speed_kph, cfg.balance_tolerance_pct)
+    sweep.run(base, grid, Rule())
     first = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = sweep.run(base, grid, cfg.reference_speeds_kph, base.top_speed_kph, cfg.balance_tolerance_pct)
+    res = sweep.run(base, grid, Rule())
     wall = time.perf_counter() - t0
     n = res.frh_mm.size
     print(f"default sweep, {n} setups, time domain + stability, first run in this process: {first:6.2f} s")

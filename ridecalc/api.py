@@ -21,6 +21,15 @@ import numpy as np
 
 from ridecalc.input.config import Setup
 from ridecalc.input.config import load_setup as _load_setup
+from ridecalc.input.rule import Rule  # noqa: F401 - ridecalc.Rule
+
+
+def __getattr__(name: str):
+    if name == "Verdict":  # ridecalc.Verdict, without loading the analyses at import
+        from ridecalc.analysis.verdict import Verdict
+
+        return Verdict
+    raise AttributeError(f"module 'ridecalc.api' has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -311,13 +320,54 @@ def simulate(setup, duration_s: float | None = None, seed: int | None = None, se
                    trace=trace, vs_log=vs, data=outcome)
 
 
-def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time_domain: bool = True,
+def rule_of(setup, rule=None, what: str = "", **given):
+    """The setup (its road replaced as the rule says, its default ramp reaching the rule's top speed
+    plus margin) and the rule resolved for it: ``rule`` (a :class:`Rule` or None) with the keyword
+    arguments given (None: not given) on top, validated once (:class:`ridecalc.input.rule.Rule`).
+    ``what``: a half car's command (None for either kind); the lap-time objective needs a track."""
+    from ridecalc.errors import InputError
+    from ridecalc.input.rule import Rule
+    from ridecalc.physics import car as carmod
+
+    if rule is not None and not isinstance(rule, Rule):
+        raise InputError(f"rule={rule!r}: expected a ridecalc.Rule")
+    r = Rule.build(rule, flags=given.pop("flags", False), **given)
+    from ridecalc.analysis import verdict
+
+    s = _setup(setup)
+    if what:
+        s = carmod.require_half(s, what)
+    s = verdict.ready(s, r)
+    r = r.of(s)
+    if r.objective == "laptime" and (_is_quarter(s) or s.lap.track is None):
+        raise InputError(f"{s.name}: objective laptime (--objective laptime) needs a track (lap.track.file in the "
+                         "car or setup)")
+    return s, r
+
+
+def judge(setup, rule=None, base=None, **rule_fields):
+    """Whether a setup holds the rule, as every command that decides asks it (a
+    :class:`ridecalc.analysis.verdict.Verdict`: ``holds``, ``why``, ``onset_kph``, ``line()``):
+    ``rule`` a :class:`Rule` (default: the setup's own, from its ``sweep:`` section) with any of its
+    fields given as keywords on top; balance judged against ``base`` (default: the setup itself).
+
+        v = ridecalc.judge(s, margin_kph=15)
+        v.holds, v.why
+    """
+    from ridecalc.analysis import verdict
+
+    s, r = rule_of(setup, rule, **rule_fields)
+    return verdict.judge(s, r, base=None if base is None else _setup(base))
+
+
+def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time_domain: bool | None = None,
           ref_speeds_kph=None, top_speed_kph: float | None = None, decision_kph: float | None = None,
-          balance_tolerance_pct: float | None = None, margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0,
-          objective: str = "downforce", vary=None, samples: int | None = None, design: str = "lhs",
-          design_seed: int = 0, seed: int | None = None, seeds: int | None = None, roughness: float | None = None,
-          workers: int | None = None, scheduler: str | None = None, chunk_size: int = 1000,
-          progress=None, min_clearance_mm: float = 0.0, scenario: str | None = None) -> Result:
+          balance_tolerance_pct: float | None = None, margin_kph: float | None = None,
+          rh_tolerance_mm: float | None = None, objective: str | None = None, vary=None, samples: int | None = None,
+          design: str = "lhs", design_seed: int = 0, seed: int | None = None, seeds: int | None = None,
+          roughness: float | None = None, workers: int | None = None, scheduler: str | None = None,
+          chunk_size: int = 1000, progress=None, min_clearance_mm: float | None = None, scenario: str | None = None,
+          rule=None) -> Result:
     """Static ride-height sweep with its recommendation (``ridecalc sweep``); ``front_mm`` and
     ``rear_mm`` are (start, stop, step) offsets (or heights with ``absolute``), default the setup's.
     ``vary`` (a list of ``KEY=A:B:S`` or ``KEY=a,b,c``, or a dict ``{key: [a, b, c] | (lo, hi) |
@@ -329,23 +379,28 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
         sw.summary["recommended_frh_mm"], sw.summary["recommended_rrh_mm"]
         st = ridecalc.sweep(s, vary={"suspension.rear.spring_n_per_mm": (300, 700, 100)}, time_domain=False)
         st.to_pandas()[["suspension.rear.spring_n_per_mm", "onset_kph"]]
+
+    The rule (``rule``, a :class:`ridecalc.Rule`, and the keywords of its fields on top of it:
+    ``top_speed_kph``, ``margin_kph``, ...; None takes the setup's) is what every point is judged by.
     """
     from ridecalc.analysis import engines
     from ridecalc.analysis import ride_height_sweep as sweepmod
     from ridecalc.errors import InputError
     from ridecalc.output import report
 
+    given = dict(top_speed_kph=top_speed_kph, margin_kph=margin_kph, rh_tolerance_mm=rh_tolerance_mm,
+                 balance_tolerance_pct=balance_tolerance_pct, min_clearance_mm=min_clearance_mm,
+                 decision_kph=decision_kph, ref_speeds_kph=ref_speeds_kph, objective=objective, time_domain=time_domain,
+                 road_seed=seed, seeds=seeds, roughness=roughness)
     if _is_quarter(_setup(setup)):
-        return _quarter_sweep(_setup(setup), front_mm, time_domain, ref_speeds_kph, top_speed_kph, decision_kph,
-                              margin_kph, rh_tolerance_mm, min_clearance_mm, objective, vary, seed, seeds, roughness,
-                              progress)
-    s, top = _ruled(setup, "sweep", seed, roughness, seeds, top_speed_kph, margin_kph, objective)
+        if vary or (objective or getattr(rule, "objective", "downforce")) != "downforce":
+            raise InputError("sweep of a quarter car: its static height only, by downforce (no --vary, no lap time: a "
+                             "quarter car has no lap)")
+        s, r = rule_of(setup, rule, **given)
+        return _quarter_sweep(s, front_mm, r, progress)
+    s, r = rule_of(setup, rule, "sweep", **given)
     cfg = s.sweep
-    refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
-    tol = cfg.balance_tolerance_pct if balance_tolerance_pct is None else balance_tolerance_pct
-    common = dict(decision_kph=decision_kph, time_domain=time_domain, progress=progress, margin_kph=margin_kph,
-                  rh_tolerance_mm=rh_tolerance_mm, objective=objective, chunk_size=chunk_size,
-                  min_clearance_mm=min_clearance_mm)
+    common = dict(progress=progress, chunk_size=chunk_size)
     if vary:
         from ridecalc.analysis import study
 
@@ -356,22 +411,21 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
             raise InputError("sweep --vary --scenario: a study runs the setup as given; write the scenario's keys "
                              "into a setup of its own to study the car in it")
         factors = study.factors_from(vary)
-        study.check_keys(s, factors, time_domain)
+        study.check_keys(s, factors, r.time_domain)
         points = study.design(factors, samples, design, design_seed)
         study.validate(s, factors, points)  # before a cluster starts
 
         def run(eng):
-            return study.run(s, factors, points, refs, top, tol, engine=eng, validated=True, **common)
+            return study.run(s, factors, points, r, engine=eng, validated=True, **common)
     else:
         if samples is not None:
             raise InputError("sweep: --samples needs --vary")
-        common["scenario"] = scenario
         grid = sweepmod.Grid(sweepmod.axis(cfg.front_mm if front_mm is None else front_mm, "front_mm"),
                              sweepmod.axis(cfg.rear_mm if rear_mm is None else rear_mm, "rear_mm"),
                              cfg.absolute if absolute is None else absolute)
 
         def run(eng):
-            return sweepmod.run(s, grid, refs, top, tol, engine=eng, **common)
+            return sweepmod.run(s, grid, r, engine=eng, scenario=scenario, **common)
     eng = engines.engine(workers, scheduler)
     try:
         res = run(eng)
@@ -381,61 +435,26 @@ def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time
     return _result(report.sweep_report(res), "sweep", picture, data=res)
 
 
-def _quarter_sweep(s, heights_mm, time_domain, ref_speeds_kph, top_speed_kph, decision_kph, margin_kph,
-                   rh_tolerance_mm, min_clearance_mm, objective, vary, seed, seeds, roughness, progress) -> Result:
+def _quarter_sweep(s, heights_mm, rule, progress) -> Result:
     """A quarter car's sweep: its one static height over ``heights_mm`` (start, stop, step; default
-    the base +-10 mm in 1 mm steps) by the sweep's rule."""
+    the base +-10 mm in 1 mm steps) under ``rule``."""
     from ridecalc.analysis import ride_height_sweep as sweepmod
-    from ridecalc.errors import InputError
     from ridecalc.output import report
 
-    if vary or objective != "downforce":
-        raise InputError("sweep of a quarter car: its static height only, by downforce (no --vary, no lap time: a "
-                         "quarter car has no lap)")
-    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
-    s = _reaching(with_road(s, seed, roughness, seeds), top + margin_kph)
     h0 = s.static_ride_height_mm
     spec = heights_mm if heights_mm is not None else (max(h0 - 10.0, 1.0), h0 + 10.0, 1.0)
     heights = sweepmod.axis(spec, "--front (a quarter car's static heights, mm)")
-    refs = list(s.sweep.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
-    res = sweepmod.quarter_run(s, heights, refs, top, decision_kph, time_domain, margin_kph, rh_tolerance_mm,
-                               min_clearance_mm, progress)
+    res = sweepmod.quarter_run(s, heights, rule, progress=progress)
     return _result(report.quarter_sweep_report(res), "sweep", ("quarter_sweep_plot", (res,), {}), data=res)
 
 
-def _reaching(s, clear_kph: float):
-    """The setup whose default ramp (no manoeuvre given) reaches what the rule needs, whatever
-    --top-speed or --margin-kph say."""
-    if "manoeuvre" not in s.model_fields_set and s.manoeuvre.to_kph < clear_kph:
-        from ridecalc.input.config import MAX_KPH, default_manoeuvre
-
-        s = s.model_copy(update={"manoeuvre": default_manoeuvre(min(clear_kph, MAX_KPH))})
-    return s
-
-
-def _ruled(setup, what: str, seed, roughness, seeds, top_speed_kph, margin_kph: float, objective: str):
-    """A half car for the sweep's rule: its road options, the top speed, a default ramp that reaches
-    the top speed plus the margin; a track when the objective is the lap time."""
-    from ridecalc.errors import InputError
-    from ridecalc.physics import car as carmod
-
-    s = with_road(carmod.require_half(_setup(setup), what), seed, roughness, seeds)
-    top = s.top_speed_kph if top_speed_kph is None else top_speed_kph
-    s = _reaching(s, top + margin_kph)
-    if objective not in ("downforce", "laptime"):
-        raise InputError(f"objective {objective!r}: expected downforce or laptime")
-    if objective == "laptime" and s.lap.track is None:
-        raise InputError(f"{s.name}: objective laptime (--objective laptime) needs a track (lap.track.file in the "
-                         "car or setup)")
-    return s, top
-
-
-def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed: int = 0,
+def optimise(setup, vary, objective: str | None = None, budget: int = 2000, seed: int = 0,
              decision_kph: float | None = None, ref_speeds_kph=None, top_speed_kph: float | None = None,
-             balance_tolerance_pct: float | None = None, margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0,
-             min_clearance_mm: float = 0.0, time_domain: bool = True, road_seed: int | None = None,
-             seeds: int | None = None, roughness: float | None = None, workers: int | None = None,
-             scheduler: str | None = None, progress=None) -> Result:
+             balance_tolerance_pct: float | None = None, margin_kph: float | None = None,
+             rh_tolerance_mm: float | None = None, min_clearance_mm: float | None = None,
+             time_domain: bool | None = None, road_seed: int | None = None, seeds: int | None = None,
+             roughness: float | None = None, workers: int | None = None, scheduler: str | None = None,
+             progress=None, rule=None) -> Result:
     """The best setup over many keys under the sweep's rule (``ridecalc optimise``): scipy's
     differential evolution, each generation one batch, stepped and listed keys as integers.
 
@@ -455,32 +474,17 @@ def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed
     from ridecalc.errors import InputError
     from ridecalc.output import report
 
-    for value, name, lo, hi in ((top_speed_kph, "top_speed_kph", 0.0, 1000.0), (decision_kph, "decision_kph", 0.0, 1000.0),
-                                (balance_tolerance_pct, "balance_tolerance_pct", 0.0, 100.0),
-                                (margin_kph, "margin_kph", -1000.0, 1000.0), (rh_tolerance_mm, "rh_tolerance_mm", 0.0, 50.0),
-                                (min_clearance_mm, "min_clearance_mm", -50.0, 100.0)):
-        ok = value is None or (not isinstance(value, bool) and isinstance(value, (int, float, np.number))
-                               and np.isfinite(value) and lo <= value <= hi)
-        if not ok or (name in ("top_speed_kph", "decision_kph") and value is not None and value <= 0):
-            raise InputError(f"optimise {name}={value!r}: expected a number from {lo:g} to {hi:g}"
-                             + (" (above 0)" if name in ("top_speed_kph", "decision_kph") else ""))
-    if ref_speeds_kph is not None and (len(ref_speeds_kph) == 0 or not all(
-            isinstance(v, (int, float, np.number)) and np.isfinite(v) and 0 < v <= 1000 for v in ref_speeds_kph)):
-        raise InputError(f"optimise ref_speeds_kph={ref_speeds_kph!r}: expected one or more speeds above 0 kph")
-    s, top = _ruled(setup, "optimise", road_seed, roughness, seeds, top_speed_kph, margin_kph, objective)
-    cfg = s.sweep
-    refs = list(cfg.reference_speeds_kph if ref_speeds_kph is None else ref_speeds_kph)
-    tol = cfg.balance_tolerance_pct if balance_tolerance_pct is None else balance_tolerance_pct
+    s, r = rule_of(setup, rule, "optimise", top_speed_kph=top_speed_kph, margin_kph=margin_kph,
+                   rh_tolerance_mm=rh_tolerance_mm, balance_tolerance_pct=balance_tolerance_pct,
+                   min_clearance_mm=min_clearance_mm, decision_kph=decision_kph, ref_speeds_kph=ref_speeds_kph,
+                   objective=objective, time_domain=time_domain, road_seed=road_seed, seeds=seeds, roughness=roughness)
     factors = study.factors_from(vary)
     if not factors:
-        from ridecalc.errors import InputError
-
         raise InputError("optimise: give at least one key to vary (--vary KEY=LO:HI[:STEP] or KEY=a,b,c)")
-    study.check_keys(s, factors, time_domain)
+    study.check_keys(s, factors, r.time_domain)
     eng = engines.engine(workers, scheduler)
     try:
-        o = optimiser.optimise(s, factors, refs, top, tol, decision_kph, objective, budget, seed, margin_kph,
-                               rh_tolerance_mm, min_clearance_mm, time_domain, engine=eng, workers=workers or 1,
+        o = optimiser.optimise(s, factors, r, budget=budget, seed=seed, engine=eng, workers=workers or 1,
                                progress=progress)
     finally:
         eng.close()
@@ -489,7 +493,7 @@ def optimise(setup, vary, objective: str = "downforce", budget: int = 2000, seed
 
 def calibrate(setup, fit=(), log=None, speed: str | None = None, frh: str | None = None, rrh: str | None = None,
               time: str | None = None, distance: str | None = None, porpoising: bool = False,
-              progress=None) -> Result:
+              progress=None, rule=None) -> Result:
     """Fit keys of the setup and the logger's offsets to a logged run (``ridecalc calibrate``):
     bounded least squares of the quasi-static ride heights at the log's steady samples.
 
@@ -504,6 +508,10 @@ def calibrate(setup, fit=(), log=None, speed: str | None = None, frh: str | None
 
         r = ridecalc.calibrate(s, fit=["aero.correlation.czs_scale", "log.frh_offset_mm"])
         r.summary["values"], r.summary["ci95"], r.summary["rms_after_mm"]
+
+    ``extra["verdict"]``: the calibrated car under ``rule`` (the setup's own by default), judged on
+    its default ramp; ``extra["unfit"]`` (and ``summary["not_determined"]``): why the fit is not a
+    setup to write (a key at an end of its range, undetermined, or none fitted), empty when it is.
     """
     from pydantic import ValidationError
 
@@ -539,11 +547,31 @@ def calibrate(setup, fit=(), log=None, speed: str | None = None, frh: str | None
     if porpoising:  # the log as the model sees it: offsets off (the detector reads oscillations)
         run = logs.load(s.manoeuvre)
         p = calibration.porpoising_fit(s, run, list(fit) or calibration.PORPOISING_KEYS, progress)
-        return _result(report.porpoising_calibration_report(s, run, p), "calibrate", data=p, setup=p["setup"])
+        v = _judged_on_ramp(p["setup"], rule)
+        rep = report.with_verdict(report.porpoising_calibration_report(s, run, p), v, "the calibrated setup")
+        return _result(rep, "calibrate", data=p, setup=p["setup"], verdict=v, unfit=[])
     raw = s.manoeuvre.model_copy(update={"frh_offset_mm": 0.0, "rrh_offset_mm": 0.0})
     run = logs.load(raw)
     c = calibration.calibrate(s, run, list(fit), progress)
-    return _result(report.calibration_report(c), "calibrate", ("calibration_plot", (c,), {}), data=c, setup=c.setup)
+    v = _judged_on_ramp(c.setup, rule)
+    rep = report.with_verdict(report.calibration_report(c), v, "the calibrated setup")
+    unfit = calibration.not_determined(c)
+    if unfit:
+        rep.notes.insert(1, "not a setup to write: " + "; ".join(unfit))
+        rep.notes_first += 1
+    rep.summary["not_determined"] = unfit
+    return _result(rep, "calibrate", ("calibration_plot", (c,), {}), data=c, setup=c.setup, verdict=v, unfit=unfit)
+
+
+def _judged_on_ramp(s, rule):
+    """A calibrated car's verdict on its default ramp (a log's speed trace seldom reaches the top
+    speed plus the margin that the rule needs)."""
+    from ridecalc.analysis import verdict
+    from ridecalc.input.config import MAX_KPH, default_manoeuvre
+
+    _, r = rule_of(s, rule)
+    on_ramp = s.model_copy(update={"manoeuvre": default_manoeuvre(min(r.clear_kph, MAX_KPH))})
+    return verdict.judge(on_ramp, r)
 
 
 def report(setup, track=None, time_domain: bool = True, progress=None, files=()) -> Result:
@@ -587,6 +615,8 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
         rows.append(["Time domain", sim.report.notes[0] if sim.report.notes else ""])
         if sim.report.notes:
             given.append(f"  in the time domain: {sim.report.notes[0]}")
+    tick("verdict", 0.35)
+    given.insert(0, f"verdict: the setup {judge(s, time_domain=time_domain).line()}")
     tick("sweep", 0.4)
     sw = sweep(s, time_domain=time_domain)
     first = sw.report.notes_first
@@ -653,55 +683,69 @@ def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, se
 def _lap_speed_cover(rep, s) -> None:
     """The car's verdicts are judged up to its declared top speed (the default ramp and the sweep
     with their margin over it): a lap faster than that is said, and past the margin warned."""
-    from ridecalc.input.config import DEFAULT_MARGIN_KPH
-
+    margin = s.sweep.margin_kph
     fastest = float(rep.summary.get("top_speed_kph", np.nan))
     if not fastest > s.top_speed_kph + 0.5:
         return
     text = (f"the lap reaches {fastest:.1f} kph, faster than the setup's top_speed_kph {s.top_speed_kph:g}, to which "
             "stability judges the car")
-    reach = s.top_speed_kph + DEFAULT_MARGIN_KPH
+    reach = s.top_speed_kph + margin
     ramp = "the default ramp and " if "manoeuvre" not in s.model_fields_set else ""  # a ramp of its own: its own reach
     if fastest > reach:
-        rep.warnings.append(f"{text}, and past {ramp}the sweep's margin of {DEFAULT_MARGIN_KPH:g} kph (to {reach:g} "
+        rep.warnings.append(f"{text}, and past {ramp}the sweep's margin of {margin:g} kph (to {reach:g} "
                             "kph): set top_speed_kph to what the car reaches")
     else:
         rep.notes.append(f"{text}; {ramp}the sweep's margin reach{'' if ramp else 'es'} {reach:g} kph")
 
 
-def compare(a, b, *more, speeds_kph=None, time_domain: bool = True) -> Result:
+def compare(a, b, *more, speeds_kph=None, time_domain: bool = True, rule=None, margin_kph: float | None = None) -> Result:
     """Figures of two or more setups side by side with their deltas against the first (``ridecalc
     compare``), and which of their inputs differ (``summary["differs"]``).
 
         c = ridecalc.compare(a, b, speeds_kph=[150, 250])
         c.to_pandas().set_index("figure").loc["downforce_250kph_n"]   # a, b and delta_b [N]
+
+    Each setup is analysed to its top speed plus the rule's margin and judged by the rule
+    (``rule``, ``margin_kph`` on top; the setup's ``sweep:`` section by default): ``holds_rule``.
     """
     from ridecalc.analysis import comparison as comparemod
+    from ridecalc.input.rule import Rule
     from ridecalc.output import report
+
+    rule = Rule.build(rule, margin_kph=margin_kph)
 
     sa, sb, *rest = (_setup(x) for x in (a, b, *more))
     sp = (sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph])) if speeds_kph is None
           else [float(v) for v in speeds_kph])
-    cmp = comparemod.compare(sa, sb, sp, time_domain, *rest)
+    cmp = comparemod.compare(sa, sb, sp, time_domain, *rest, rule=rule)
     return _result(report.compare_report(cmp), "compare", data=cmp)
 
 
 def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | None = None,
-           balance_pct: float | None = None, by=(), scenario: str | None = None) -> Result:
+           balance_pct: float | None = None, by=(), scenario: str | None = None, rule=None) -> Result:
     """The static heights (and ``by`` keys) that give the dynamic FRH and RRH [mm] and front balance
     [%] asked at ``at_kph`` (``ridecalc target``): a row per unknown (before, after, change); the
     new setup in ``extra["setup"]``; the figures at that speed and top speed in ``summary``.
 
         r = ridecalc.target(s, at_kph=250, frh_mm=8, rrh_mm=30)
         r.summary["changes"]   # {"static_ride_height_mm.front": +3.2, ...}
+        r.summary["verdict"]["holds"]   # the new setup, rounded to the crew's steps, under the rule
+
+    ``extra["setup"]`` has the keys rounded to the car's adjuster steps (``adjusters.steps``, or a
+    default per kind of key) and ``extra["verdict"]`` is that setup's under ``rule`` (the setup's own
+    by default: its ``sweep:`` section).
     """
-    from ridecalc.analysis import targets
+    from ridecalc.analysis import adjust, targets, verdict
     from ridecalc.output import report
     from ridecalc.physics import car as carmod
 
     s = carmod.require_half(_setup(setup), "target")
+    _, r = rule_of(s, rule, "target")
     t = targets.solve_target(s, float(at_kph), frh_mm, rrh_mm, balance_pct, list(by), scenario=scenario)
-    return _result(report.target_report(t), "target", data=t, setup=t.setup)
+    new, steps = adjust.rounded(t.setup, t.keys)
+    v = verdict.judge(new, r)
+    rep = report.with_verdict(report.target_report(t, steps), v)
+    return _result(rep, "target", data=t, setup=new, verdict=v)
 
 
 def scenario(setup, name: str) -> Setup:

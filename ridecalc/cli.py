@@ -318,14 +318,15 @@ TopOpt = typer.Option(None, "--top-speed", help="Top speed, kph (default: the se
 AtOpt = typer.Option(None, "--at", metavar="KPH", help="Decision speed, kph (default: last reference).")
 ToleranceOpt = typer.Option(None, "--balance-tolerance", help="Balance tolerance, % points.")
 NoTimeDomainOpt = typer.Option(False, "--no-time-domain", help="Stability only (fast).")
-MarginOpt = typer.Option(10.0, "--margin-kph", help="Onset must clear the top speed by this, kph.")
-RhToleranceOpt = typer.Option(1.0, "--rh-tolerance-mm",
-    help="The pick must hold with both static heights this far either way, mm.")
-ClearanceOpt = typer.Option(0.0, "--min-clearance-mm",
+MarginOpt = typer.Option(None, "--margin-kph", help="Onset must clear the top speed by this, kph (default: "
+                                                      "sweep.margin_kph, 10).")
+RhToleranceOpt = typer.Option(None, "--rh-tolerance-mm",
+    help="The pick must hold with both static heights this far either way, mm (default: sweep.rh_tolerance_mm, 1).")
+ClearanceOpt = typer.Option(None, "--min-clearance-mm",
     help="The floor must stay above this, quasi-static and in the time domain, "
-    "mm (0: no plank contact).")
-ObjectiveOpt = typer.Option("downforce", "--objective",
-    help="Best point: most downforce at --at, or shortest lap (lap.track).")
+    "mm (default: sweep.min_clearance_mm, 0: no plank contact).")
+ObjectiveOpt = typer.Option(None, "--objective",
+    help="Best point: most downforce at --at (default), or shortest lap (lap.track).")
 WorkersOpt = typer.Option(None, "--workers", metavar="N",
                           help="Run the points on a local Dask cluster of N worker processes (the cluster "
                                "extra: dask.distributed).")
@@ -348,6 +349,29 @@ def draw_result(r, path: Path) -> None:
     """A result's picture (:meth:`ridecalc.api.Result.plot`) to ``path``."""
     r.plot(path)
     info(f"wrote {path}")
+
+
+WriteFailingOpt = typer.Option(False, "--write-failing",
+                               help="Write the setup (-o) even when it fails the rule; the exit code is 1 all the same.")
+
+
+def write_judged(output: Path, original: Path, new, keys: list[str], command: str, verdict, write_failing: bool,
+                 also: str = "", gate: bool = True) -> None:
+    """Write a setup of changes (-o of target, optimise, calibrate) with its verdict in its comment,
+    only when it holds the rule or ``write_failing`` says so; one that fails is exit 1 either way.
+    ``gate=False``: the verdict is said and written, not a reason to refuse (calibrate: the car as
+    logged, not a choice)."""
+    from ridecalc.output import setupfile
+
+    fails = gate and verdict is not None and not verdict.holds
+    if fails and not write_failing:
+        info(f"not written: {output} (it fails the rule; --write-failing writes it all the same)")
+    else:
+        lines = [command] + ([f"verdict: {verdict.line()}"] if verdict is not None else []) + ([also] if also else [])
+        setupfile.write_changes(output, original, new, keys, "\n".join(lines))
+        info(f"wrote {output} (names {original}, sets {', '.join(keys) if keys else 'nothing'})")
+    if fails:
+        raise CheckFailed(f"the setup fails the rule: {verdict.why}")
 
 
 @app.command(short_help="Ride heights, loads, balance, efficiency vs speed.")
@@ -504,9 +528,9 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           at: Optional[float] = AtOpt,
           tolerance: Optional[float] = ToleranceOpt,
           no_time_domain: bool = NoTimeDomainOpt,
-          margin: float = MarginOpt,
-          rh_tolerance: float = RhToleranceOpt,
-          clearance: float = ClearanceOpt,
+          margin: Optional[float] = MarginOpt,
+          rh_tolerance: Optional[float] = RhToleranceOpt,
+          clearance: Optional[float] = ClearanceOpt,
           vary: Optional[list[str]] = typer.Option(None, "--vary", metavar="KEY=A:B:S|KEY=a,b,c",
                                                    help="Vary any numeric key instead of the static heights "
                                                         "(repeatable; dotted as in the YAML)."),
@@ -514,7 +538,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
                                                 help="With --vary: N sampled points instead of the full grid."),
           design_kind: DesignKind = typer.Option("lhs", "--design", help="With --samples: lhs | random."),
           design_seed: int = typer.Option(0, "--design-seed", help="With --samples: the design's seed."),
-          objective: Objective = ObjectiveOpt,
+          objective: Optional[Objective] = ObjectiveOpt,
           workers: Optional[int] = WorkersOpt,
           scheduler: Optional[str] = SchedulerOpt,
           chunk_size: int = typer.Option(1000, "--chunk-size", metavar="N",
@@ -531,21 +555,18 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     from ridecalc.physics import car as carmod
 
     outputs(fmt, output, plot, TABLE_SUFFIXES + (".parquet",))
-    _rule_options(top, at, tolerance, margin, rh_tolerance, clearance)
+    rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
+                 ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=seed, seeds=seeds,
+                 roughness=roughness)
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
-    _road_options(seed, roughness, seeds)
     s = _load(setup, output, plot, in_scenario=False)
     if not isinstance(s, carmod.HalfCarSetup):  # a quarter car: its one static height, --front START:STOP:STEP
         if rear is not None or vary or samples is not None or STATE["scenario"]:
             raise InputError("sweep of a quarter car: its one static height (--front START:STOP:STEP, absolute mm); "
                              "no --rear, --vary, --samples or --scenario")
-        refs = _ref_speeds(ref)
         with _progress("quarter-car sweep") as tick:
-            r = api.sweep(s, front_mm=_triple(front, "--front") if front else None, time_domain=not no_time_domain,
-                          ref_speeds_kph=refs, top_speed_kph=top, decision_kph=at, margin_kph=margin,
-                          rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance, objective=objective.value,
-                          seed=seed, seeds=seeds, roughness=roughness, progress=tick)
+            r = api.sweep(s, front_mm=_triple(front, "--front") if front else None, rule=rule, progress=tick)
         emit(r.report, fmt, output)
         if plot is not None:
             draw_result(r, plot)
@@ -555,21 +576,12 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     ra = _triple(rear, "--rear") if rear else None
     size = (sweepmod.axis(fa or cfg.front_mm, "--front" if front else "sweep.front_mm").size *
             sweepmod.axis(ra or cfg.rear_mm, "--rear" if rear else "sweep.rear_mm").size)
-    refs = _ref_speeds(ref)
-    top_kph = s.top_speed_kph if top is None else top
-    tol = cfg.balance_tolerance_pct if tolerance is None else tolerance
-    if top_kph <= 0 or tol < 0 or any(v <= 0 for v in (refs or cfg.reference_speeds_kph)) or (at is not None and at <= 0):
-        raise InputError("sweep: speeds must be > 0 kph and the balance tolerance >= 0")
     what = f"study of {_study_size(s, vary, samples, not no_time_domain)} setups" if vary else f"sweep of {size} setups"
     _cluster_note(workers, scheduler)
     with _progress(what) as tick:
         r = api.sweep(s, front_mm=fa, rear_mm=ra, absolute=True if absolute else (None if vary else cfg.absolute),
-                      time_domain=not no_time_domain, ref_speeds_kph=refs, top_speed_kph=top, decision_kph=at,
-                      balance_tolerance_pct=tolerance, margin_kph=margin, rh_tolerance_mm=rh_tolerance,
-                      min_clearance_mm=clearance,
-                      objective=objective.value, vary=vary, samples=samples, design=design_kind.value,
-                      design_seed=design_seed, seed=seed, seeds=seeds, roughness=roughness, workers=workers,
-                      scheduler=scheduler, chunk_size=chunk_size, progress=tick,
+                      rule=rule, vary=vary, samples=samples, design=design_kind.value, design_seed=design_seed,
+                      workers=workers, scheduler=scheduler, chunk_size=chunk_size, progress=tick,
                       scenario=STATE["scenario"])
     kind = _fmt(fmt, output)
     if output is not None and (kind == "csv" or output.suffix.lower() == ".parquet"):
@@ -587,15 +599,16 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         draw_result(r, plot)
 
 
-def _rule_options(top, at, tolerance, margin, rh_tolerance, clearance) -> None:
-    """The sweep's rule options checked before any work."""
-    from ridecalc.input.config import MAX_KPH
+def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, clearance=None, ref=None,
+          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, seed_flag="--seed"):
+    """The rule's options as one Rule, checked before any work (its bounds are the Rule's)."""
+    from ridecalc.input.rule import Rule
 
-    for value, name, hi in ((top, "--top-speed", MAX_KPH), (at, "--at", MAX_KPH), (tolerance, "--balance-tolerance", 100)):
-        bounded(value, name, 0.0, hi, lo_open=name != "--balance-tolerance")
-    bounded(margin, "--margin-kph", -MAX_KPH, MAX_KPH)
-    bounded(rh_tolerance, "--rh-tolerance-mm", 0.0, 50.0)
-    bounded(clearance, "--min-clearance-mm", -50.0, 100.0)
+    return Rule.build(top_speed_kph=top, decision_kph=at, balance_tolerance_pct=tolerance, margin_kph=margin,
+                      rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance,
+                      ref_speeds_kph=None if ref is None else _floats(ref, "--ref-speeds"),
+                      objective=None if objective is None else objective.value, time_domain=time_domain,
+                      road_seed=road_seed, seeds=seeds, roughness=roughness, flags={"road_seed": seed_flag})
 
 
 def _cluster_note(workers, scheduler) -> None:
@@ -615,14 +628,14 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
              vary: list[str] = typer.Option(..., "--vary", metavar="KEY=LO:HI[:STEP]|KEY=a,b,c",
                                             help="A key to choose (repeatable; dotted as in the YAML): a range with "
                                                  "or without a step, or a catalogue of values."),
-             objective: Objective = ObjectiveOpt, at: Optional[float] = AtOpt,
+             objective: Optional[Objective] = ObjectiveOpt, at: Optional[float] = AtOpt,
              budget: int = typer.Option(2000, "--budget", metavar="N",
                                         help="At most this many distinct points evaluated in the search."),
              search_seed: int = typer.Option(0, "--seed", metavar="S", help="The search's seed (same seed, same "
                                                                             "answer)."),
              ref: Optional[str] = RefOpt, top: Optional[float] = TopOpt, tolerance: Optional[float] = ToleranceOpt,
-             no_time_domain: bool = NoTimeDomainOpt, margin: float = MarginOpt,
-             rh_tolerance: float = RhToleranceOpt, clearance: float = ClearanceOpt,
+             no_time_domain: bool = NoTimeDomainOpt, margin: Optional[float] = MarginOpt,
+             rh_tolerance: Optional[float] = RhToleranceOpt, clearance: Optional[float] = ClearanceOpt,
              workers: Optional[int] = WorkersOpt, scheduler: Optional[str] = SchedulerOpt,
              road_seed: Optional[int] = typer.Option(None, "--road-seed", help="Road roughness seed (default: the "
                                                                               "setup's)."),
@@ -630,58 +643,55 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
              fmt: Optional[Format] = FormatOpt,
              output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="BEST.yaml",
                                                    help="Write the best setup: it names SETUP and sets only what "
-                                                        "changed."),
+                                                        "changed (only if it holds the rule)."),
+             write_failing: bool = WriteFailingOpt,
              plot: Optional[Path] = PlotOpt):
     """Search many keys at once (scipy's differential evolution, stepped and listed values as
     catalogues) for the most downforce or the shortest lap under the sweep's rule; the time
     domain, the height tolerance, the scenarios and the road seeds on the finalists."""
     from ridecalc import api
     from ridecalc.analysis import optimiser
-    from ridecalc.output import outfile, setupfile
+    from ridecalc.input.rule import FLAGS
+    from ridecalc.output import outfile
     from ridecalc.physics import car as carmod
 
     if output is not None:
         outfile.check_target(output, (".yaml", ".yml"), "the best setup")
     outputs(fmt, None, plot)
-    _rule_options(top, at, tolerance, margin, rh_tolerance, clearance)
+    rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
+                 ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=road_seed, seeds=seeds,
+                 roughness=roughness, seed_flag="--road-seed")
     if not optimiser.MIN_BUDGET <= budget <= optimiser.MAX_BUDGET:
         raise InputError(f"--budget {budget}: expected {optimiser.MIN_BUDGET} to {optimiser.MAX_BUDGET} evaluations")
     if not 0 <= search_seed <= 2**32 - 1:
         raise InputError(f"--seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")
-    _road_options(road_seed, roughness, seeds, "--road-seed")
     s = carmod.require_half(_load(setup, output, plot, in_scenario=False), "optimise")
     if STATE["scenario"]:
         raise InputError("optimise --scenario: the pick must hold in every scenario of the setup already; write "
                          "the scenario's keys into a setup of its own to optimise the car in it")
-    refs = _ref_speeds(ref)
-    _study_size(s, vary, budget, not no_time_domain)  # the keys checked before a cluster is announced
+    _study_size(s, vary, budget, rule.time_domain)  # the keys checked before a cluster is announced
     _cluster_note(workers, scheduler)
     with _progress(f"optimising {len(vary)} keys") as tick:
-        r = api.optimise(s, vary, objective=objective.value, budget=budget, seed=search_seed, decision_kph=at,
-                         ref_speeds_kph=refs, top_speed_kph=top, balance_tolerance_pct=tolerance, margin_kph=margin,
-                         rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance, time_domain=not no_time_domain,
-                         road_seed=road_seed, seeds=seeds, roughness=roughness, workers=workers, scheduler=scheduler,
+        r = api.optimise(s, vary, rule=rule, budget=budget, seed=search_seed, workers=workers, scheduler=scheduler,
                          progress=tick)
     emit(r.report, fmt, None)
     o = r.data
     if plot is not None:
         draw_result(r, plot)
     if output is not None:
-        if o.best < 0:
-            info(f"not written: {output} (no setup held the rule)")
+        v = o.verdict
+        if v is None:
+            info(f"not written: {output} (no finalist to write)")
             raise CheckFailed("no setup found holds the rule")
-        keys = o.changed()
-        given = [(flag, v) for flag, v in (("--ref-speeds", ref), ("--top-speed", top), ("--at", at),
-                                           ("--balance-tolerance", tolerance), ("--road-seed", road_seed),
-                                           ("--seeds", seeds), ("--roughness", roughness)) if v is not None]
-        given += [(flag, v) for flag, v, default in (("--margin-kph", margin, 10.0), ("--rh-tolerance-mm", rh_tolerance, 1.0),
-                                                     ("--min-clearance-mm", clearance, 0.0)) if v != default]
-        rule = "".join(f" {flag} {v:g}" if isinstance(v, float) else f" {flag} {v}" for flag, v in given)
-        setupfile.write_changes(output, setup, r.extra["setup"].model_copy(update={"name": f"{s.name}, optimised"}),
-                                keys, f"ridecalc optimise {setup} " + " ".join(f"--vary {v}" for v in vary)
-                                + f" --objective {objective.value} --budget {budget} --seed {search_seed}{rule}"
-                                + (" --no-time-domain" if no_time_domain else "") + f": {r.notes[0]}")
-        info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: the base is the best'})")
+        keys = o.changed(o.shown)
+        given = {k: v for k, v in rule.model_dump(exclude_unset=True).items() if k != "time_domain"}
+        flags = {"road_seed": "--road-seed"}
+        said = "".join(f" {flags.get(k, FLAGS[k])} {','.join(f'{x:g}' for x in v) if isinstance(v, tuple) else v:g}"
+                       if not isinstance(v, str) else f" {FLAGS[k]} {v}" for k, v in given.items())
+        write_judged(output, setup, o.setup(failing=True).model_copy(update={"name": f"{s.name}, optimised"}), keys,
+                     f"ridecalc optimise {setup} " + " ".join(f"--vary {x}" for x in vary)
+                     + f" --budget {budget} --seed {search_seed}{said}"
+                     + (" --no-time-domain" if no_time_domain else "") + f": {r.notes[0]}", v, write_failing)
 
 
 @app.command(short_help="A debrief in one HTML file: inputs, tables, pictures, the sweep's pick, the lap.")
@@ -727,7 +737,9 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
               rrh: Optional[str] = typer.Option(None, "--rrh", metavar="CHANNEL", help="--log's rear ride height."),
               fmt: Optional[Format] = FormatOpt,
               output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml",
-                                                    help="Write a setup that names SETUP and sets only the fitted keys."),
+                                                    help="Write a setup that names SETUP and sets only the fitted keys "
+                                                         "(only when every key was determined and it holds the rule)."),
+              write_failing: bool = WriteFailingOpt,
               plot: Optional[Path] = PlotOpt):
     """Make the model agree with a logged run: bounded least squares of the chosen keys and the
     logger's offsets to the logged ride heights at steady speed, each with a 95 % interval."""
@@ -749,12 +761,11 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
     with _progress("calibrating") as tick:
         r = api.calibrate(s, fit or [], log=log, speed=speed, frh=frh, rrh=rrh, porpoising=porpoising, progress=tick)
     emit(r.report, fmt, None)
+    command = f"ridecalc calibrate {setup} " + " ".join(f"--fit {f}" for f in fit or []) + channels
     if porpoising:
         if output is not None:
-            keys = r.data["keys"]
-            setupfile.write_changes(output, setup, r.extra["setup"], keys, f"ridecalc calibrate {setup} --porpoising"
-                                    + "".join(f" --fit {f}" for f in fit or []) + channels)
-            info(f"wrote {output} (names {setup}, sets {', '.join(keys)})")
+            write_judged(output, setup, r.extra["setup"], r.data["keys"], command + " --porpoising",
+                         r.extra["verdict"], write_failing, gate=False)
         return
     c = r.data
     for w in r.report.warnings:
@@ -762,6 +773,11 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
     if plot is not None:
         draw_result(r, plot)
     if output is not None:
+        unfit = r.extra["unfit"]
+        if unfit and not write_failing:
+            info(f"not written: {output} (the fit determined too little: {'; '.join(unfit)}; --write-failing writes "
+                 "it all the same)")
+            raise CheckFailed("the fit is not a setup to write: " + "; ".join(unfit))
         keys = [k for k in c.fitted if not k.startswith("log.")]
         new = r.extra["setup"]
         offsets = [k for k in c.fitted if k.startswith("log.")]
@@ -772,9 +788,10 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
             m = new.manoeuvre.model_copy(update={k.split(".", 1)[1]: c.value[k] for k in offsets} | {"file": rel})
             new = new.model_copy(update={"manoeuvre": m})
             keys.append("manoeuvre")
-        setupfile.write_changes(output, setup, new, keys, f"ridecalc calibrate {setup} "
-                                + " ".join(f"--fit {f}" for f in fit or []) + channels)
-        info(f"wrote {output} (names {setup}, sets {', '.join(keys) if keys else 'nothing: no key was fitted'})")
+        write_judged(output, setup, new, keys, command, r.extra["verdict"], write_failing, gate=False,
+                     also=("written with --write-failing although " + "; ".join(unfit)) if unfit else "")
+        if unfit:
+            raise CheckFailed("the fit is not a setup to write: " + "; ".join(unfit))
 
 
 def _study_size(s, vary, samples, time_domain: bool) -> int:
@@ -846,6 +863,7 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
             time_domain: bool = typer.Option(True, "--time-domain/--no-time-domain", help="Include the time domain."),
             fail_if: Optional[list[str]] = typer.Option(None, "--fail-if", metavar="COND", help="e.g. 'delta.downforce_250kph_n < -100'; "
                                                        "exit 1 when one holds (repeatable)."),
+            margin: Optional[float] = MarginOpt,
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """Side-by-side figures of setups and their deltas against A (b - a, c - a, ...), what differs
     in their inputs first; --fail-if for CI (WHICH: a, b, c, ..., delta = b - a, delta_c = c - a)."""
@@ -868,7 +886,8 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
         sp = parse_speeds(speeds, sa)
     comparemod.check_conditions(conditions, runs.is_quarter(sa), sp, time_domain,
                                 all(comparemod.has_lap(s) for s in setups), len(setups))
-    r = api.compare(*setups, speeds_kph=sp, time_domain=time_domain)
+    rule = _rule(margin=margin, time_domain=time_domain)
+    r = api.compare(*setups, speeds_kph=sp, time_domain=time_domain, rule=rule)
     emit(r.report, fmt, output)
     held = comparemod.failing(r.data, conditions)
     if held:
@@ -889,7 +908,9 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
                                                        "ride-height targets the --by keys leave."),
            fmt: Optional[Format] = FormatOpt,
            output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml",
-                                                 help="Write a setup that names SETUP and sets only what changed.")):
+                                                 help="Write a setup that names SETUP and sets only what changed "
+                                                      "(rounded to the crew's steps; only if it holds the rule)."),
+           write_failing: bool = WriteFailingOpt):
     """The inverse of solve: the static heights (and --by keys) that give the dynamic ride heights and
     balance asked at a speed, solved jointly; the changes, in the crew's units with adjusters:."""
     from ridecalc import api
@@ -907,11 +928,10 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
     r = api.target(s, at, frh_mm=frh, rrh_mm=rrh, balance_pct=balance, by=by or [], scenario=STATE["scenario"])
     emit(r.report, fmt, None)
     if output is not None:
-        t = r.data
         where = f" in scenario {STATE['scenario']}" if STATE["scenario"] else ""
-        setupfile.write_changes(output, setup, t.setup.model_copy(update={"name": f"{s.name}, target at {at:g} kph{where}"}),
-                                t.keys, f"ridecalc target {setup} --at {at:g}: {r.notes[0]}")
-        info(f"wrote {output} (names {setup}, sets {', '.join(report.STATIC_LABELS.get(k, k) for k in t.keys)})")
+        new = r.extra["setup"].model_copy(update={"name": f"{s.name}, target at {at:g} kph{where}"})
+        write_judged(output, setup, new, r.data.keys, f"ridecalc target {setup} --at {at:g}: {r.notes[1]}",
+                     r.extra["verdict"], write_failing)
 
 
 def _run_columns(text: str | None, unit: str) -> dict | None:

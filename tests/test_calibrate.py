@@ -159,7 +159,7 @@ def test_bad_logs_are_refused_with_the_reason(tmp_path):
     res = runner.invoke(app, ["calibrate", str(logged_setup(tmp_path, short)), "--fit", "log.frh_offset_mm"])
     assert res.exit_code == 2 and "calibrating needs 10 s" in res.output
     t = np.arange(0, 30, 0.05)
-    ramp = {"t_s": t, "speed_kph": 40 + 30 * t, "frh_mm": np.full(t.size, 10.0), "rrh_mm": np.full(t.size, 20.0)}
+    ramp = {"t_s": t, "speed_kph": 40 + 8 * t, "frh_mm": np.full(t.size, 10.0), "rrh_mm": np.full(t.size, 20.0)}
     res = runner.invoke(app, ["calibrate", str(logged_setup(tmp_path, ramp)), "--fit", "log.frh_offset_mm"])
     assert res.exit_code == 2 and "steady samples" in res.output
     res = runner.invoke(app, ["calibrate", str(CONFIGS / "setup1_baseline.yaml"), "--fit", "log.frh_offset_mm"])

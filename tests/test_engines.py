@@ -19,6 +19,7 @@ from ridecalc.output import report
 from ridecalc.analysis import ride_height_sweep as sweepmod
 from ridecalc.cli import app
 from ridecalc.input.config import load_setup
+from ridecalc.input.rule import Rule
 
 distributed = pytest.importorskip("distributed")
 S2 = CONFIGS / "setup2_porpoising.yaml"
@@ -32,8 +33,9 @@ def _study(engine, time_domain=True, chunk_size=2):
                                                                                    "from_kph": 240.0})})
     factors = [study.parse_vary(v) for v in FACTORS]
     points = study.design(factors)
-    res = study.run(base, factors, points, [150.0, 250.0], 290.0, 1.0, time_domain=time_domain, engine=engine,
-                    chunk_size=chunk_size)
+    res = study.run(base, factors, points, Rule(ref_speeds_kph=(150.0, 250.0), top_speed_kph=290.0,
+                                                balance_tolerance_pct=1.0, time_domain=time_domain),
+                    engine=engine, chunk_size=chunk_size)
     return report.to_csv(report.sweep_report(res))
 
 

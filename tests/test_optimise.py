@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 import ridecalc
 from ridecalc.analysis import optimiser, study
 from ridecalc.cli import app
+from ridecalc.input.rule import Rule
 
 SETUP2 = CONFIGS / "setup2_porpoising.yaml"
 HEIGHTS = {"static_ride_height_mm.front": (12, 26, 1), "static_ride_height_mm.rear": (33, 55, 1)}
@@ -77,7 +78,8 @@ def test_violations_are_numbers_never_nan():
     """The search's constraints: 0 where met, how far it misses where not; a point without an
     equilibrium violates only the solve's constraint (its figures are not used)."""
     s = optimiser.Search.__new__(optimiser.Search)
-    s.rule, s.speeds = (300.0, 1.0, 0.0, 1.0), np.array([0.0, 320.0])
+    s.rule = Rule(top_speed_kph=290, margin_kph=10, balance_tolerance_pct=1, min_clearance_mm=0, rh_tolerance_mm=1)
+    s.speeds = np.array([0.0, 320.0])
     fig = np.array([[9000, np.nan, 0.5, 8.0, 1, np.nan],     # no onset up to 320: meets the margin
                     [9000, 295.0, 0.5, 8.0, 1, np.nan],      # 5 kph short
                     [9000, 310.0, 1.3, 8.0, 1, np.nan],      # balance 0.3 over
@@ -144,7 +146,8 @@ def test_the_convergence_picture_has_its_elements(two_keys, tmp_path, monkeypatc
     assert a.get_xlabel() == "points evaluated" and "downforce" in a.get_ylabel()
     labels = [t.get_text() for t in a.get_legend().get_texts()]
     # the base porpoises from 249 kph: its line says it fails the rule
-    assert labels == ["best feasible in the search", "base setup (fails the rule)", "pick (after the final checks)"]
+    assert labels == ["best feasible in the search (before the final checks)", "base setup (fails the rule)",
+                      "pick (after the final checks)"]
     assert b.get_ylabel() == "feasible share [%]" and len(b.patches) == len(two_keys.data.history)
     plt.close("all")
 

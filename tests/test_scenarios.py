@@ -103,8 +103,10 @@ def test_a_scenario_applies_to_each_grid_point_and_to_the_targets_unknowns(tmp_p
     point = api.solve(scenarios.apply(base, "full_fuel"), [150.0, 250.0])
     assert full.data.downforce_n[0, 1] == pytest.approx(point.downforce_n[1], rel=1e-9)
     out = tmp_path / "t.yaml"
-    assert cli.main(["--scenario", "full_fuel", "target", str(S2), "--at", "250", "--frh", "8", "-o", str(out)]) == 0
-    capsys.readouterr()
+    # the new setup porpoises from 264 kph: written on request, exit 1
+    assert cli.main(["--scenario", "full_fuel", "target", str(S2), "--at", "250", "--frh", "8", "-o", str(out),
+                     "--write-failing"]) == 1
+    assert "porpoises from 264 kph" in capsys.readouterr().out
     written = load_setup(out)
     assert api.solve(scenarios.apply(written, "full_fuel"), [0.0, 100.0, 200.0, 250.0]).frh_mm[-1] == \
-        pytest.approx(8.0, abs=1e-3)
+        pytest.approx(8.0, abs=0.05)  # the static heights on the crew's 0.1 mm

@@ -14,6 +14,7 @@ from ridecalc.analysis import ride_height_sweep as sweep
 from ridecalc.analysis import runs
 from ridecalc.cli import app
 from ridecalc.input.config import load_setup
+from ridecalc.input.rule import Rule
 
 S2 = CONFIGS / "setup2_porpoising.yaml"
 runner = CliRunner()
@@ -24,7 +25,8 @@ def small():
     base = load_setup(S2)
     grid = sweep.Grid(np.array([0.0, 5.0]), np.array([0.0, 10.0]))
     # no margin and no height tolerance: the rule as it was before they existed
-    return base, sweep.run(base, grid, [150.0, 250.0], 290.0, 1.0, margin_kph=0.0, rh_tolerance_mm=0.0)
+    return base, sweep.run(base, grid, Rule(ref_speeds_kph=(150, 250), top_speed_kph=290, balance_tolerance_pct=1,
+                                          margin_kph=0, rh_tolerance_mm=0))
 
 
 def test_points_equal_single_runs(small):
@@ -65,7 +67,8 @@ def test_margin_and_height_tolerance_rule_out_a_pick_that_is_on_the_edge():
     the default 10 kph margin and 1 mm tolerance it is not recommended, and the reason names it."""
     base = load_setup(S2)
     grid = sweep.Grid(np.array([0.0, 5.0]), np.array([0.0, 10.0]))
-    res = sweep.run(base, grid, [150.0, 250.0], 290.0, 1.0, time_domain=False)
+    res = sweep.run(base, grid, Rule(ref_speeds_kph=(150, 250), top_speed_kph=290, balance_tolerance_pct=1,
+                                    time_domain=False))
     low = carmod.with_static_heights(base, 18.0, 44.0)
     st, _ = runs.stability_of([low], sweep.stability_speeds(290.0, 10.0))
     assert 290.0 <= st.onset_kph[0] < 300.0          # the neighbour's own onset, by itself

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import yaml
 from conftest import CONFIGS
 
+import ridecalc
 from ridecalc import api, cli
 from ridecalc.input.config import load_setup
 
@@ -37,16 +40,39 @@ def test_a_wing_angle_restores_the_balance_by_eq3(simple_car):
 
 
 def test_the_new_setup_solves_to_the_targets_and_names_the_original(tmp_path, capsys):
+    """#2 to 8/30 mm at 250 kph: the static heights a crew sets (0.1 mm steps) and the verdict of
+    that setup first; it porpoises from 288 kph, under the 290 top speed, so -o writes it only
+    with --write-failing, and exits 1 either way."""
     out = tmp_path / "new.yaml"
     code = cli.main(["target", str(S2), "--at", "250", "--frh", "8", "--rrh", "30", "-o", str(out)])
     stdout, err = capsys.readouterr()
-    assert code == 0, err
+    assert code == 1 and not out.exists() and "not written" in err and "--write-failing" in err
+    assert stdout.splitlines()[1].startswith("the new setup: fails the rule") and "porpoises from 288 kph" in stdout
+    code = cli.main(["target", str(S2), "--at", "250", "--frh", "8", "--rrh", "30", "-o", str(out),
+                     "--write-failing"])
+    stdout, err = capsys.readouterr()
+    assert code == 1 and out.exists(), err
     assert "static FRH +" in stdout and "static RRH +" in stdout and "at 290 kph" in stdout
-    doc = yaml.safe_load(out.read_text())
+    text = out.read_text()
+    assert "# verdict: fails the rule" in text and "porpoises from 288 kph" in text
+    doc = yaml.safe_load(text)
     assert set(doc) == {"car", "name", "static_ride_height_mm"}  # only what changed
     assert (tmp_path / doc["car"]).resolve() == S2.resolve()
+    assert doc["static_ride_height_mm"] == {"front": 17.1, "rear": 43.8}  # 17.0875 and 43.8089 as solved
     r = api.solve(load_setup(out), [0.0, 100.0, 200.0, 250.0])
-    assert r.frh_mm[-1] == pytest.approx(8.0, abs=1e-3) and r.rrh_mm[-1] == pytest.approx(30.0, abs=1e-3)
+    assert r.frh_mm[-1] == pytest.approx(8.0, abs=0.05) and r.rrh_mm[-1] == pytest.approx(30.0, abs=0.05)
+
+
+def test_a_target_that_holds_is_written_with_its_verdict(tmp_path, capsys):
+    """#2 to higher dynamic heights (12/34 mm at 250 kph) clears the rule: exit 0, written, and
+    its verdict (the same function the sweep asks) holds for the file as loaded."""
+    out = tmp_path / "up.yaml"
+    code = cli.main(["target", str(S2), "--at", "250", "--frh", "12", "--rrh", "34", "-o", str(out), "-f", "json"])
+    stdout, err = capsys.readouterr()
+    assert code == 0, err
+    doc = json.loads(stdout)["summary"]
+    assert doc["verdict"]["holds"] is True and "# verdict: holds the rule" in out.read_text()
+    assert ridecalc.judge(load_setup(out)).holds
 
 
 def test_adjusters_give_the_crew_units(tmp_path, capsys):

@@ -175,6 +175,41 @@ class _Model:
         return out
 
 
+UNIT_SLIP = 10.0  # a channel this many times off what the car can do is in another unit than it says
+
+
+def check_units(base, run: logs.LoggedRun) -> None:
+    """A unit error before any fit: ride heights that cannot be millimetres for this car (every
+    sample below a tenth of its static height: a log in metres labelled mm) and speeds that cannot
+    be in their unit (beyond the car's top speed by far: km/h labelled m/s). Names the channel."""
+    m = base.manoeuvre
+    for axle, values, static in (("frh", run.frh_mm, base.static_ride_height_mm.front),
+                                 ("rrh", run.rrh_mm, base.static_ride_height_mm.rear)):
+        if values is None or not np.isfinite(values).any():
+            continue
+        top = float(np.nanmax(np.abs(values)))
+        if top < static / UNIT_SLIP:
+            raise InputError(f"{run.file}: channel {getattr(m, axle, None) or axle!r} ({axle.upper()}) reads at most "
+                             f"{top:.3g} mm, below a tenth of the car's static {axle.upper()} {static:g} mm: its "
+                             "values cannot be millimetres for this car (a log in metres labelled mm?); give its "
+                             "unit as it is (m) in the log's units row")
+    fastest = float(np.nanmax(run.v_m_s)) * 3.6 if np.isfinite(run.v_m_s).any() else 0.0
+    if fastest > 2.0 * max(base.top_speed_kph, 1.0):
+        raise InputError(f"{run.file}: channel {getattr(m, 'speed', None) or 'speed'!r} (speed) reads up to "
+                         f"{fastest:.0f} kph, over twice the car's top speed {base.top_speed_kph:g} kph: its values "
+                         "cannot be in the unit the log gives (km/h labelled m/s?); give its unit as it is")
+
+
+def not_determined(c: Calibration) -> list[str]:
+    """Why a fit determined too little to be written as a setup: a key that ended on an end of its
+    range, a combination of keys the log cannot tell apart, no key fitted at all (empty: none)."""
+    out = [f"{k} ended at an end of its range" for k in c.at_bound]
+    out += [f"{k} is undetermined (the log cannot tell it from the other keys)" for k in c.undetermined]
+    if not c.fitted:
+        out.append("no key was fitted: the log cannot see any of them (" + ", ".join(c.unseen) + ")")
+    return out
+
+
 def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calibration:
     """Fit ``fit`` (keys, ``KEY=LO:HI``) to the logged ride heights (module docstring)."""
     from scipy.optimize import least_squares
@@ -190,6 +225,7 @@ def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calib
     if run.t_s[-1] - run.t_s[0] < MIN_LOG_S:
         raise InputError(f"{run.file}: the log lasts {run.t_s[-1] - run.t_s[0]:.1f} s; calibrating needs "
                          f"{MIN_LOG_S:g} s or more")
+    check_units(base, run)
     axles = [a for a in ("frh", "rrh") if getattr(run, f"{a}_mm") is not None]
     unknowns = unknowns_of(base, fit)
     for u in unknowns:
@@ -427,6 +463,7 @@ def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=Non
     if run.t_s[-1] - run.t_s[0] < MIN_LOG_S:
         raise InputError(f"{run.file}: the log lasts {run.t_s[-1] - run.t_s[0]:.1f} s; calibrating needs "
                          f"{MIN_LOG_S:g} s or more")
+    check_units(base, run)
     for name, x in (("front", run.frh_mm), ("rear", run.rrh_mm)):
         if x is not None and np.isfinite(x).sum() < MIN_SAMPLES:
             raise InputError(f"{run.file}: the {name} ride height has {int(np.isfinite(x).sum())} numbers; "

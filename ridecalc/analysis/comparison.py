@@ -7,6 +7,12 @@ is ``WHICH.NAME OP NUMBER`` with WHICH one of ``a``, ``b``, ``delta`` (b - a) an
 A missing onset is +infinity ("no porpoising" is the highest); the delta of two missing onsets is
 0, of a missing and a found one +-infinity, so ``delta.stability_onset_kph < 0`` holds exactly
 when b porpoises earlier than a (or at all, where a does not).
+
+Each setup is analysed over its rule's range, to its top speed plus the margin (the linear
+analysis on the stability command's speed step, so the two agree), and judged by the rule
+(:func:`ridecalc.analysis.verdict.judge`): ``holds_rule`` is 1 or 0. An onset compared with a
+speed beyond what was analysed (``b.stability_onset_kph < 400`` where no onset was found up to
+300) cannot be answered: an error that says so.
 """
 
 from __future__ import annotations
@@ -78,7 +84,7 @@ def figure_names(quarter: bool, speeds_kph: list[float], time_domain: bool, lap:
         names += ([f"rh_{tag}_mm", f"downforce_{tag}_n"] if quarter else
                   [f"frh_{tag}_mm", f"rrh_{tag}_mm", f"downforce_{tag}_n", f"drag_{tag}_n", f"balance_{tag}_pct",
                    f"efficiency_{tag}"])
-    names += ["stability_onset_kph", "stability_hz"]
+    names += ["stability_onset_kph", "stability_hz", "holds_rule"]
     if time_domain:
         names += ["td_onset_kph", "td_hz", "td_peak_g", "td_wk_rms_m_s2"]
     if lap:
@@ -102,12 +108,22 @@ def check_conditions(conditions: list[str], quarter: bool, speeds_kph: list[floa
             raise InputError(f"--fail-if {text!r}: no figure named '{name}'{hint}; there are: {', '.join(names)}")
 
 
-def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = False) -> tuple[dict[str, float], dict]:
-    """The figures of one setup: quasi-static at each speed, stability onset, time-domain onset,
-    and with ``lap`` its lap time (porpoising's cost included with the time domain); and the
-    highest speed each analysis looked at."""
+def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = False,
+               rule=None) -> tuple[dict[str, float], dict]:
+    """The figures of one setup: quasi-static at each speed, stability onset, time-domain onset
+    (both analysed to the rule's top speed plus margin), whether it holds the rule, and with ``lap``
+    its lap time (porpoising's cost included with the time domain); and the highest speed each
+    analysis looked at."""
+    from ridecalc.analysis import verdict
+    from ridecalc.input.config import speed_range
+    from ridecalc.input.rule import Rule
+
+    rule = (rule or Rule()).model_copy(update={"time_domain": time_domain})
+    setup = verdict.ready(setup, rule)
+    clear = rule.of(setup).clear_kph
+    step = float(setup.speeds_kph[2]) if setup.speeds_kph is not None else 10.0  # the stability command's
     out: dict[str, float] = {}
-    st, res = runs.stability_of([setup], np.arange(0.0, setup.top_speed_kph + 1e-9, 5.0))
+    st, res = runs.stability_of([setup], speed_range(0.0, max(clear, step), step))
     _, qs = runs.solve([setup], speeds_kph)
     quarter = runs.is_quarter(setup)
     for k, v in enumerate(speeds_kph):
@@ -125,6 +141,7 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
         out[f"efficiency_{tag}"] = fz / qs["drag"][0, k] if qs["drag"][0, k] > 0 else math.nan
     out["stability_onset_kph"] = _onset(st.onset_kph[0])
     out["stability_hz"] = float(st.onset_hz[0])
+    out["holds_rule"] = float(verdict.judge(setup, rule).holds)
     reach = {"linear stability": float(st.speed_kph[-1])}
     if time_domain:
         sim = runs.simulate([setup])
@@ -141,7 +158,7 @@ def figures_of(setup, speeds_kph: list[float], time_domain: bool, lap: bool = Fa
     return out, reach
 
 
-def compare(a, b, speeds_kph: list[float], time_domain: bool, *more) -> Comparison:
+def compare(a, b, speeds_kph: list[float], time_domain: bool, *more, rule=None) -> Comparison:
     """Every setup (``b`` and ``more``) against ``a``: its figures, and which inputs differ."""
     setups = [a, b, *more]
     if len(setups) > MAX_SETUPS:
@@ -149,7 +166,7 @@ def compare(a, b, speeds_kph: list[float], time_domain: bool, *more) -> Comparis
     if len({runs.is_quarter(s) for s in setups}) > 1:
         raise InputError("compare: the setups must all be half cars, or all quarter cars")
     lap = all(has_lap(s) for s in setups)
-    got = [figures_of(s, speeds_kph, time_domain, lap) for s in setups]
+    got = [figures_of(s, speeds_kph, time_domain, lap, rule) for s in setups]
     letters = LETTERS[: len(setups)]
     figures = [(n, *(f[n] for f, _ in got)) for n in got[0][0]]
     return Comparison(a.name, b.name, figures, {x: r for x, (_, r) in zip(letters, got)},
@@ -193,6 +210,25 @@ def failing(cmp: Comparison, conditions: list[str]) -> list[str]:
     for text in conditions:
         which, name, op, number = parse_condition(text)
         value = cmp.value(which, name)
+        _within_reach(cmp, text, which, name, number)
         if OPS[op](value, number):
             held.append(f"{text.strip()} (it is {value:g})")
     return held
+
+
+ONSETS = {"stability_onset_kph": "linear stability", "td_onset_kph": "time domain"}
+
+
+def _within_reach(cmp: Comparison, text: str, which: str, name: str, number: float) -> None:
+    """An onset none was found for, up to the speed its analysis reached, compared with a speed
+    beyond that: the answer is unknown, an InputError that says how far it was analysed."""
+    if name not in ONSETS or not cmp.reach_kph or which not in cmp.letters:
+        return  # a delta's missing onsets follow the module's convention (two of them differ by 0)
+    for x in [which]:
+        reach = cmp.reach_kph.get(x, {}).get(ONSETS[name])
+        if reach is None or np.isfinite(cmp.value(x, name)):
+            continue
+        if number > reach:
+            raise InputError(f"--fail-if {text!r}: {x}'s {ONSETS[name]} found no onset up to {reach:g} kph, the "
+                             f"rule's range (top speed + margin); whether it lies below {number:g} is not known: "
+                             "compare within that range, or raise --margin-kph / the setup's sweep.margin_kph")

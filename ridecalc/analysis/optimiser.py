@@ -33,6 +33,7 @@ from ridecalc.analysis import ride_height_sweep as sweepmod
 from ridecalc.analysis import runs, study
 from ridecalc.analysis.engines import InProcess, run_chunks
 from ridecalc.errors import InputError
+from ridecalc.fmt import sides
 from ridecalc.physics import car as carmod
 
 FINALISTS = 12          # best feasible points of the search taken to the final checks
@@ -40,6 +41,10 @@ FINALISTS = 12          # best feasible points of the search taken to the final 
 NOT_THE_CAR = ("top_speed_kph", "speeds_kph", "road", "sweep", "porpoising", "manoeuvre", "lap", "conditions",
                "scenarios", "adjusters", "plank.contact_stiffness_n_per_mm", "plank.contact_damping_n_s_per_mm")
 CONSTRAINTS = ("margin", "balance", "clearance", "solve")
+# the search's figures of a point, by name: a row of a (P, len(FIGURES)) array, read through COL
+FIGURES = ("downforce_n", "onset_kph", "balance_shift_pct", "lowest_mm", "solved", "lap_time_s")
+COL = {name: i for i, name in enumerate(FIGURES)}
+DF, ONSET, SHIFT, LOW, SOLVED, LAP = (COL[n] for n in FIGURES)
 MIN_BUDGET = 20
 MAX_BUDGET = 100_000
 
@@ -78,24 +83,53 @@ class OptimiseResult:
     def values(self, i: int) -> np.ndarray:
         return self.final.varied[i]
 
-    def changed(self) -> list[str]:
-        """The keys whose value at the pick differs from the base's."""
-        if self.best < 0:
+    def changed(self, i: int | None = None) -> list[str]:
+        """The keys whose value at the pick (or at point ``i`` of ``final``) differs from the base's."""
+        i = self.best if i is None else i
+        if i < 0:
             return []
-        return [k for k, a, b in zip(self.keys, self.values(0), self.values(self.best)) if a != b]
+        return [k for k, a, b in zip(self.keys, self.values(0), self.values(i)) if a != b]
 
-    def setup(self):
-        """The pick as a setup (None without one)."""
-        if self.best < 0:
+    @property
+    def shown(self) -> int:
+        """The pick, or without one the best-scoring finalist (what ``--write-failing`` writes; -1:
+        no finalist beyond the base)."""
+        if self.best >= 0:
+            return self.best
+        res = self.final
+        if res.frh_mm.size < 2:
+            return -1
+        score = -res.lap_time_s if res.lap_time_s is not None else res.downforce_n[:, res.ref_kph.index(
+            res.decision_kph)]
+        score = np.where(np.isfinite(score), score, -np.inf)
+        return int(1 + np.argmax(score[1:]))
+
+    @property
+    def verdict(self):
+        """The verdict of the pick (or of the best finalist when none held; None without finalists)."""
+        from ridecalc.analysis import verdict
+
+        i = self.shown
+        return None if i < 0 else verdict.of_point(self.final, i, f"{self.base.name}, optimised")
+
+    def setup(self, failing: bool = False):
+        """The pick as a setup (None without one; ``failing``: the best finalist when none held)."""
+        i = self.best if not failing else self.shown
+        if i < 0:
             return None
-        return study.point_setup(self.base, self.keys, self.values(self.best), f"{self.base.name}, optimised")
+        return study.point_setup(self.base, self.keys, self.values(i), f"{self.base.name}, optimised")
 
 
 class _Variables:
-    """The optimiser's coordinates: an index into a key's values (stepped, listed) or the value."""
+    """The optimiser's coordinates: an index into a key's values (stepped, listed) or the value,
+    a continuous one on the crew's step of its key (:mod:`ridecalc.analysis.adjust`): every point
+    the search evaluates is one a crew can set, so the point judged is the point written."""
 
-    def __init__(self, factors: list[study.Factor]):
+    def __init__(self, factors: list[study.Factor], base=None):
+        from ridecalc.analysis import adjust
+
         self.factors = factors
+        self.steps = [adjust.step_of(base, f.key) if base is not None and f.continuous else np.nan for f in factors]
         self.values = [np.unique(np.asarray(f.values, float)) for f in factors]  # sorted, each value once
         for f, v in zip(factors, self.values):
             if not f.continuous and v.size < 2:
@@ -105,11 +139,16 @@ class _Variables:
 
     def decode(self, x: np.ndarray) -> np.ndarray:
         """(S, N) coordinates -> (S, N) values."""
+        from ridecalc.analysis import adjust
+
         out = np.array(x, float, copy=True)
         for j, f in enumerate(self.factors):
             if not f.continuous:
                 idx = np.clip(np.rint(x[:, j]).astype(int), 0, self.values[j].size - 1)
                 out[:, j] = self.values[j][idx]
+            elif np.isfinite(self.steps[j]):  # on the crew's step, within the range
+                v = adjust.to_step(out[:, j], self.steps[j])
+                out[:, j] = np.where(v < f.low, f.low, np.where(v > f.high, f.high, v))
         return out
 
     def encode(self, values: np.ndarray) -> np.ndarray:
@@ -155,34 +194,33 @@ def check_ends(base, factors: list[study.Factor]) -> None:
 
 
 def violations(fig: np.ndarray, rule, reach_kph: float) -> np.ndarray:
-    """(S, 4) how far each point of the search's figures misses each constraint (0: met): the
-    margin (no onset found counts as ``reach_kph``, the last speed analysed), the balance, the
-    clearance and a solve with an equilibrium at every reference speed."""
-    clear_kph, tol_pct, clearance_mm, _ = rule
-    good = fig[:, 4] > 0
-    onset = np.nan_to_num(fig[:, 1], nan=reach_kph)
-    low = np.where(np.isneginf(fig[:, 3]), clearance_mm - 10.0, fig[:, 3])
-    g = np.column_stack([clear_kph - onset, fig[:, 2] - tol_pct, clearance_mm - low, np.zeros(len(fig))])
+    """(S, 4) how far each point of the search's figures misses each constraint of ``rule`` (0:
+    met): the margin (no onset found counts as ``reach_kph``, the last speed analysed), the
+    balance, the clearance and a solve with an equilibrium at every reference speed."""
+    clear_kph, tol_pct, clearance_mm = rule.clear_kph, rule.balance_tolerance_pct, rule.min_clearance_mm
+    good = fig[:, SOLVED] > 0
+    onset = np.nan_to_num(fig[:, ONSET], nan=reach_kph)
+    low = np.where(np.isneginf(fig[:, LOW]), clearance_mm - 10.0, fig[:, LOW])
+    g = np.column_stack([clear_kph - onset, fig[:, SHIFT] - tol_pct, clearance_mm - low, np.zeros(len(fig))])
     g = np.where(good[:, None], np.maximum(g, 0.0), 0.0)
     g[~good, 3] = 1.0
     g[np.abs(g) < 1e-9] = 0.0
     return g
 
 
-def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: bool, feasible_only: bool,
-                 rule) -> np.ndarray:
-    """The search's figures of a chunk of points, (P, 6): downforce at the decision speed [N],
+def search_chunk(setups, speeds, maps, base_bal, feasible_only: bool, rule) -> np.ndarray:
+    """The search's figures of a chunk of points under ``rule``, (P, len(FIGURES)): downforce at the decision speed [N],
     onset [kph] (NaN: none up to the last speed), max |balance shift| [%-points] and lowest ride
     height [mm] (-inf: plank contact) of the point and of its +-tolerance neighbours and scenarios
     (quasi-statically: cheap, and what the final checks would otherwise rule out), 1 where every
     one of them has an equilibrium at every reference speed, else 0, and the lap time [s] (NaN
     unless computed). A pure function of its arguments: any engine gives the same."""
-    tol_mm = rule[3]
+    ref, k_decision, laptime = rule.speeds_kph, rule.decision_index, rule.objective == "laptime"
     built, invalid = [], []  # each point and what it must hold with (its neighbours and scenarios)
     for i in range(len(setups)):
         try:  # a combination of values the car cannot take (each key's own ends were checked) is infeasible
             s = setups[i]
-            _, hood, scen = sweepmod.neighbours(s, tol_mm)
+            _, hood, scen = sweepmod.neighbours(s, rule)
             built.append((s, hood + scen))
         except InputError:
             built.append(None)
@@ -213,22 +251,21 @@ def search_chunk(setups, ref, speeds, maps, k_decision: int, base_bal, laptime: 
         ok = ~(violations(fig, rule, float(speeds[-1])) > 0).any(axis=1)
         pick = np.flatnonzero(ok if feasible_only else good)
         if pick.size:
-            fig[pick, 5] = sweepmod._lap_times([setups[i] for i in pick], maps)
+            fig[pick, LAP] = sweepmod._lap_times([setups[i] for i in pick], maps)
     return fig
 
 
 class Search:
     """The objective and the constraints of one optimisation, on one store of evaluated points."""
 
-    def __init__(self, base, factors, ref, k_decision, speeds, maps, objective, clear_kph, tol_pct, clearance_mm,
-                 tol_mm, base_bal, engine, workers: int, progress, budget: int):
-        self.base, self.vars = base, _Variables(factors)
+    def __init__(self, base, factors, rule, *, speeds, maps, base_bal, engine, workers: int, progress, budget: int):
+        self.base, self.vars = base, _Variables(factors, base)
         self.keys = [f.key for f in factors]
-        self.ref, self.k, self.speeds, self.maps = ref, k_decision, speeds, maps
-        self.objective, self.rule = objective, (clear_kph, tol_pct, clearance_mm, tol_mm)
+        self.ref, self.k, self.speeds, self.maps = rule.speeds_kph, rule.decision_index, speeds, maps
+        self.objective, self.rule = rule.objective, rule
         self.base_bal, self.engine, self.workers = base_bal, engine, max(1, workers)
         self.tick, self.budget = progress or (lambda stage, frac: None), budget
-        self.store: dict[bytes, np.ndarray] = {}   # values -> figures (7 floats a point)
+        self.store: dict[bytes, np.ndarray] = {}   # values -> figures (a row of FIGURES)
         self.history: list[Generation] = []
         self.proposed = 0
         self.best_seen = np.nan
@@ -237,7 +274,7 @@ class Search:
 
     # figures ----------------------------------------------------------------------------------
     def figures(self, values: np.ndarray, feasible_only: bool = True, count: bool = True) -> np.ndarray:
-        """(S, 6) figures of the points, evaluating those not seen before in one batch."""
+        """(S, len(FIGURES)) figures of the points, evaluating those not seen before in one batch."""
         keys = [np.ascontiguousarray(v, float).tobytes() for v in values]
         todo = [k for k in dict.fromkeys(keys) if k not in self.store]
         if todo:
@@ -245,13 +282,12 @@ class Search:
             setups = study.PointSetups(self.base, self.keys, pts)
             size = max(1, -(-len(todo) // self.workers))
             parts = run_chunks(self.engine, search_chunk, setups, size,
-                               (self.ref, self.speeds, self.maps, self.k, self.base_bal,
-                                self.objective == "laptime", feasible_only, self.rule))
+                               (self.speeds, self.maps, self.base_bal, feasible_only, self.rule))
             for k, row in zip(todo, np.concatenate(parts)):
                 self.store[k] = row
         if count:
             self.proposed += len(keys)
-        return np.array([self.store[k] for k in keys]).reshape(len(keys), 6)
+        return np.array([self.store[k] for k in keys]).reshape(len(keys), len(FIGURES))
 
     def violations(self, fig: np.ndarray) -> np.ndarray:
         """(S, 4) how far each point misses each constraint (0: met)."""
@@ -259,11 +295,11 @@ class Search:
 
     def energy_of(self, fig: np.ndarray) -> np.ndarray:
         """What the optimiser minimises: -downforce or the lap time, scaled by the base's."""
-        e = fig[:, 5] if self.objective == "laptime" else -fig[:, 0]
+        e = fig[:, LAP] if self.objective == "laptime" else -fig[:, DF]
         return np.where(np.isfinite(e), e / self.scale, np.inf)
 
     def objective_of(self, fig: np.ndarray) -> np.ndarray:
-        return fig[:, 5] if self.objective == "laptime" else fig[:, 0]
+        return fig[:, LAP] if self.objective == "laptime" else fig[:, DF]
 
     # what scipy calls ---------------------------------------------------------------------------
     def constraint(self, x: np.ndarray) -> np.ndarray:
@@ -311,34 +347,32 @@ class Search:
         return np.array([np.frombuffer(keys[i]) for i in idx]).reshape(-1, len(self.keys))
 
 
-def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, tolerance_pct: float,
-             decision_kph: float | None = None, objective: str = "downforce", budget: int = 2000, seed: int = 0,
-             margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0, min_clearance_mm: float = 0.0,
-             time_domain: bool = True, engine=None, workers: int = 1, progress=None) -> OptimiseResult:
-    """Maximise the objective over the factors under the sweep's rule (module docstring)."""
+def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, seed: int = 0, engine=None,
+             workers: int = 1, progress=None) -> OptimiseResult:
+    """Maximise the rule's objective over the factors under ``rule`` (module docstring)."""
     from scipy.optimize import NonlinearConstraint, differential_evolution
 
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or not MIN_BUDGET <= budget <= MAX_BUDGET:
         raise InputError(f"--budget {budget!r}: expected a whole number of evaluations, {MIN_BUDGET} to {MAX_BUDGET}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**32 - 1:
         raise InputError(f"--seed {seed!r}: expected a whole number from 0 to {2**32 - 1}")
-    study.check_keys(base, factors, time_domain)
+    rule = rule if rule.resolved else rule.of(base)
+    objective = rule.objective
+    study.check_keys(base, factors, rule.time_domain)
     check_ends(base, factors)
     tick = progress or (lambda stage, frac: None)
     maps = carmod.load_maps(base)
-    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
-    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
-    _, base_qs = runs.solve([base], ref, maps)
+    _, base_qs = runs.solve([base], rule.speeds_kph, maps)
     runs.check_converged(base_qs, [base])
     base_bal = 100 * base_qs.balance_front[0]
-    speeds = sweepmod.stability_speeds(top_kph, margin_kph)
+    speeds = sweepmod.stability_speeds(rule.top_speed_kph, rule.margin_kph)
     eng = engine or InProcess()
-    search = Search(base, factors, ref, ref.index(decision), speeds, maps, objective, top_kph + margin_kph,
-                    tolerance_pct, min_clearance_mm, rh_tolerance_mm, base_bal, eng, workers, tick, budget)
+    search = Search(base, factors, rule, speeds=speeds, maps=maps, base_bal=base_bal, engine=eng, workers=workers,
+                    progress=tick, budget=budget)
     data = base.model_dump()
     here = np.array([study._get(data, k) for k in search.keys], float)
     base_fig = search.figures(np.array([here]), feasible_only=False, count=False)[0]
-    scale = base_fig[5] if objective == "laptime" else abs(base_fig[0])
+    scale = base_fig[LAP] if objective == "laptime" else abs(base_fig[DF])
     search.scale = float(scale) if np.isfinite(scale) and scale > 0 else 1.0
     n = len(factors)
     per_key = max(1, min(15, budget // (n * 20)))  # scipy's popsize: members per key, for 20 generations or more
@@ -352,9 +386,7 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
                                  x0=search.vars.encode(here), callback=search.generation)
     tick("final checks", 0.7)
     evaluated = len(search.store)  # the search's points (the budget bounds them); the final steps' come after
-    top, screened = _finalists(search, ref, speeds, maps, top_kph + margin_kph, tolerance_pct, base_bal,
-                               rh_tolerance_mm, min_clearance_mm)
-    top = _settled(search, top, here) if top.size else top
+    top, screened = _finalists(search, here)
     top = top[~(top == here[None, :]).all(axis=1)] if top.size else top  # the base is point 0 already
     points = np.vstack([here[None, :], top]) if top.size else here[None, :]
 
@@ -362,9 +394,7 @@ def optimise(base, factors: list[study.Factor], ref_kph, top_kph: float, toleran
         tick(f"final checks: {stage}", 0.7 + 0.3 * frac)
 
     # the finalists here: a dozen points are one chunk, and a worker would load the time domain's kernels for it
-    final = study.run(base, factors, points, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, later,
-                      margin_kph, rh_tolerance_mm, objective, engine=InProcess(), validated=False,
-                      min_clearance_mm=min_clearance_mm)
+    final = study.run(base, factors, points, rule, progress=later, engine=InProcess(), validated=False)
     out = OptimiseResult(base, factors, objective, final, search.history, evaluated, search.proposed, seed,
                          str(res.message), budget=budget, screened=screened)
     if final.best >= 0:
@@ -377,20 +407,33 @@ SCREEN_BLOCK = 64
 SCREEN_MAX = 512
 
 
-def _finalists(search: Search, ref, speeds, maps, clear_kph, tol_pct, base_bal, rh_tolerance_mm, clearance_mm):
-    """The best feasible points whose +-tolerance neighbours and scenarios also hold quasi-statically
-    and in the linear analysis (:func:`ride_height_sweep.linear_holds`, a block of points in one
-    batch), up to FINALISTS of them: the time domain then runs on those only. Returns (values,
-    (points screened, points that held))."""
+def _finalists(search: Search, here: np.ndarray):
+    """The best feasible points, each with the keys that buy nothing set back to the base's
+    (:func:`_settled`), whose +-tolerance neighbours and scenarios also hold quasi-statically and
+    in the linear analysis (:func:`ride_height_sweep.linear_holds`, a block of points in one
+    batch), up to FINALISTS of them: the time domain then runs on those only, and no point moves
+    after it was screened. Returns (values, (points screened, points that held))."""
     ranked = search.ranked()
-    keep, seen = [], 0
+    keep, seen, done = [], 0, set()
     for i in range(0, min(len(ranked), SCREEN_MAX), SCREEN_BLOCK):
-        block = ranked[i:i + SCREEN_BLOCK]
+        found = ranked[i:i + SCREEN_BLOCK]
+        settled = _settled(search, found, here)
+        # each point as settled, and as found where settling moved it: the settled one goes on if it
+        # holds, else the one found (a key set back may cost a neighbour its margin)
+        pairs = [(a, b) for a, b in zip(settled, found)]
+        trial = list(dict.fromkeys(v.tobytes() for pair in pairs for v in pair if v.tobytes() not in done))
+        if not trial:
+            continue
+        block = np.array([np.frombuffer(t) for t in trial]).reshape(-1, found.shape[1])
         cands = list(study.PointSetups(search.base, search.keys, block))
-        checks = sweepmod.linear_holds(cands, ref, speeds, maps, clear_kph, tol_pct, base_bal, rh_tolerance_mm,
-                                       clearance_mm, strict=False)
-        seen += len(block)
-        keep += [v for v, c in zip(block, checks) if c.passed]
+        checks = sweepmod.linear_holds(cands, search.rule, search.speeds, search.maps, search.base_bal, strict=False)
+        passed = {t: c.passed for t, c in zip(trial, checks)}
+        seen += len(trial)
+        for a, b in pairs:
+            pick = next((v for v in (a, b) if passed.get(v.tobytes()) and v.tobytes() not in done), None)
+            done.update(v.tobytes() for v in (a, b))
+            if pick is not None:
+                keep.append(pick)
         if len(keep) >= FINALISTS:
             break
     held = len(keep)
@@ -404,7 +447,8 @@ def _settled(search: Search, points: np.ndarray, here: np.ndarray) -> np.ndarray
     does not depend on where the rule holds either way (a mass damper's tuning under a downforce
     objective, say) is left where the search's population drifted; back at the base's value, the
     point is as good and changes less. Key by key, all points at once (quasi-static and linear
-    figures, one batch per key); duplicates merged, order kept."""
+    figures, one batch per key: before any screening, which then judges the point as it will be
+    written); row for row with ``points``."""
     out = np.array(points, float)
     for j in range(out.shape[1]):
         moved = np.flatnonzero(out[:, j] != here[j])
@@ -415,8 +459,7 @@ def _settled(search: Search, points: np.ndarray, here: np.ndarray) -> np.ndarray
         now, back = search.energy_of(search.figures(out[moved], count=False)), search.figures(trial, count=False)
         same = (search.energy_of(back) <= now + 1e-12 * np.abs(now)) & ~(search.violations(back) > 0).any(axis=1)
         out[moved[same], j] = here[j]
-    rows = list(dict.fromkeys(map(tuple, out)))
-    return np.array(rows, float).reshape(-1, out.shape[1])
+    return out
 
 
 def _binding(search: Search, values: np.ndarray) -> list[tuple[str, str, float, str]]:
@@ -437,21 +480,23 @@ def _binding(search: Search, values: np.ndarray) -> list[tuple[str, str, float, 
     fig = search.figures(pts, feasible_only=False, count=False)
     e = search.energy_of(fig)
     g = search.violations(fig)
-    clear_kph, tol_pct, clearance_mm, tol_mm = search.rule
+    clear_kph, tol_pct = search.rule.clear_kph, search.rule.balance_tolerance_pct
     better = [(m, fi, gi) for m, fi, ei, gi in zip(moves, fig[:-1], e[:-1], g[:-1]) if ei < e[-1]]
     # a better move the search allows fails the final checks: its neighbours' or scenarios' stability
     loose = [b for b in better if not (b[2] > 0).any()]
-    checks = iter(sweepmod.linear_holds(list(study.PointSetups(search.base, search.keys, np.array([b[0][1] for b in loose]))),
-                                        search.ref, search.speeds, search.maps, clear_kph, tol_pct, search.base_bal,
-                                        tol_mm, clearance_mm, strict=False) if loose else [])
+    checks = iter(sweepmod.linear_holds(list(study.PointSetups(search.base, search.keys,
+                                                               np.array([b[0][1] for b in loose]))),
+                                        search.rule, search.speeds, search.maps, search.base_bal, strict=False)
+                  if loose else [])
     out = []
     for (j, v), fi, gi in better:
         if (gi > 0).any():
             name = CONSTRAINTS[int(np.argmax(gi > 0))]
-            said = {"margin": f"onset {fi[1]:.0f} kph, {clear_kph:g} needed",
-                    "balance": f"balance moves {fi[2]:.{3 if round(fi[2], 2) == tol_pct else 2}f} %-points "
+            said = {"margin": f"onset {sides(fi[ONSET], clear_kph)} kph, {clear_kph:g} needed",
+                    "balance": f"balance moves {sides(fi[SHIFT], tol_pct, 2)} %-points "
                                f"(tolerance {tol_pct:g}; the point or one of its neighbours or scenarios)",
-                    "clearance": (f"the floor comes down to {fi[3]:.1f} mm" if np.isfinite(fi[3])
+                    "clearance": (f"the floor comes down to {sides(fi[LOW], search.rule.min_clearance_mm, 1)} mm"
+                                  if np.isfinite(fi[LOW])
                                   else "the plank touches the ground"),
                     "solve": "no quasi-static equilibrium at a reference speed"}[name]
         else:

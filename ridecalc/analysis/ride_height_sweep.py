@@ -23,8 +23,10 @@ import numpy as np
 from ridecalc.physics import car as carmod
 from ridecalc.analysis import runs
 from ridecalc.input.config import HalfCarSetup
+from ridecalc.input.rule import Rule
 from ridecalc.analysis.engines import InProcess, run_chunks
 from ridecalc.errors import InputError
+from ridecalc.fmt import sides
 
 STABILITY_STEP_KPH = 5.0
 
@@ -91,6 +93,7 @@ class SweepResult:
     laps_s: tuple | None = None          # the base's and the pick's quasi-static lap (the car names a track)
     ruled_out: list = field(default_factory=list)         # per point: why not the pick (a code; "" if not)
     ruled_out_detail: list = field(default_factory=list)  # ... and in words
+    rule: Rule | None = None             # what the points were judged by (resolved for the base)
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
@@ -155,14 +158,11 @@ STABILITY_CHUNK = 1000  # setups per stability batch (its eigenvectors: 0.1 GB p
 TD_CHUNK = 256          # setups per time-domain batch (their traces: 0.15 GB per 256 on a 20 s ramp)
 
 
-def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, tolerance_pct: float,
-        decision_kph: float | None = None, time_domain: bool = True,
-        progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
-        rh_tolerance_mm: float = 1.0, objective: str = "downforce", engine=None,
-        chunk_size: int = STABILITY_CHUNK, min_clearance_mm: float = 0.0, scenario: str | None = None) -> SweepResult:
-    """Run the whole grid. ``progress(stage, fraction)`` is told how far it got. With ``scenario``
-    each grid point runs in that scenario of the setup (its changes applied to the point's own
-    static heights), and the other scenarios are not checked."""
+def run(base: HalfCarSetup, grid: Grid, rule: Rule, *, progress: Callable[[str, float], None] | None = None,
+        engine=None, chunk_size: int = STABILITY_CHUNK, scenario: str | None = None) -> SweepResult:
+    """Run the whole grid under ``rule`` (resolved for ``base``). ``progress(stage, fraction)`` is
+    told how far it got. With ``scenario`` each grid point runs in that scenario of the setup (its
+    changes applied to the point's own static heights), and the other scenarios are not checked."""
     f0, r0 = base.static_ride_height_mm.front, base.static_ride_height_mm.rear
     ff, rr = np.meshgrid(grid.front_mm, grid.rear_mm, indexing="ij")
     frh = ff.ravel() if grid.absolute else f0 + ff.ravel()
@@ -181,20 +181,23 @@ def run(base: HalfCarSetup, grid: Grid, ref_kph: list[float], top_kph: float, to
         setups = _AsSet([within(s) for s in setups], frh, rrh)
         setups.base_statics = (f0, r0)
         base = within(base)
-    return evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain, progress,
-                    margin_kph, rh_tolerance_mm, objective, shape=ff.shape, engine=engine, chunk_size=chunk_size,
-                    min_clearance_mm=min_clearance_mm)
+    return evaluate(base, setups, base_index, rule, progress=progress, shape=ff.shape, engine=engine,
+                    chunk_size=chunk_size)
 
 
-def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[float], top_kph: float,
-             tolerance_pct: float, decision_kph: float | None = None, time_domain: bool = True,
-             progress: Callable[[str, float], None] | None = None, margin_kph: float = 10.0,
-             rh_tolerance_mm: float = 1.0, objective: str = "downforce", shape=None, engine=None,
-             chunk_size: int = STABILITY_CHUNK, min_clearance_mm: float = 0.0) -> SweepResult:
-    """Every point of a study (setups differing from ``base`` in anything) by the sweep's rule:
-    the points in chunks of ``chunk_size`` through ``engine`` (default: this process), then the
-    candidates here."""
+def evaluate(base: HalfCarSetup, setups: list, base_index: int, rule: Rule, *,
+             progress: Callable[[str, float], None] | None = None, shape=None, engine=None,
+             chunk_size: int = STABILITY_CHUNK, candidates: int = 0) -> SweepResult:
+    """Every point of a study (setups differing from ``base`` in anything) under ``rule``: the
+    points in chunks of ``chunk_size`` through ``engine`` (default: this process), then the
+    candidates here, best first, until one holds (``candidates``: at most this many, 0 the
+    sweep's MAX_CANDIDATES; -1 every eligible point, none taken as the pick: :func:`judge`)."""
     tick = progress or (lambda stage, frac: None)
+    if not rule.resolved:
+        rule = rule.of(base)
+    top_kph, tolerance_pct, margin_kph = rule.top_speed_kph, rule.balance_tolerance_pct, rule.margin_kph
+    rh_tolerance_mm, min_clearance_mm, time_domain = rule.rh_tolerance_mm, rule.min_clearance_mm, rule.time_domain
+    objective, decision = rule.objective, float(rule.decision_kph)
     f0, r0 = getattr(setups, "base_statics", (base.static_ride_height_mm.front, base.static_ride_height_mm.rear))
     if hasattr(setups, "static_heights"):  # a study's lazy setups, or a grid in a scenario
         frh, rrh = setups.static_heights()
@@ -202,8 +205,7 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
         frh = np.array([s.static_ride_height_mm.front for s in setups], float)
         rrh = np.array([s.static_ride_height_mm.rear for s in setups], float)
     maps = carmod.load_maps(base)
-    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
-    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
+    ref = rule.speeds_kph
     _, base_qs = runs.solve([base], ref, maps)
     base_bal = 100 * base_qs.balance_front[0]
     speeds = stability_speeds(top_kph, margin_kph)
@@ -219,7 +221,7 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, drag, 100 * bal, plank, onset, hz, modes, div, td,
                       top_kph, base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
                       rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max,
-                      min_clearance_mm=min_clearance_mm)
+                      min_clearance_mm=min_clearance_mm, rule=rule)
     res.min_rh_mm = np.concatenate([p.min_rh_mm for p in parts])
     k = ref.index(decision)
     if objective == "laptime":
@@ -244,17 +246,18 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, ref_kph: list[fl
     res.ruled_out, res.ruled_out_detail = _why_not(res, score)
     order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
     tick("candidates", 0.7)
-    for n, cand in enumerate(order[:MAX_CANDIDATES]):
+    every = candidates < 0
+    order = order if every else order[:candidates or MAX_CANDIDATES]
+    for n, cand in enumerate(order):
         res.scenario_onsets[cand] = {}
-        passed, why, spent, seeds, code = _holds(base, setups[cand], ref, speeds, maps, time_domain,
-                                                 top_kph + margin_kph, tolerance_pct, base_bal, rh_tolerance_mm,
-                                                 min_clearance_mm, res.scenario_onsets[cand])
+        passed, why, spent, seeds, code = _holds(base, setups[cand], rule, speeds, maps, base_bal,
+                                                 res.scenario_onsets[cand])
         res.extra_runs += spent
         res.seeds = seeds
         res.checked.append((cand, passed, why))
-        res.ruled_out[cand], res.ruled_out_detail[cand] = code, why or "recommended"
-        tick("candidates", 0.7 + 0.3 * (n + 1) / min(len(order), MAX_CANDIDATES))
-        if passed:
+        res.ruled_out[cand], res.ruled_out_detail[cand] = code, why or ("holds" if every else "recommended")
+        tick("candidates", 0.7 + 0.3 * (n + 1) / len(order))
+        if passed and not every:
             res.best = cand
             break
     if res.best >= 0 and base.lap.track is not None:  # the pick's lap against the base's
@@ -285,22 +288,28 @@ def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]
     for i in range(onset.size):
         if np.isfinite(onset[i]) and onset[i] < res.top_kph:
             codes.append("onset")
-            words.append(f"porpoises from {onset[i]:.0f} kph ({source[i]}), below the top speed {res.top_kph:g}")
+            words.append(f"porpoises from {sides(onset[i], res.top_kph)} kph ({source[i]}), below the top speed "
+                         f"{res.top_kph:g}")
         elif np.isfinite(onset[i]) and onset[i] < clear - 1e-9:
             codes.append("margin")
-            words.append(f"onset {onset[i]:.0f} kph ({source[i]}): {onset[i] - res.top_kph:+.0f} kph over the top "
+            over = sides(onset[i] - res.top_kph, res.margin_kph)
+            words.append(f"onset {sides(onset[i], clear)} kph ({source[i]}): {'' if over[0] == '-' else '+'}{over} kph "
+                         "over the top "
                          f"speed, {res.margin_kph:g} needed")
         elif res.coverage_warning:
             codes.append("coverage")
             words.append(f"the time domain reached {res.td_max_kph:.0f} kph, not the {clear:g} the rule needs")
         elif lowest[i] <= res.min_clearance_mm:
             codes.append("clearance")
-            words.append(f"the floor comes down to {lowest[i]:.1f} mm (needs more than {res.min_clearance_mm:g})"
+            words.append(f"the floor comes down to {sides(lowest[i], res.min_clearance_mm, 1)} mm (needs more than "
+                         f"{res.min_clearance_mm:g})"
                          if np.isfinite(lowest[i]) else "the plank touches the ground")
         elif shift[i].max() > res.tolerance_pct + 1e-12:
             j = int(np.argmax(shift[i]))
             codes.append("balance")
-            words.append(f"balance moves {res.balance_shift_pct[i, j]:+.2f} %-points at {res.ref_kph[j]:g} kph "
+            moved = res.balance_shift_pct[i, j]
+            shown = sides(abs(moved), res.tolerance_pct, 2)
+            words.append(f"balance moves {'-' if moved < 0 else '+'}{shown} %-points at {res.ref_kph[j]:g} kph "
                          f"(tolerance {res.tolerance_pct:g})")
         else:
             codes.append("")
@@ -422,27 +431,31 @@ class LinearCheck:
         return f"scenario:{self.names[i - 1 - len(self.offs)]}" if i > len(self.offs) else "tolerance"
 
 
-def neighbours(cand, tol_mm: float) -> tuple[list, list, list]:
-    """What a candidate must hold with: the eight (front, rear) offsets of ``tol_mm`` either way
-    (none when it is 0), the setups at them, and the candidate in each of its scenarios."""
+def neighbours(cand, rule: Rule) -> tuple[list, list, list]:
+    """What a candidate must hold with: the eight (front, rear) offsets of the rule's height
+    tolerance either way (none when it is 0), the setups at them, and the candidate in each of its
+    scenarios (none when the rule leaves them out)."""
     from ridecalc.analysis import scenarios
 
+    tol_mm = rule.rh_tolerance_mm
     d = (-tol_mm, 0.0, tol_mm)
     offs = [(df, dr) for df in d for dr in d if (df, dr) != (0.0, 0.0)] if tol_mm > 0 else []
     f, r = cand.static_ride_height_mm.front, cand.static_ride_height_mm.rear
-    return offs, [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs], scenarios.all_of(cand)
+    return (offs, [carmod.with_static_heights(cand, f + df, r + dr) for df, dr in offs],
+            scenarios.all_of(cand) if rule.scenarios else [])
 
 
-def linear_holds(cands: list, ref, speeds, maps, clear_kph, tolerance_pct, base_bal, tol_mm,
-                 clearance_mm=0.0, strict: bool = True) -> list[LinearCheck]:
+def linear_holds(cands: list, rule: Rule, speeds, maps, base_bal, *, strict: bool = True) -> list[LinearCheck]:
     """The quasi-static and linear part of :func:`_holds` for many candidates in one batch: the
     balance and clearance of each one's neighbours and scenarios, then their stability. A
     neighbour without an equilibrium at a reference speed is an error (``strict``), else rules
     its candidate out."""
+    ref, clear_kph, tolerance_pct = rule.speeds_kph, rule.clear_kph, rule.balance_tolerance_pct
+    tol_mm, clearance_mm = rule.rh_tolerance_mm, rule.min_clearance_mm
     out, others, span = [], [], []
     for cand in cands:
-        offs, hood, scen = neighbours(cand, tol_mm)
-        c = LinearCheck(True, "", "", [], hood, offs, list(cand.scenarios), {})
+        offs, hood, scen = neighbours(cand, rule)
+        c = LinearCheck(True, "", "", [], hood, offs, list(cand.scenarios) if rule.scenarios else [], {})
         c.group = [cand] + hood + scen
         if any(s.static_ride_height_mm.front <= 0 or s.static_ride_height_mm.rear <= 0 for s in hood):
             c.passed, c.why, c.code = False, f"a static height {tol_mm:g} mm lower is <= 0 mm", "tolerance"
@@ -471,13 +484,14 @@ def linear_holds(cands: list, ref, speeds, maps, clear_kph, tolerance_pct, base_
         bad = np.flatnonzero(shift[a:a + n] > tolerance_pct + 1e-12)
         if bad.size:
             chk.passed, chk.code = False, chk.code_of(bad[0] + 1)
-            chk.why = f"balance moves {shift[a + bad[0]]:.2f} %-points {chk.where(bad[0] + 1)}"
+            chk.why = f"balance moves {sides(shift[a + bad[0]], tolerance_pct, 2)} %-points {chk.where(bad[0] + 1)}"
             continue
         bad = np.flatnonzero(low[a:a + n] <= clearance_mm)
         if bad.size:
             chk.passed = False
             chk.code = "clearance" if bad[0] < len(chk.hood) else chk.code_of(bad[0] + 1)
-            chk.why = f"the floor comes down to {low[a + bad[0]]:.1f} mm {chk.where(bad[0] + 1)} (quasi-static)"
+            chk.why = (f"the floor comes down to {sides(low[a + bad[0]], clearance_mm, 1)} mm {chk.where(bad[0] + 1)} "
+                       "(quasi-static)")
     need = [(c, a, n) for c, a, n in span if out[c].passed]
     if not need:
         return out
@@ -493,12 +507,11 @@ def linear_holds(cands: list, ref, speeds, maps, clear_kph, tolerance_pct, base_
         bad = np.flatnonzero(_short_of(onset, clear_kph))
         if bad.size:
             chk.passed, chk.code = False, chk.code_of(bad[0])
-            chk.why = f"porpoises from {onset[bad[0]]:.0f} kph {chk.where(bad[0])} (linear)"
+            chk.why = f"porpoises from {sides(onset[bad[0]], clear_kph)} kph {chk.where(bad[0])} (linear)"
     return out
 
 
-def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm=0.0,
-           onsets: dict | None = None):
+def _holds(base, cand, rule: Rule, speeds, maps, base_bal, onsets: dict | None = None):
     """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way, in
     each of the setup's scenarios (fuel loads, plank wear) and on every road of the seed ensemble?
     Returns (passed, why not, runs spent, roads, code); ``onsets`` gets each scenario's onset.
@@ -506,13 +519,14 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     Cheapest first: the neighbours' and scenarios' balance and clearance (quasi-static), then their
     linear stability (:func:`linear_holds`), and only when those hold the time domain of all of them
     on every road."""
-    check = linear_holds([cand], ref, speeds, maps, clear_kph, tolerance_pct, base_bal, tol_mm, clearance_mm)[0]
+    check = linear_holds([cand], rule, speeds, maps, base_bal)[0]
     if onsets is not None:
         onsets.update(check.onsets)
     if not check.passed:
         return False, check.why, 0, 1, check.code
-    group, names, hood, where, code = check.group, list(cand.scenarios), check.hood, check.where, check.code_of
-    if not time_domain:
+    group, names, hood, where, code = check.group, check.names, check.hood, check.where, check.code_of
+    clear_kph, clearance_mm = rule.clear_kph, rule.min_clearance_mm
+    if not rule.time_domain:
         return True, "", 0, 1, ""
     seeds = len(runs.road_seeds(base))
     out = runs.simulate(group, maps)
@@ -524,11 +538,13 @@ def _holds(base, cand, ref, speeds, maps, time_domain, clear_kph, tolerance_pct,
     if bad.size:
         # its own first road ran with the grid: failing itself is another road's doing
         why = "seeds" if bad[0] == 0 else code(bad[0])
-        return False, f"porpoises from {td[bad[0]]:.0f} kph {where(bad[0])} (time domain)", spent, seeds, why
+        return (False, f"porpoises from {sides(td[bad[0]], clear_kph)} kph {where(bad[0])} (time domain)", spent,
+                seeds, why)
     low = np.array([min(v.min_frh_mm, v.min_rrh_mm) for v in out.verdicts])
     bad = np.flatnonzero(low <= clearance_mm)
     if bad.size:
-        return (False, f"the floor comes down to {low[bad[0]]:.1f} mm {where(bad[0])} (time domain, on one of "
+        return (False, f"the floor comes down to {sides(low[bad[0]], clearance_mm, 1)} mm {where(bad[0])} (time "
+                "domain, on one of "
                 f"{seeds} roads; --min-clearance-mm {clearance_mm:g})", spent, seeds,
                 "clearance" if bad[0] <= len(hood) else code(bad[0]))
     return True, "", spent, seeds, ""
@@ -566,9 +582,7 @@ class QuarterSweep:
         return np.fmin(self.stab_onset_kph, self.td_onset_kph)
 
 
-def quarter_run(base, heights_mm, ref_kph, top_kph: float, decision_kph: float | None = None,
-                time_domain: bool = True, margin_kph: float = 10.0, rh_tolerance_mm: float = 1.0,
-                min_clearance_mm: float = 0.0, progress=None) -> QuarterSweep:
+def quarter_run(base, heights_mm, rule: Rule, *, progress=None) -> QuarterSweep:
     """Each static height of a quarter car through the sweep's rule: the most downforce at the
     decision speed among the heights whose onset (linear and time domain) clears the top speed by
     the margin and whose floor stays above the clearance; the pick must still qualify with its
@@ -576,6 +590,9 @@ def quarter_run(base, heights_mm, ref_kph, top_kph: float, decision_kph: float |
     from ridecalc.analysis import coverage, scenarios
 
     tick = progress or (lambda stage, frac: None)
+    rule = rule if rule.resolved else rule.of(base)
+    top_kph, margin_kph, rh_tolerance_mm = rule.top_speed_kph, rule.margin_kph, rule.rh_tolerance_mm
+    min_clearance_mm, time_domain = rule.min_clearance_mm, rule.time_domain
     # the base's own height is always a point: "against the base" is the base
     heights = np.unique(np.append(np.asarray(heights_mm, float), float(base.static_ride_height_mm)))
     if (heights <= 0).any():
@@ -585,9 +602,7 @@ def quarter_run(base, heights_mm, ref_kph, top_kph: float, decision_kph: float |
         return s.model_copy(update={"static_ride_height_mm": float(h)})
 
     setups = [at(base, h) for h in heights]
-    decision = float(decision_kph if decision_kph is not None else ref_kph[-1])
-    ref = sorted(set(float(v) for v in list(ref_kph) + [top_kph, decision]))
-    k = ref.index(decision)
+    decision, ref, k = float(rule.decision_kph), rule.speeds_kph, rule.decision_index
     clear = top_kph + margin_kph
     speeds = stability_speeds(top_kph, margin_kph)
 
@@ -627,17 +642,20 @@ def quarter_run(base, heights_mm, ref_kph, top_kph: float, decision_kph: float |
     for cand in [int(i) for i in np.argsort(-fz[:, k], kind="stable") if ok[i]][:MAX_CANDIDATES]:
         h = heights[cand]
         others = ([at(setups[cand], h + d) for d in (-rh_tolerance_mm, rh_tolerance_mm)] if rh_tolerance_mm > 0
-                  else []) + scenarios.all_of(setups[cand])
-        names = [f"at {d:+g} mm" for d in (-rh_tolerance_mm, rh_tolerance_mm)][:len(others)] + \
-            [f"in scenario {n}" for n in setups[cand].scenarios]
+                  else [])
+        names = [f"at {d:+g} mm" for d in (-rh_tolerance_mm, rh_tolerance_mm)][:len(others)]
+        if rule.scenarios:
+            others += scenarios.all_of(setups[cand])
+            names += [f"in scenario {n}" for n in setups[cand].scenarios]
         held, said = True, ""
         if others:
             _, olow, ostab = figures(others)
             bad = np.flatnonzero(_short_of(ostab, clear) | (olow <= min_clearance_mm))
             if bad.size:
                 held = False
-                said = (f"porpoises from {ostab[bad[0]]:.0f} kph {names[bad[0]]} (linear)" if _short_of(
-                    ostab[bad[:1]], clear)[0] else f"the floor comes down to {olow[bad[0]]:.1f} mm {names[bad[0]]}")
+                said = (f"porpoises from {sides(ostab[bad[0]], clear)} kph {names[bad[0]]} (linear)" if _short_of(
+                    ostab[bad[:1]], clear)[0] else
+                    f"the floor comes down to {sides(olow[bad[0]], min_clearance_mm, 1)} mm {names[bad[0]]}")
         if held and time_domain:
             group = [setups[cand]] + others
             out = runs.simulate(group)
@@ -646,7 +664,7 @@ def quarter_run(base, heights_mm, ref_kph, top_kph: float, decision_kph: float |
             bad = np.flatnonzero(_short_of(tdo, clear))
             if bad.size:
                 held = False
-                said = (f"porpoises from {tdo[bad[0]]:.0f} kph " + (["itself, on another road"] + names)[bad[0]]
+                said = (f"porpoises from {sides(tdo[bad[0]], clear)} kph " + (["itself, on another road"] + names)[bad[0]]
                         + " (time domain)")
         res.checked.append((cand, held, said))
         res.seeds = seeds

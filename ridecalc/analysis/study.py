@@ -269,12 +269,10 @@ class PointSetups:
         return out[0], out[1]
 
 
-def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, ref_kph, top_kph: float, tolerance_pct: float,
-        decision_kph=None, time_domain: bool = True, progress=None, margin_kph: float = 10.0,
-        rh_tolerance_mm: float = 1.0, objective: str = "downforce", engine=None, chunk_size: int | None = None,
-        validated: bool = False, min_clearance_mm: float = 0.0):
-    """Every point of the design through the sweep's evaluation; the result carries the keys and
-    values (``varied_keys``, ``varied``) and the sensitivity (``sensitivity``)."""
+def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, rule, *, progress=None, engine=None,
+        chunk_size: int | None = None, validated: bool = False, candidates: int = 0):
+    """Every point of the design through the sweep's evaluation under ``rule``; the result carries
+    the keys and values (``varied_keys``, ``varied``) and the sensitivity (``sensitivity``)."""
     keys = [f.key for f in factors]
     if not validated:
         validate(base, factors, points)
@@ -283,9 +281,8 @@ def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, ref_kph, 
     here = np.array([_get(data, k) for k in keys], float)
     span = np.array([max(f.high - f.low, 1e-12) for f in factors])
     base_index = int(np.argmin((((points - here) / span) ** 2).sum(axis=1)))  # the point nearest the base
-    res = sweepmod.evaluate(base, setups, base_index, ref_kph, top_kph, tolerance_pct, decision_kph, time_domain,
-                            progress, margin_kph, rh_tolerance_mm, objective, engine=engine,
-                            chunk_size=chunk_size or sweepmod.STABILITY_CHUNK, min_clearance_mm=min_clearance_mm)
+    res = sweepmod.evaluate(base, setups, base_index, rule, progress=progress, engine=engine,
+                            chunk_size=chunk_size or sweepmod.STABILITY_CHUNK, candidates=candidates)
     res.varied_keys = keys
     res.varied = points
     res.sensitivity = sensitivity(res)

@@ -27,6 +27,7 @@ from ridecalc.errors import InputError
 from ridecalc.input.yamlio import Locations, deep_merge, load_yaml
 
 MAX_KPH = 600.0                # any speed, in a file or an option
+DEFAULT_MARGIN_KPH = 10.0      # the rule's onset margin over the top speed, unless told otherwise
 MAX_DURATION_S = 3600.0        # one time-domain run
 MAX_SPEED_POINTS = 10_000      # speeds of one solve or stability run
 MIN_DURATION_S = 1.0           # a time-domain run: a few cycles of the slowest mode and its filters
@@ -52,6 +53,11 @@ NonNeg = num(ge=0, le=BIG)
 Kph = num(ge=0, le=MAX_KPH)
 PosKph = num(gt=0, le=MAX_KPH)
 Mm = num(ge=-500, le=500)
+# the rule's figures (ridecalc.input.rule): their bounds, here once for the sweep: section and the options
+MarginKph = num(ge=-MAX_KPH, le=MAX_KPH)
+RhToleranceMm = num(ge=0, le=50)
+BalanceTolerancePct = num(ge=0, le=100)
+ClearanceMm = num(ge=-50, le=100)
 
 
 class _Model(BaseModel):
@@ -376,7 +382,10 @@ class SweepCfg(_Model):
     rear_mm: Annotated[list[Mm], Field(min_length=3, max_length=3)] = [-8, 24, 4]
     absolute: Annotated[bool, Field(strict=True)] = False
     reference_speeds_kph: Annotated[list[PosKph], Field(min_length=1, max_length=100)] = [150.0, 250.0]
-    balance_tolerance_pct: num(ge=0, le=100) = 1.0
+    balance_tolerance_pct: BalanceTolerancePct = 1.0
+    margin_kph: MarginKph = DEFAULT_MARGIN_KPH  # an onset must clear the top speed by this
+    rh_tolerance_mm: RhToleranceMm = 1.0  # ... with both static heights this far either way
+    min_clearance_mm: ClearanceMm = 0.0   # the floor above this (0: no plank contact)
 
 
 class Integration(_Model):
@@ -422,12 +431,11 @@ class _Common(_Model):
         """Without a manoeuvre of its own, a setup's straight-line ramp reaches its top speed plus the
         sweep's default margin, so that every verdict covers the car's whole speed range."""
         if "manoeuvre" not in self.model_fields_set:
-            to_kph = min(self.top_speed_kph + DEFAULT_MARGIN_KPH, MAX_KPH)
+            to_kph = min(self.top_speed_kph + max(self.sweep.margin_kph, 0.0), MAX_KPH)
             object.__setattr__(self, "manoeuvre", default_manoeuvre(to_kph))
         return self
 
 
-DEFAULT_MARGIN_KPH = 10.0   # the sweep's onset margin over the top speed, unless told otherwise
 RAMP_KPH_PER_S = 7.5        # the default ramp's rate: 150 to 300 kph in 20 s, as the paper's straight
 
 
@@ -466,6 +474,9 @@ class Adjuster(_Model):
 class Adjusters(_Model):
     front: Adjuster | None = None
     rear: Adjuster | None = None
+    # the step a crew sets each key in, in the key's own unit ({dotted.key: step}); a key not named
+    # takes its kind's default (ridecalc.analysis.adjust.DEFAULT_STEPS: 0.1 mm, 0.1 deg, 1 N/mm, ...)
+    steps: dict[Annotated[str, Field(min_length=1, max_length=200)], num(gt=0, le=1e6)] = {}
 
 
 class HalfCarSetup(_Common):

@@ -552,7 +552,8 @@ def optimise_plot(o, path: Path) -> None:
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     a = ax[0]
     if np.isfinite(best).any():
-        a.step(n, best, where="post", color="tab:blue", label="best feasible in the search")
+        a.step(n, best, where="post", color="tab:blue", label="best feasible in the search (before the final "
+               "checks)")
     base = res.laps_s[0] if laps and res.laps_s is not None else (None if laps else res.downforce_n[0, k])
     if base is not None and np.isfinite(base):
         a.axhline(base, color="k", lw=0.8, ls="--",
@@ -560,6 +561,10 @@ def optimise_plot(o, path: Path) -> None:
     if o.best >= 0:
         pick = res.laps_s[1] if laps and res.laps_s is not None else res.downforce_n[o.best, k]
         a.plot(n[-1], pick, "w*", ms=15, mec="k", label="pick (after the final checks)")
+    if o.best < 0 and np.isfinite(best).any():  # the search found points, the final checks passed none
+        a.text(0.5, 0.5, "no finalist held the rule\n(see the command's finalists and why each failed)",
+               transform=a.transAxes, ha="center", va="center", fontsize=11, color="tab:red",
+               bbox=dict(facecolor="white", edgecolor="tab:red"))
     if not np.isfinite(best).any():
         a.text(0.5, 0.75, "no feasible point found", transform=a.transAxes, ha="center", va="center", fontsize=11,
                color="tab:red", bbox=dict(facecolor="white", edgecolor="none"))

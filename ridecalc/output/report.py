@@ -762,17 +762,36 @@ def change_text(key: str, change: float) -> str:
     return f"{label} {change:+.4g}{unit}" if key not in STATIC_LABELS else f"{label} {change:+.2f}{unit}"
 
 
-def target_report(t) -> Report:
-    """``ridecalc target``: each unknown's value before and after, the crew's units, and the figures
-    at the target speed and at top speed against the setup's."""
+def with_verdict(rep: Report, verdict, what: str = "the new setup") -> Report:
+    """The report with a written setup's verdict (:class:`ridecalc.analysis.verdict.Verdict`) as its
+    first note, shown before the table, and in its summary (``verdict``)."""
+    rep.notes.insert(0, f"{what}: {verdict.line()}")
+    rep.notes_first += 1
+    rep.summary["verdict"] = verdict.to_dict()
+    return rep
+
+
+def rounding_note(steps) -> str | None:
+    """What the crew sets, where it differs from what was solved (``adjust.Rounded``)."""
+    moved = [r for r in steps if r.set_to != r.value]
+    if not moved:
+        return None
+    return "set to the crew's steps: " + ", ".join(f"{r.key} {r.set_to:g} (step {r.step:g})" for r in moved)
+
+
+def target_report(t, steps=()) -> Report:
+    """``ridecalc target``: each unknown's value before and after, what the crew sets (``steps``,
+    rounded to the car's adjuster steps), the crew's units, and the figures at the target speed and
+    at top speed against the setup's."""
     adj = t.base.adjusters
     rows = []
     crew = []
+    set_to = {r.key: r.set_to for r in steps}
     for key, a, b in zip(t.keys, t.before, t.after):
         axle = {"static_ride_height_mm.front": "front", "static_ride_height_mm.rear": "rear"}.get(key)
         unit = getattr(adj, axle, None) if adj is not None and axle else None
         turns = (b - a) / unit.mm_per_unit if unit is not None else None
-        rows.append([key, a, b, b - a, turns, unit.name if unit is not None else ""])
+        rows.append([key, a, b, b - a, turns, unit.name if unit is not None else "", set_to.get(key, b)])
         if unit is not None:
             crew.append(f"{axle} {turns:+.2f} {unit.name}")
     asked = ", ".join(f"{n.upper() if n != 'balance' else 'balance'} {v:g} {'%' if n == 'balance' else 'mm'}"
@@ -789,13 +808,16 @@ def target_report(t) -> Report:
     if ("new", "top_failure") in t.figures:
         notes.append(f"warning: {t.figures[('new', 'top_failure')]}")
     notes.append(f"solved jointly by scipy's root (hybr) in {t.evaluations} quasi-static solves")
+    if rounding_note(steps):
+        notes.append(rounding_note(steps))
     summary = {"setup": t.base.name, "at_kph": t.at_kph, "targets": dict(t.targets),
+               "set_to": {k: float(v) for k, v in set_to.items()},
                "achieved": {k: float(v) for k, v in t.achieved.items()},
                "changes": {k: float(c) for k, c in zip(t.keys, t.changes)},
                "figures": {f"{w}_{v:g}kph": {k: float(x) for k, x in f.items()} for (w, v), f in t.figures.items()
                            if v != "top_failure"}}
     return Report(f"{t.base.name}: target at {t.at_kph:g} kph", ["key", "before", "after", "change", "crew_units",
-                                                                  "adjuster"], rows, notes, summary,
+                                                                  "adjuster", "set_to"], rows, notes, summary,
                   digits={"before": 4, "after": 4, "change": 4, "crew_units": 2})
 
 
@@ -904,9 +926,18 @@ def optimise_report(o) -> Report:
         notes = [n for n in notes if not n.lstrip().startswith("nearest miss")]
     if b != 0 and res.ruled_out_detail and res.ruled_out[0]:
         notes.insert(1, f"  the base setup fails the rule: {res.ruled_out_detail[0]}")
-    for i, passed, why in res.checked:
-        if not passed and i != 0:  # the base's reason is said above
-            notes.append(f"  finalist {i} ruled out: {why}")
+    v = o.verdict
+    if v is not None:
+        notes.insert(1, f"{'the pick' if b >= 0 else 'the best finalist'}: {v.line()}")
+    finalists = _finalists(o)
+    if b < 0:  # nothing held: each finalist with its values and why it failed
+        for f in finalists[1:]:
+            notes.append(f"  finalist {f['point']} ({', '.join(f'{k} {val(k, x)}' for k, x in f['values'].items())}): "
+                         f"{f['why']}")
+    else:
+        for i, passed, why in res.checked:
+            if not passed and i != 0:  # the base's reason is said above
+                notes.append(f"  finalist {i} ruled out: {why}")
     if o.binding:
         by = {}
         for name, key, value, said in o.binding:
@@ -959,7 +990,7 @@ def optimise_report(o) -> Report:
                "history": [{"generation": i, "evaluations": g.evaluations, "best": _clean(g.best),
                             "feasible_share": g.feasible_share} for i, g in enumerate(o.history)],
                "binding": [{"constraint": n, "key": key, "value": v, "what": w} for n, key, v, w in o.binding],
-               "best": None}
+               "best": None, "verdict": v.to_dict() if v is not None else None, "finalists": finalists}
     if b >= 0:
         summary["best"] = {"downforce_n": float(res.downforce_n[b, k]), "onset_kph": _clean(res.onset_kph[b]),
                            "balance_shift_max_pct": float(np.abs(res.balance_shift_pct[b]).max()),
@@ -973,6 +1004,22 @@ def optimise_report(o) -> Report:
                   rows, notes, summary, digits={f.key: SIGNIFICANT_4 if f.continuous else AS_GIVEN for f in o.factors},
                   notes_first=first, note_width=118,
                   warnings=[res.coverage_warning] if res.coverage_warning else [])
+
+
+def _finalists(o) -> list[dict]:
+    """Every point of an optimisation's final checks (0: the base) with its values, figures and
+    verdict, best-scoring first after the base."""
+    res = o.final
+    k = res.ref_kph.index(res.decision_kph)
+    out = []
+    for i in range(res.frh_mm.size):
+        holds = any(c == i and ok for c, ok, _ in res.checked)
+        why = "holds" if holds else (res.ruled_out_detail[i] if res.ruled_out_detail else "")
+        out.append({"point": i, "base": i == 0, "values": {key: float(x) for key, x in zip(o.keys, res.varied[i])},
+                    "downforce_n": float(res.downforce_n[i, k]), "onset_kph": _clean(res.onset_kph[i]),
+                    "lap_time_s": _clean(res.lap_time_s[i]) if res.lap_time_s is not None else None,
+                    "holds": holds, "ruled_out": res.ruled_out[i] if res.ruled_out else "", "why": why})
+    return out
 
 
 def calibration_report(c) -> Report:
