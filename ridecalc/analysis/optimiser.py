@@ -335,6 +335,18 @@ class Search:
         x = x[:, None] if x.ndim == 1 else x
         return self.energy_of(self.figures(self.vars.decode(x.T), count=False))
 
+    def nearest(self, n: int) -> np.ndarray:
+        """The ``n`` points evaluated that miss the constraints least (each constraint's miss over
+        the largest among the points), best objective first among equals (values, (n, N))."""
+        if not self.store:
+            return np.zeros((0, len(self.keys)))
+        keys = list(self.store)
+        fig = np.array([self.store[k] for k in keys])
+        g = self.violations(fig)
+        miss = (g / np.maximum(g.max(axis=0), 1e-12)).sum(axis=1)
+        order = np.lexsort((self.energy_of(fig), miss))[:n]
+        return np.array([np.frombuffer(keys[i]) for i in order]).reshape(-1, len(self.keys))
+
     def ranked(self) -> np.ndarray:
         """The distinct feasible points evaluated, best first (values, (P, N))."""
         if not self.store:
@@ -437,8 +449,8 @@ def _finalists(search: Search, here: np.ndarray):
         if len(keep) >= FINALISTS:
             break
     held = len(keep)
-    if not keep:  # none held: the best few go on, so that the final checks say why
-        keep = list(ranked[:FINALISTS // 3])
+    if not keep:  # none held: the best few go on (the nearest misses if none was feasible) to say why
+        keep = list(ranked[:FINALISTS // 3]) if len(ranked) else list(search.nearest(FINALISTS // 3))
     return np.array(keep[:FINALISTS]).reshape(-1, len(search.keys)), (seen, held)
 
 

@@ -13,7 +13,7 @@ these); the decision speed is the last reference speed.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -96,7 +96,7 @@ class Rule(BaseModel):
             names = FLAGS | (flags if isinstance(flags, dict) else {})
             name = names.get(key, key) if flags else f"rule {key}"
             value = (base | given).get(key)
-            raise InputError(f"{name} {_shown(value)}: {_expected(e)}") from None
+            raise InputError(f"{name} {_shown(value)}: {_expected(e, _bounds(cls, key))}") from None
 
     def of(self, setup) -> "Rule":
         """This rule with every field it leaves open taken from ``setup`` (its top speed and its
@@ -149,8 +149,27 @@ def _shown(v) -> str:
     return repr(v) if isinstance(v, str) else str(v)
 
 
-def _expected(e: dict) -> str:
-    ctx = e.get("ctx") or {}
+def _bounds(cls, key: str) -> dict:
+    """The bounds declared on a field ({"gt"|"ge": lo, "lt"|"le": hi}), read from its annotation."""
+    out: dict = {}
+    field = cls.model_fields.get(key)
+
+    def walk(ann):
+        for m in getattr(ann, "__metadata__", ()):
+            for c in getattr(m, "metadata", ()):
+                for name in ("gt", "ge", "lt", "le"):
+                    if getattr(c, name, None) is not None:
+                        out[name] = getattr(c, name)
+        for a in get_args(ann):
+            walk(a)
+
+    if field is not None:
+        walk(field.annotation)
+    return out
+
+
+def _expected(e: dict, bounds: dict) -> str:
+    ctx = bounds if e.get("ctx") and set(e["ctx"]) & {"gt", "ge", "lt", "le"} else {}
     lo = ctx.get("gt", ctx.get("ge"))
     hi = ctx.get("lt", ctx.get("le"))
     if lo is not None or hi is not None:
