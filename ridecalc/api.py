@@ -326,7 +326,6 @@ def rule_of(setup, rule=None, what: str = "", **given):
     arguments given (None: not given) on top, validated once (:class:`ridecalc.input.rule.Rule`).
     ``what``: a half car's command (None for either kind); the lap-time objective needs a track."""
     from ridecalc.errors import InputError
-    from ridecalc.input.rule import Rule
     from ridecalc.physics import car as carmod
 
     if rule is not None and not isinstance(rule, Rule):
@@ -709,7 +708,6 @@ def compare(a, b, *more, speeds_kph=None, time_domain: bool = True, rule=None, m
     (``rule``, ``margin_kph`` on top; the setup's ``sweep:`` section by default): ``holds_rule``.
     """
     from ridecalc.analysis import comparison as comparemod
-    from ridecalc.input.rule import Rule
     from ridecalc.output import report
 
     rule = Rule.build(rule, margin_kph=margin_kph)

@@ -746,7 +746,7 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
     import os
 
     from ridecalc import api
-    from ridecalc.output import outfile, setupfile
+    from ridecalc.output import outfile
     from ridecalc.physics import car as carmod
 
     if output is not None:
@@ -915,7 +915,7 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
     balance asked at a speed, solved jointly; the changes, in the crew's units with adjusters:."""
     from ridecalc import api
     from ridecalc.input.config import MAX_KPH
-    from ridecalc.output import outfile, report, setupfile
+    from ridecalc.output import outfile
     from ridecalc.physics import car as carmod
 
     if output is not None:

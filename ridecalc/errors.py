@@ -68,6 +68,27 @@ def install_interrupt_handler() -> None:
     if threading.current_thread() is threading.main_thread() and \
             signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, on_interrupt)
+        _quiet_swallowed_interrupts()
+
+
+def _quiet_swallowed_interrupts() -> None:
+    """A Ctrl-C that lands where Python cannot raise it (a ctypes callback, an import lock's weakref
+    callback) is remembered by :func:`on_interrupt` and acted on later; Python's "Exception
+    ignored ... Traceback" for it is not shown (any other such report still is)."""
+    import sys
+
+    previous = sys.unraisablehook
+    if getattr(previous, "_ridecalc", False):
+        return
+
+    def hook(unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            _INTERRUPTED[0] = True
+            return
+        previous(unraisable)
+
+    hook._ridecalc = True
+    sys.unraisablehook = hook
 
 
 def interrupted() -> bool:

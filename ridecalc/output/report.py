@@ -655,7 +655,8 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     summary = {"setup": res.base.name, "points": int(res.frh_mm.size), "recommended_point": res.best if res.best >= 0 else None,
                "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
                "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
-               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective}
+               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective,
+               "rule": res.rule.describe() if res.rule is not None else None}
     if res.best >= 0:
         summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
         summary |= {f"recommended_{k}": float(v) for k, v in zip(keys, res.varied[res.best])} if keys else {}
@@ -898,22 +899,12 @@ def _values_text(f) -> str:
     return f"{f.low:g} to {f.high:g} step {step:.6g}"
 
 
-def optimise_report(o) -> Report:
-    """``ridecalc optimise``: the pick and what it buys against the base (as the sweep says it), the
-    keys before and after, what binds, the search's convergence and its cost."""
-    res = o.final
-    b = o.best
-    rows = []
-    for j, f in enumerate(o.factors):
-        before = float(res.varied[0, j])
-        after = float(res.varied[b, j]) if b >= 0 else float("nan")
-        rows.append([f.key, before, after, float(f"{after - before:.10g}"), _values_text(f)])
+def _optimise_answer(o, finalists: list[dict], val) -> list[str]:
+    """The optimisation's answer lines: the pick's changes (or that none held), its verdict and what
+    it buys, each finalist ruled out and why (with its values when none held), what binds, a key at
+    the end of its range."""
+    res, b = o.final, o.best
     notes = _pick_lines(res)
-    cont = {f.key for f in o.factors if f.continuous}
-
-    def val(key, v):
-        return f"{v:.4g}" if key in cont else f"{v:g}"
-
     if b >= 0:
         changed = o.changed()
         notes[0] = ("best found: " + "; ".join(f"{STATIC_LABELS.get(k, k)} {val(k, res.varied[0, j])} -> "
@@ -926,10 +917,9 @@ def optimise_report(o) -> Report:
         notes = [n for n in notes if not n.lstrip().startswith("nearest miss")]
     if b != 0 and res.ruled_out_detail and res.ruled_out[0]:
         notes.insert(1, f"  the base setup fails the rule: {res.ruled_out_detail[0]}")
-    v = o.verdict
-    if v is not None:
-        notes.insert(1, f"{'the pick' if b >= 0 else 'the best finalist'}: {v.line()}")
-    finalists = _finalists(o)
+    verdict = o.verdict
+    if verdict is not None:
+        notes.insert(1, f"{'the pick' if b >= 0 else 'the best finalist'}: {verdict.line()}")
     if b < 0:  # nothing held: each finalist with its values and why it failed
         for f in finalists[1:]:
             notes.append(f"  finalist {f['point']} ({', '.join(f'{k} {val(k, x)}' for k, x in f['values'].items())}): "
@@ -939,10 +929,10 @@ def optimise_report(o) -> Report:
             if not passed and i != 0:  # the base's reason is said above
                 notes.append(f"  finalist {i} ruled out: {why}")
     if o.binding:
-        by = {}
+        by: dict = {}
         for name, key, value, said in o.binding:
             by.setdefault(name, []).append(f"{key} = {value:g}: {said}")
-        notes.append("what binds: " + "; ".join(f"{name} ({', '.join(v)})" for name, v in by.items()))
+        notes.append("what binds: " + "; ".join(f"{name} ({', '.join(moves)})" for name, moves in by.items()))
     elif b >= 0:
         notes.append("what binds: nothing one step away scores higher (the best of the ranges' own values)")
     if b >= 0:
@@ -951,6 +941,27 @@ def optimise_report(o) -> Report:
         if edge:
             notes.append("at the end of its range: " + ", ".join(edge) + ": the best may lie beyond it; widen the "
                          "range if the car can take it")
+    return notes
+
+
+def optimise_report(o) -> Report:
+    """``ridecalc optimise``: the pick and what it buys against the base (as the sweep says it), the
+    keys before and after, what binds, the search's convergence and its cost."""
+    res = o.final
+    b = o.best
+    rows = []
+    for j, f in enumerate(o.factors):
+        before = float(res.varied[0, j])
+        after = float(res.varied[b, j]) if b >= 0 else float("nan")
+        rows.append([f.key, before, after, float(f"{after - before:.10g}"), _values_text(f)])
+    cont = {f.key for f in o.factors if f.continuous}
+
+    def val(key, v):
+        return f"{v:.4g}" if key in cont else f"{v:g}"
+
+    finalists = _finalists(o)
+    notes = _optimise_answer(o, finalists, val)
+    v = o.verdict
     first = len(notes)
     gens = len(o.history) - 1
     unit, fmt = ("s", "{:.3f}") if o.objective == "laptime" else ("N", "{:.0f}")
@@ -990,7 +1001,8 @@ def optimise_report(o) -> Report:
                "history": [{"generation": i, "evaluations": g.evaluations, "best": _clean(g.best),
                             "feasible_share": g.feasible_share} for i, g in enumerate(o.history)],
                "binding": [{"constraint": n, "key": key, "value": v, "what": w} for n, key, v, w in o.binding],
-               "best": None, "verdict": v.to_dict() if v is not None else None, "finalists": finalists}
+               "best": None, "verdict": v.to_dict() if v is not None else None, "finalists": finalists,
+               "rule": res.rule.describe() if res.rule is not None else None}
     if b >= 0:
         summary["best"] = {"downforce_n": float(res.downforce_n[b, k]), "onset_kph": _clean(res.onset_kph[b]),
                            "balance_shift_max_pct": float(np.abs(res.balance_shift_pct[b]).max()),
