@@ -16,6 +16,9 @@ infeasible points compare by how far they miss), never as NaN:
 A stepped key (``START:STOP:STEP``) or a listed one (a catalogue) is an integer index into its
 values (``integrality``), so only values that can be bought are evaluated; ``LO:HI`` is
 continuous. Points already evaluated are not evaluated again (the search revisits them often).
+When every key is stepped or listed and the whole space (the product of their value counts, and
+the base) fits in the budget, there is nothing to search for: every point is evaluated, as one
+batch, and ranked the same way; the report says the whole space was searched.
 
 Then the final checks, as the sweep makes them: the best feasible points found (and the base)
 through :func:`ridecalc.analysis.study.run`: the time domain on the setup's road, and on the
@@ -70,6 +73,7 @@ class OptimiseResult:
     binding: list = field(default_factory=list)  # (constraint, key, value tried, what it gave)
     budget: int = 0
     screened: tuple = (0, 0)         # feasible points screened for the final checks, and how many held
+    space: int = 0                   # the points of the whole space, when it was searched whole (else 0)
 
     @property
     def best(self) -> int:
@@ -386,16 +390,22 @@ def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, see
     base_fig = search.figures(np.array([here]), feasible_only=False, count=False)[0]
     scale = base_fig[LAP] if objective == "laptime" else abs(base_fig[DF])
     search.scale = float(scale) if np.isfinite(scale) and scale > 0 else 1.0
-    n = len(factors)
-    per_key = max(1, min(15, budget // (n * 20)))  # scipy's popsize: members per key, for 20 generations or more
-    members = max(5, per_key * n)                  # scipy's own minimum
-    maxiter = max(1, budget // members - 1)
-    search.members = members
-    con = NonlinearConstraint(search.constraint, -np.inf, 0.0)
-    res = differential_evolution(search.energy, search.vars.bounds, rng=seed, maxiter=maxiter, popsize=per_key,
-                                 tol=0.0, atol=0.0, polish=False, init="latinhypercube", constraints=(con,),
-                                 integrality=search.vars.integral, vectorized=True, updating="deferred",
-                                 x0=search.vars.encode(here), callback=search.generation)
+    space = whole_space(search.vars)
+    if space and space + (0 if _on_grid(search.vars, here) else 1) <= budget:
+        message = _search_whole(search, space)
+    else:
+        space = 0
+        n = len(factors)
+        per_key = max(1, min(15, budget // (n * 20)))  # scipy's popsize: members per key, for 20 generations or more
+        members = max(5, per_key * n)                  # scipy's own minimum
+        maxiter = max(1, budget // members - 1)
+        search.members = members
+        con = NonlinearConstraint(search.constraint, -np.inf, 0.0)
+        res = differential_evolution(search.energy, search.vars.bounds, rng=seed, maxiter=maxiter, popsize=per_key,
+                                     tol=0.0, atol=0.0, polish=False, init="latinhypercube", constraints=(con,),
+                                     integrality=search.vars.integral, vectorized=True, updating="deferred",
+                                     x0=search.vars.encode(here), callback=search.generation)
+        message = str(res.message)
     tick("final checks", 0.7)
     evaluated = len(search.store)  # the search's points (the budget bounds them); the final steps' come after
     top, screened = _finalists(search, here)
@@ -408,11 +418,34 @@ def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, see
     # the finalists here: a dozen points are one chunk, and a worker would load the time domain's kernels for it
     final = study.run(base, factors, points, rule, progress=later, engine=InProcess(), validated=False)
     out = OptimiseResult(base, factors, objective, final, search.history, evaluated, search.proposed, seed,
-                         str(res.message), budget=budget, screened=screened)
+                         message, budget=budget, screened=screened, space=space)
     if final.best >= 0:
         out.binding = _binding(search, final.varied[final.best])
     tick("done", 1.0)
     return out
+
+
+def whole_space(variables: _Variables) -> int:
+    """The points of the whole space when every key is stepped or listed (the product of their
+    distinct value counts), else 0 (a continuous key: no whole to search)."""
+    if variables.integral.all():
+        return int(np.prod([v.size for v in variables.values], dtype=object))  # Python's integers: no wrap
+    return 0
+
+
+def _on_grid(variables: _Variables, here: np.ndarray) -> bool:
+    """Whether the base's values are a point of the space (else it is one more point evaluated)."""
+    return all(np.any(v == x) for v, x in zip(variables.values, here))
+
+
+def _search_whole(search: Search, space: int) -> str:
+    """Every point of the space, evaluated in one batch (the base's figures are in the store
+    already), in the history as generation 0; what the report says of how the search stopped."""
+    grid = np.array(np.meshgrid(*[np.arange(v.size) for v in search.vars.values], indexing="ij"),
+                    float).reshape(len(search.keys), -1)  # (N, S) coordinates: each key's value indices
+    search.members = space
+    search.constraint(grid)
+    return f"the whole space of {space} points was searched"
 
 
 SCREEN_BLOCK = 64

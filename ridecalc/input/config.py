@@ -576,6 +576,25 @@ def _where(locs: Locations, loc: tuple, fallback: str) -> str:
     return f"{fallback}:1"
 
 
+# the top-level keys a setup gives rather than its car (a missing one is the setup file's to give)
+_SETUP_KEYS = frozenset(_Common.model_fields) | {"static_ride_height_mm"}
+
+
+def _missing_at(locs: Locations, loc: tuple, file: str) -> tuple[str, str]:
+    """``file:line`` of the mapping that lacks the required key at ``loc``, and a note of where it was
+    looked for: the mapping as first given down the ``car:`` chain (for a car's top-level key, the
+    car file; for a key of a section a setup overrides, the car file's section), since every file
+    over it lacks the key too. A setup's own top-level key is the setup file's."""
+    first = getattr(locs, "first", locs)
+    home = first.get(tuple(loc[:-1]))
+    if home is None or (len(loc) == 1 and loc[0] in _SETUP_KEYS):
+        return _where(locs, loc, file), ""
+    f, line = home
+    note = "" if os.path.normpath(f) == os.path.normpath(file) else \
+        f" (looked for in {f} and in each file over it in the car: chain, up to {file})"
+    return f"{f}:{line}", note
+
+
 def _model_at(loc: tuple, root: type) -> type | None:
     """The pydantic model that holds the key at ``loc`` (for suggestions among its own keys)."""
     model = root
@@ -616,8 +635,9 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str, root: type)
                 hint = (f": it holds an invisible character, U+{ord(c):04X} ({name}), after {key[:i]!r}; retype "
                         f"the key" + (f" as '{near[0]}'" if near else ""))
             msg = f"unknown key {key!r}{hint}" if hidden else f"unknown key '{key}'{hint}"
-        elif kind == "missing":
-            msg = "required key is missing"
+        elif kind == "missing":  # told where the mapping that lacks it lives
+            where, note = _missing_at(locs, loc, file)
+            msg = f"required key is missing{note}"
         elif kind == "model_type":  # a section given as something else than a mapping of keys
             found = err.get("input")
             msg = f"expected a mapping of keys (key: value, ...), found {type(found).__name__} {found!r:.60}"

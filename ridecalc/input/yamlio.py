@@ -17,7 +17,17 @@ from ridecalc.errors import InputError
 from ridecalc.input import safefile
 
 Location = tuple[str, int]
-Locations = dict[tuple, Location]
+
+
+class Locations(dict):
+    """Each key path's ``(file, line)`` in the file that gives it last down a ``car:`` chain (where
+    its value comes from); ``first``: the same in the file that gives it first (the car file, for a
+    section a setup overrides), where a mapping lives, and so where a key missing from it is told.
+    The empty path is the top mapping of the file at the end of the chain."""
+
+    def __init__(self, items=(), first: dict | None = None):
+        super().__init__(items)
+        self.first: dict[tuple, Location] = dict(self if first is None else first)
 
 _FLOAT_RE = re.compile(
     r"""^[-+]?(?:
@@ -136,7 +146,7 @@ def load_yaml(path: Path) -> tuple[Any, Locations]:
             raise InputError(f"{file}: the file is empty; expected a mapping of keys")
         builder = _Builder(file, loader)
         data = builder.build(node, ())
-        locs: Locations = builder.locs
+        locs = Locations(builder.locs)
     except yaml.reader.ReaderError as exc:
         line = text[: exc.position].count("\n") + 1
         raise InputError(f"{file}:{line}: not valid YAML: character U+{exc.character:04X} is not allowed in YAML "
@@ -160,19 +170,29 @@ def load_yaml(path: Path) -> tuple[Any, Locations]:
 
 def deep_merge(base: dict, over: dict, base_locs: Locations, over_locs: Locations,
                path: tuple = ()) -> tuple[dict, Locations]:
-    """Merge ``over`` into ``base`` key by key (mappings merge, anything else replaces)."""
+    """Merge ``over`` into ``base`` key by key (mappings merge, anything else replaces); the
+    locations follow (:class:`Locations`: a key replaced is first given where it replaces)."""
     out = dict(base)
-    locs = dict(base_locs) if not path else base_locs
+    if not path:
+        base_locs = base_locs if isinstance(base_locs, Locations) else Locations(base_locs)
+        locs = Locations(base_locs, base_locs.first)
+    else:
+        locs = base_locs
+    over_first = over_locs.first if isinstance(over_locs, Locations) else over_locs
     for key, value in over.items():
         sub = path + (key,)
         if isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key], locs = deep_merge(out[key], value, locs, over_locs, sub)
         else:
             out[key] = value
-            for p in [p for p in locs if p[: len(sub)] == sub]:
-                del locs[p]
+            for table in (locs, locs.first):
+                for p in [p for p in table if p[: len(sub)] == sub]:
+                    del table[p]
         for p, loc in over_locs.items():
             if p[: len(sub)] == sub and (p not in locs or not isinstance(value, dict)):
                 locs[p] = loc
+        for p, loc in over_first.items():
+            if p[: len(sub)] == sub and p not in locs.first:
+                locs.first[p] = loc
         locs[sub] = over_locs.get(sub, locs.get(sub))
     return out, locs

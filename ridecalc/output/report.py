@@ -972,8 +972,12 @@ def optimise_report(o) -> Report:
             "the population settled on one point" if "successfully" in o.message else
             "no point met every constraint" if "does not satisfy the constraints" in o.message else
             o.message.rstrip("."))
-    notes.append(f"search: scipy's differential evolution (seed {o.seed}), {o.evaluations} distinct points evaluated "
-                 f"of {o.proposed} proposed in {gens} generations (budget {o.budget}); stopped: {stop}")
+    if o.space:  # every point within the budget: evaluated, not searched for
+        notes.append(f"search: the whole space of {o.space} points was searched (every combination of the keys' "
+                     f"values, within the budget of {o.budget}): no differential evolution needed")
+    else:
+        notes.append(f"search: scipy's differential evolution (seed {o.seed}), {o.evaluations} distinct points evaluated "
+                     f"of {o.proposed} proposed in {gens} generations (budget {o.budget}); stopped: {stop}")
     notes.append(f"final checks: {seen} of the best feasible points screened with their +-{res.rh_tolerance_mm:g} mm "
                  f"neighbours and scenarios (linear), {held} held; {counted(res.frh_mm.size - 1, 'finalist')} and the base "
                  "through the sweep's checks"

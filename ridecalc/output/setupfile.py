@@ -38,10 +38,34 @@ def _round(x):
     return x
 
 
+def written_folder(path: str | Path) -> Path:
+    """The folder a setup written to ``path`` is read from, which its relative paths start from: the
+    folder of the file actually written, ``path``'s links followed (and judged) as the write follows
+    them (``new.yaml`` a link to ``sub/deeper/real.yaml``: ``sub/deeper``). A pipe or a terminal is
+    not a folder's file: its relative paths start from the folder ``path`` names."""
+    target, streamed = outfile.resolve(path)
+    return Path(os.path.abspath(path)).parent if streamed else target.parent
+
+
+def _relative_files(data, folder: Path):
+    """Every absolute ``file:`` value under ``data`` made relative to ``folder`` (a loaded setup's
+    files are absolute; the written setup names them from where it lands)."""
+    if isinstance(data, dict):
+        return {k: os.path.relpath(v, folder) if k == "file" and isinstance(v, str) and os.path.isabs(v)
+                else _relative_files(v, folder) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_relative_files(v, folder) for v in data]
+    return data
+
+
 def write_changes(path: str | Path, original: str | Path, new_setup, keys: list[str], comment: str) -> None:
-    """Write ``path``: ``car:`` the original setup (relative to ``path``), the new name, the keys."""
+    """Write ``path``: ``car:`` the original setup, the new name, the keys; ``car:`` and every absolute
+    ``file:`` among the keys relative to the folder of the file actually written (:func:`written_folder`),
+    so the setup loads where it lands."""
     path = Path(path)
-    rel = os.path.relpath(Path(original).resolve(), Path(os.path.abspath(path)).parent)
-    doc = {"car": rel, "name": new_setup.name} | _round(_nested(new_setup.model_dump(), keys))
+    folder = written_folder(path)
+    rel = os.path.relpath(Path(original).resolve(), folder)
+    changed = _relative_files(_nested(new_setup.model_dump(), keys), folder)
+    doc = {"car": rel, "name": new_setup.name} | _round(changed)
     head = "".join(f"# {line}\n" for line in comment.splitlines())
     outfile.write_text(path, head + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))

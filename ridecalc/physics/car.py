@@ -555,7 +555,10 @@ def static_problems(setup) -> list[tuple[tuple, str]]:
     else:
         c = _corner(setup.suspension, setup.tyre, setup.mass.unsprung_kg)
         corners = [(c, (setup.mass.sprung_kg + setup.mass.unsprung_kg) * G, ("suspension",), ("tyre",))]
-    for c, load, key, tkey in corners:
+    tyre_cfgs = (setup.tyres.front, setup.tyres.rear) if isinstance(setup, HalfCarSetup) else (setup.tyre,)
+    for (c, load, key, tkey), tyre_cfg in zip(corners, tyre_cfgs):
+        if tyre_cfg.t is not None:  # the law's coefficients are at fault (a constant stiffness is positive)
+            tkey = tkey + ("t",)
         k0, t2, t3, _, _ = c.tyre.si()
         v = np.linspace(0.0, v_top, 601)
         soft = getattr(tyre_rate, "py_func", tyre_rate)(v, k0, t2, t3) <= 0  # the law's source, on an array
