@@ -16,6 +16,12 @@ would without one. ``RIDECALC_NO_SERVER=1`` runs a command in its own process re
 
 The server itself never runs a command nor a parallel kernel (a fork of a process whose thread
 pool runs would inherit a dead pool); each worker starts its own.
+
+A worker takes the client's umask and limits; a memory limit (``ulimit -v``, ``-d``) only when it
+leaves room beyond the warm server's own size (ridecalc.limits), else the client runs the command
+itself: under a limit below what it holds, every allocation of the worker failed and OpenBLAS
+retried for ever. A worker whose client went away is interrupted, and ended if it has not stopped
+within HANGUP_GRACE_S; a second Ctrl-C at the client stops waiting for the worker.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ _INTERRUPT, _HANGUP = b"i", b""   # client -> worker: Ctrl-C; the client went aw
 RUN_ALONE = -(2**31)              # worker -> client: this command cannot be reproduced here; run it yourself
 MAX_REQUEST = 1 << 20             # bytes of one request (argv, cwd, environment)
 REQUEST_DEADLINE_S = 5.0          # a connection that has not sent its whole request by then is dropped
+HANGUP_GRACE_S = 5                # a worker whose client went away has this long [s] to stop on its Ctrl-C
 SUPPORTED = (all(hasattr(socket, n) for n in ("AF_UNIX", "send_fds", "SO_PEERCRED"))  # Linux
              and hasattr(os, "O_NOFOLLOW") and os.path.isdir("/proc/self/fd"))
 # what the commands import: an upgraded or edited one is another server's
@@ -211,7 +218,15 @@ def forward(argv: list[str]) -> int | None:
     if sent is None:
         return None
     conn, path = sent
-    previous = signal.signal(signal.SIGINT, lambda *_: _send(conn, _INTERRUPT))
+    interrupts = []
+
+    def interrupt(*_):  # the first Ctrl-C is the worker's; a second stops waiting for it (it then ends too)
+        interrupts.append(True)
+        if len(interrupts) > 1:
+            raise KeyboardInterrupt
+        _send(conn, _INTERRUPT)
+
+    previous = signal.signal(signal.SIGINT, interrupt)
     try:
         reply = _recv_exact(conn, _REPLY.size)
     finally:
@@ -529,9 +544,21 @@ def _dispatch(conn: socket.socket, listener: socket.socket, p: _Pending, request
 
 
 def _take_process_state(request: dict) -> bool:
-    """The client's umask and resource limits, in the worker; False when a limit cannot be taken."""
+    """The client's umask and resource limits, in the worker; False when a limit cannot be taken,
+    or is one of memory (``ulimit -v``, ``-d``) below what the command needs in this worker: it is a
+    fork of the warm server and already holds numpy, numba and LLVM (ridecalc.limits). Taken, such
+    a limit would make every allocation fail, and OpenBLAS retries a failed one for ever."""
     import resource
 
+    from ridecalc import limits
+
+    held = limits.held_bytes()
+    memory = {name: soft for name, (soft, _) in request["limits"].items()
+              if name in held and soft != resource.RLIM_INFINITY and soft >= 0}
+    if any(soft < limits.worker_need_bytes(held[name]) for name, soft in memory.items()):
+        return False
+    if memory:
+        limits.cap_arenas()  # as the client capped its own (ridecalc.limits)
     os.umask(request["umask"])
     for name, (soft, hard) in request["limits"].items():
         which = getattr(resource, name, None)
@@ -556,6 +583,7 @@ def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request:
         return 0
     signal.signal(signal.SIGCHLD, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)  # what ends a worker its client left (see watch)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     import fcntl
 
@@ -594,6 +622,10 @@ def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request:
             if got in (_INTERRUPT, _HANGUP):
                 os.kill(os.getpid(), signal.SIGINT)
             if got == _HANGUP:
+                # nobody waits for it now: a command stuck where a Ctrl-C is never seen (inside a
+                # library) must not live on as an orphan holding the client's streams. SIGALRM's
+                # default action ends the process, whatever its threads hold (the GIL included)
+                signal.alarm(HANGUP_GRACE_S)
                 return
 
     conn.settimeout(None)
