@@ -55,7 +55,7 @@ def _converted(log: LogFile, name: str, what: str, units: dict) -> np.ndarray:
 
 def load(m) -> LoggedRun:
     """The setup's ``manoeuvre: {type: log, file, speed, [time | distance], [frh], [rrh]}``."""
-    log = read_log(m.file)
+    log = read_log(m.file, channels=[m.speed, m.time, m.distance, m.frh, m.rrh])  # only these, column-wise
     v = _converted(log, m.speed, "speed", SPEED_M_S)
     first = log.channels[0].strip().lower()
     if m.distance is not None or (m.time is None and first == "distance"):

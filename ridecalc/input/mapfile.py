@@ -8,8 +8,12 @@ A 1-D floor map (quarter car) has the columns ``rh_mm, czs_m2``.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import itertools
 import math
+import operator
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -501,56 +505,111 @@ def _aer_table(path: Path, name: str, block: dict, mm: float, user: dict):
 
 # --- logger exports (MoTeC i2, AiM Race Studio, or a plain CSV with a units row) ----------------
 LOG_FIRST_CHANNELS = ("time", "distance")
+MAX_LOG_HEAD_ROWS = 10_000  # rows above the first sample (an export has a dozen of metadata)
 
 
 @dataclass(frozen=True)
 class LogFile:
     """A logger's CSV export: the metadata rows above the channels (``"Format","MoTeC CSV File"``,
-    ``"Venue",...``), the channel names, their units and the samples (nan where a cell is empty)."""
+    ``"Venue",...``), the channel names, their units and the samples of the channels read (nan
+    where a cell is empty)."""
 
     file: str
     kind: str                 # "MoTeC", "AiM" or "CSV"
     channels: list[str]
     units: list[str]
-    data: np.ndarray          # (samples, channels)
+    samples: dict[int, np.ndarray]  # column index -> its samples, for the channels read
     header_line: int
 
-    def column(self, name: str, what: str) -> tuple[np.ndarray, str]:
-        """A channel by its name (case and spaces as in the file, then case-insensitive) and its unit."""
+    def index(self, name: str, what: str) -> int:
+        """A channel's column by its name (case and spaces as in the file, then case-insensitive)."""
         names = [c.strip() for c in self.channels]
-        if name not in names:
-            low = [c.lower() for c in names]
-            if name.strip().lower() not in low:
-                raise InputError(f"{self.file}:{self.header_line}: no channel {name!r} (for {what}); the channels "
-                                 f"are {', '.join(repr(c) for c in names)}")
-            k = low.index(name.strip().lower())
-        else:
-            k = names.index(name)
-        return self.data[:, k], self.units[k]
+        if name in names:
+            return names.index(name)
+        low = [c.lower() for c in names]
+        if name.strip().lower() not in low:
+            raise InputError(f"{self.file}:{self.header_line}: no channel {name!r} (for {what}); the channels "
+                             f"are {', '.join(repr(c) for c in names)}")
+        return low.index(name.strip().lower())
+
+    def column(self, name: str, what: str) -> tuple[np.ndarray, str]:
+        """A channel's samples and its unit (one the reader was asked for, see :func:`read_log`)."""
+        k = self.index(name, what)
+        if k not in self.samples:
+            raise KeyError(f"{self.file}: channel {name!r} was not read (read_log(..., channels=[...]))")
+        return self.samples[k], self.units[k]
 
 
-def read_log(path: str | Path) -> LogFile:
+def read_log(path: str | Path, channels: list[str | None] | None = None) -> LogFile:
     """A logger export: metadata rows, then a row of channel names starting with Time or Distance,
-    a row of units, then the samples (blank rows anywhere are skipped)."""
+    a row of units, then the samples (blank rows anywhere are skipped).
+
+    ``channels``: the names of the channels to read (None entries ignored; a name the file does not
+    hold is left for :meth:`LogFile.column` to report); the first channel (time or distance) is
+    always read. None reads every channel. The file is read as a stream and only those columns kept,
+    as float64: memory is about their size, not the file's (a 190 MB log of 6.8 million samples took
+    5 GB read whole)."""
     path = Path(path)
-    text = _text(path, "log")
-    rows = [(n, [c.strip() for c in row]) for n, row in enumerate(_csv(path, text), start=1)]
-    rows = [(n, r) for n, r in rows if any(r)]
+    with _open_log(path) as stream:
+        reader = csv.reader(_text_lines(path, stream))
+        try:
+            return _read_log(path, enumerate(reader, start=1), channels)
+        except csv.Error as exc:
+            raise InputError(f"{path}:{reader.line_num + 1}: not a valid CSV row ({exc})") from None
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{path}: cannot be read ({exc})") from None
+        except OSError as exc:
+            raise InputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+
+
+@contextlib.contextmanager
+def _open_log(path: Path):
+    try:
+        with safefile.open_text(path, "log file") as stream:
+            yield stream
+    except FileNotFoundError:
+        raise InputError(f"{path}: log file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: the log file is a folder, expected a file") from None
+
+
+def _text_lines(path: Path, stream):
+    """The lines of a text stream; a NUL byte (a binary file) is an error naming its line."""
+    for n, line in enumerate(stream, start=1):
+        if "\0" in line:
+            raise InputError(f"{path}:{n}: the log file holds NUL bytes: not a text CSV")
+        yield line
+
+
+def _read_log(path: Path, records, channels) -> LogFile:
+    head: list[tuple[int, list[str]]] = []  # the rows above the first sample, stripped, blank ones skipped
+    sample = None
+    for n, row in records:
+        r = [c.strip() for c in row]
+        if not any(r):
+            continue
+        if _is_number(r[0]) and len(r) >= 2:
+            sample = (n, row)
+            break
+        head.append((n, r))
+        if len(head) > MAX_LOG_HEAD_ROWS:
+            raise InputError(f"{path}: no sample in the first {MAX_LOG_HEAD_ROWS:,} rows: a logger export has its "
+                             "channel names, a row of units and the samples at its top")
     kind = "CSV"
-    if rows and rows[0][1][0].lower() == "format" and len(rows[0][1]) > 1:
-        kind = "MoTeC" if "motec" in rows[0][1][1].lower() else "AiM" if "aim" in rows[0][1][1].lower() else "CSV"
+    if head and head[0][1][0].lower() == "format" and len(head[0][1]) > 1:
+        kind = "MoTeC" if "motec" in head[0][1][1].lower() else "AiM" if "aim" in head[0][1][1].lower() else "CSV"
     # the channel row: the last row starting with Time or Distance before the first sample (an AiM
     # export's metadata has a "Time" row of its own, the session's clock)
-    first = next((i for i, (_, r) in enumerate(rows) if _is_number(r[0]) and len(r) >= 2), len(rows))
-    if first >= 1 and rows[first - 1][1][0].lower() in LOG_FIRST_CHANNELS:
-        raise InputError(f"{path}:{rows[first - 1][0]}: the channel names are followed by the samples, with no row "
+    first = len(head)
+    if first >= 1 and head[first - 1][1][0].lower() in LOG_FIRST_CHANNELS:
+        raise InputError(f"{path}:{head[first - 1][0]}: the channel names are followed by the samples, with no row "
                          "of units between them: a MoTeC or AiM export has one (add it: s, km/h, mm, ...)")
-    h = next((i for i in range(first - 2, -1, -1) if rows[i][1][0].lower() in LOG_FIRST_CHANNELS
-              and sum(bool(c) for c in rows[i][1]) >= 2), None)
+    h = next((i for i in range(first - 2, -1, -1) if head[i][1][0].lower() in LOG_FIRST_CHANNELS
+              and sum(bool(c) for c in head[i][1]) >= 2), None)
     if h is None:
         raise InputError(f"{path}: no row of channel names starting with Time or Distance followed by a row of "
                          "units, then the samples (a MoTeC i2 or AiM CSV export)")
-    line, names = rows[h]
+    line, names = head[h]
     names = names[:max(i for i, c in enumerate(names) if c) + 1]
     seen: dict[str, int] = {}
     for i, c in enumerate(names):
@@ -558,18 +617,74 @@ def read_log(path: str | Path) -> LogFile:
             raise InputError(f"{path}:{line}: two channels are named {c!r} (columns {seen[c.lower()] + 1} and {i + 1}): "
                              "rename one in the export, ridecalc would not know which to read")
         seen[c.lower()] = i
-    _, units = rows[h + 1]
+    _, units = head[h + 1]
     units = (units + [""] * len(names))[:len(names)]
-    data = []
-    for n, r in rows[h + 2:]:
-        if not _is_number(r[0]):
-            continue  # a row of text between the units and the samples
-        if len(r) < len(names):
-            raise InputError(f"{path}:{n}: ragged row: {len(r)} cells, the channel row has {len(names)}")
-        data.append([_log_cell(path, n, c, i, names) for i, c in enumerate(r[:len(names)])])
-    if len(data) < 2:
+    log = LogFile(str(path), kind, names, units, {}, line)
+    cols = list(range(len(names)))
+    if channels is not None:
+        cols = sorted({0} | {log.index(c, "") for c in channels if c is not None and _has(log, c)})
+    rows = _Samples(path, names, cols)
+    for n, r in head[h + 2:]:  # rows of text (skipped) or a short row between the units and the first sample
+        rows.add_slow(n, r)
+    if sample is not None:
+        rows.add(itertools.chain([sample], records))
+    if rows.count < 2:
         raise InputError(f"{path}: the log holds fewer than two samples")
-    return LogFile(str(path), kind, names, units, np.array(data), line)
+    return LogFile(str(path), kind, names, units, rows.columns(), line)
+
+
+def _has(log: LogFile, name: str) -> bool:
+    try:
+        log.index(name, "")
+    except InputError:
+        return False
+    return True
+
+
+class _Samples:
+    """The samples of the chosen columns, row by row into one flat float64 buffer (8 bytes a value,
+    not a Python float and a list slot each)."""
+
+    def __init__(self, path: Path, names: list[str], cols: list[int]):
+        self.path, self.names, self.cols, self.width = path, names, cols, len(names)
+        self.flat = array("d")
+
+    @property
+    def count(self) -> int:
+        return len(self.flat) // len(self.cols)
+
+    def add(self, records) -> None:
+        """CSV records (line, unstripped cells): the common row in one step (float() takes the
+        spaces a strip would remove), any other by :meth:`add_slow`, which says what is wrong."""
+        width, extend, slow, cols = self.width, self.flat.extend, self.add_slow, self.cols
+        cells = operator.itemgetter(*cols) if len(cols) > 1 else (lambda row: (row[cols[0]],))
+        for n, row in records:
+            if len(row) >= width:
+                try:
+                    extend(tuple(map(float, cells(row))))
+                    continue
+                except ValueError:
+                    pass  # a row of text, an empty cell or a bad one
+            slow(n, [c.strip() for c in row])
+
+    def add_slow(self, n: int, r: list[str]) -> None:
+        """One stripped row: skipped unless its first cell is a number; then whole, or an error."""
+        if not r or not _is_number(r[0]):
+            return  # a blank row, or a row of text between the units and the samples
+        if len(r) < self.width:
+            raise InputError(f"{self.path}:{n}: ragged row: {len(r)} cells, the channel row has {self.width}")
+        self.flat.extend([_log_cell(self.path, n, r[i], i, self.names) for i in self.cols])
+
+    def columns(self) -> dict[int, np.ndarray]:
+        data = np.frombuffer(self.flat, dtype=np.float64).reshape(self.count, len(self.cols))
+        out = {}
+        for j, i in enumerate(self.cols):
+            x = data[:, j].copy()
+            x[~np.isfinite(x)] = np.nan  # an infinite cell is a missing one, as _log_cell has it
+            out[i] = x
+        del data
+        self.flat = array("d")
+        return out
 
 
 def _is_number(text: str) -> bool:

@@ -9,8 +9,11 @@ file read are kept, so that no output of this process can replace one (see ``out
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import stat
+from collections.abc import Iterator
 from pathlib import Path
 
 from ridecalc.errors import InputError
@@ -82,6 +85,47 @@ def read_bytes(path: str | Path, what: str, cap: int | None = None) -> bytes:
         return b"".join(chunks)
     finally:
         os.close(fd)
+
+
+class _Capped(io.FileIO):
+    """A file read as a stream that may not grow past its cap while it is read."""
+
+    def __init__(self, fd: int, path: str | Path, what: str, cap: int):
+        super().__init__(fd, "r", closefd=True)
+        self._left, self._at, self._cap = cap, f"{path}: the {what}", cap
+
+    def readinto(self, buffer) -> int | None:
+        n = super().readinto(buffer)
+        if n:
+            self._left -= n
+            if self._left < 0:
+                raise InputError(f"{self._at} holds more than {self._cap / 1e6:.0f} MB")
+        return n
+
+
+@contextlib.contextmanager
+def open_text(path: str | Path, what: str, cap: int | None = None, encoding: str = "utf-8-sig") -> Iterator[io.TextIOWrapper]:
+    """The regular file ``path`` (at most ``cap``) open as text, to be read line by line without
+    holding it whole (a 200 MB log would take gigabytes as one string and its lines): the checks
+    of :func:`read_bytes` on the open descriptor, the same errors. Lines end as in the file
+    (``newline=""``, as the csv module wants)."""
+    cap = MAX_DATA_BYTES if cap is None else cap
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except (ValueError, UnicodeError):  # a NUL byte or a lone surrogate in the name
+        raise InputError(f"{path!r}: the {what}'s name is not one this system can open") from None
+    try:
+        st = os.fstat(fd)
+        why = _descriptor_problem(st, cap)
+        if why is not None:
+            raise InputError(f"{path}: the {what} {why}")
+        raw = _Capped(fd, path, what, cap)
+    except BaseException:
+        os.close(fd)
+        raise
+    _READ.add((st.st_dev, st.st_ino))
+    with io.TextIOWrapper(io.BufferedReader(raw, 1 << 20), encoding=encoding, newline="") as text:
+        yield text
 
 
 def was_read(st: os.stat_result) -> bool:
