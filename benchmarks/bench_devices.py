@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ridecalc.analysis import runs, simulation
+from ridecalc.analysis import aeromaps, runs, simulation
 from ridecalc.input.config import load_setup
 from ridecalc.physics import car as carmod
 from ridecalc.physics.inputs import drive
@@ -52,7 +52,7 @@ def main() -> None:
         path.write_text(f"car: {ROOT / 'configs/setup2_porpoising.yaml'}\n{CASES[name]}\n")
         s = load_setup(path)
         grid = [carmod.with_static_heights(s, 14 + df, 35 + dr) for df in range(-4, 13, 2) for dr in range(-8, 25, 4)]
-        batches[name] = carmod.batch(grid)
+        batches[name] = aeromaps.batch(grid)
         simulation.run(carmod.batch(grid[:1], batches[name].maps), drv, 0.005)  # compile (kept on disk)
     best = {name: float("inf") for name in chosen}
     for _ in range(ROUNDS):  # round after round over the cases, so that the machine's drift hits them alike

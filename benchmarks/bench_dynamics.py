@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ridecalc.physics import car as carmod
-from ridecalc.analysis import runs, simulation
+from ridecalc.analysis import aeromaps, runs, simulation
 from ridecalc.input.config import load_setup
+from ridecalc.physics import car as carmod
 from ridecalc.physics.dynamics import inputs as rhs_inputs
 from ridecalc.physics.dynamics import rhs_one
 from ridecalc.physics.inputs import drive
@@ -28,7 +28,7 @@ CALM_S = 8.0  # s: 150 -> 210 kph, before the first of the benchmarked setups po
 def main() -> None:
     base = load_setup(ROOT / "configs/setup2_porpoising.yaml")
     grid = [carmod.with_static_heights(base, 14 + df, 35 + dr) for df in range(-4, 13, 2) for dr in range(-8, 25, 4)]
-    one = carmod.batch([base])
+    one = aeromaps.batch([base])
     many = carmod.batch(grid, one.maps)
     trace = runs.speed_trace(base)
     drv = drive(trace, runs.road_spec(base), base.wheelbase_m, base.integration.step_s, trace.duration_s)

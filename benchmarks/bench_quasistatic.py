@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import fsolve
 
-from ridecalc.physics import car as carmod
+from ridecalc.analysis import aeromaps
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.input.config import load_setup
+from ridecalc.physics import car as carmod
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,7 +32,7 @@ def best_of(fn, n=5):
 def main() -> None:
     base = load_setup(ROOT / "configs/setup2_porpoising.yaml")
     speeds = np.arange(0, 291, 10.0)
-    single = carmod.batch([base])
+    single = aeromaps.batch([base])
     grid = [carmod.with_static_heights(base, 14 + df, 35 + dr) for df in range(-4, 13, 2) for dr in range(-8, 25, 4)]
     many = carmod.batch(grid, single.maps)
     qs.solve(single, speeds)  # compile (cached on disk after the first run)

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ridecalc.physics import car as carmod
-from ridecalc.physics import inputs
-from ridecalc.analysis import runs, simulation
+from ridecalc.analysis import aeromaps, runs, simulation
 from ridecalc.analysis import ride_height_sweep as sweep
 from ridecalc.input.config import load_setup
+from ridecalc.physics import car as carmod
+from ridecalc.physics import inputs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,7 +33,7 @@ def grid(base, n_side: int):
 
 
 def stages(base, setups, ramp_s: float) -> dict:
-    maps = carmod.load_maps(base)
+    maps = aeromaps.load(base)
     out = {}
     t = time.perf_counter()
     b, res = runs.solve(setups, [150.0, 250.0, 290.0], maps)
@@ -67,7 +67,7 @@ def main() -> None:
               f"{st['integration']:11.3f}  {st['post']:6.3f}   ({steps / st['integration'] / 1e6:.2f})")
     # post-processing of 10,000 setups, in chunks of 1,000 as a study would stream them
     setups = grid(base, 32)[:1000]
-    maps = carmod.load_maps(base)
+    maps = aeromaps.load(base)
     b = carmod.batch(setups, maps)
     trace = runs.speed_trace(base)
     drv = inputs.drive(trace, runs.road_spec(base), base.wheelbase_m, base.integration.step_s, trace.duration_s)

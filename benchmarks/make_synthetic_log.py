@@ -13,10 +13,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
 
 import ridecalc
-from ridecalc.analysis import calibration, study
+from ridecalc.analysis import calibration
+from ridecalc.analysis.setups import with_values
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "configs/logs/synthetic_straightline.csv"
@@ -28,7 +28,7 @@ OFFSETS_MM = (1.5, -2.0)
 def write_motec(path: Path, ch: dict) -> None:
     meta = ['"Format","MoTeC CSV File",,,"Workbook","synthetic"', '"Venue","(synthetic: ridecalc model)"',
             '"Vehicle","GP2-like #1"', '"Comment","quasi-static model + offsets + 0.3 mm noise: NOT a real log"',
-            f'"Sample Rate","20.000","Hz"', f'"Duration","{ch["t_s"][-1]:.3f}","s"', "", ""]
+            '"Sample Rate","20.000","Hz"', f'"Duration","{ch["t_s"][-1]:.3f}","s"', "", ""]
     rows = ['"Time","Ground Speed","Ride Height Front","Ride Height Rear"', '"s","km/h","mm","mm"', "", ""]
     rows += [f'"{t:.3f}","{v:.3f}","{f:.3f}","{r:.3f}"' for t, v, f, r in
              zip(ch["t_s"], ch["speed_kph"], ch["frh_mm"], ch["rrh_mm"])]
@@ -39,7 +39,7 @@ def write_motec(path: Path, ch: dict) -> None:
 
 def main(argv: list[str]) -> None:
     base = ridecalc.load_setup(SETUP)
-    truth = study.point_setup(base, list(TRUTH), list(TRUTH.values()), "truth")
+    truth = with_values(base, TRUTH, "truth")
     minutes, out = (float(argv[1]), Path(argv[2])) if argv[:1] == ["--minutes"] else (None, OUT)
     t, v = calibration.straight_line_speeds()
     if minutes is not None:

@@ -16,6 +16,18 @@ aero:
   fit: polynomial               # polynomial (Eq. 2) | cubic | linear
   drag_height_m: 0.0
   floor_length_m: 2.5
+  # the rear wing's flap, the adjuster the engineer turns (Eq. 3, a = angle - reference_angle_deg):
+  # illustrative coefficients, our own estimate (the paper gives none): about 1 % of the car's CzS
+  # per degree, falling off with the angle, all of it on the rear axle (so the balance moves
+  # rearward by 43.5 % of that share), and a third of it again in drag. At 12 deg, the angle the
+  # maps were made at, it adds nothing: no result of the bundled setups moves.
+  wings:
+    - name: rear_flap
+      angle_deg: 12
+      reference_angle_deg: 12
+      czs: {b: [-0.0006, 0.036, 0], c: 0}        # m^2
+      cds: {b: [0.0001, 0.012, 0], c: 0}         # m^2
+      balance: {b: [0.007, -0.43, 0], c: 0}      # %-points of front balance
 suspension:
   front:
     spring_n_per_mm: 700        # at the spring

@@ -1,6 +1,6 @@
 """ridecalc: trackside ride-height, aero-balance and porpoising tool for ground-effect cars."""
 
-__version__ = "0.9.0"
+from ridecalc.install import VERSION as __version__  # noqa: E402 - the one place the version is written
 
 
 def _interrupted_at_start() -> None:
@@ -24,7 +24,7 @@ except KeyboardInterrupt:
     raise
 
 _API = ("load_setup", "set_values", "solve", "stability", "simulate", "sweep", "lap", "compare", "target", "optimise", "calibrate", "report", "scenario",
-        "Result", "Rule", "Verdict", "judge")
+        "check", "map_info", "Result", "Rule", "Verdict", "judge")
 __all__ = ["__version__", *_API]
 
 

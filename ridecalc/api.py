@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from ridecalc.input.config import Setup
-from ridecalc.input.config import load_setup as _load_setup
 from ridecalc.input.rule import Rule  # noqa: F401 - ridecalc.Rule
 
 
@@ -147,22 +146,19 @@ def set_values(setup, values: dict) -> Setup:
 
         stiffer = ridecalc.set_values(s, {"suspension.rear.spring_n_per_mm": 600, "static_ride_height_mm.rear": 38})
     """
-    from ridecalc.analysis import study
+    from ridecalc.analysis import setups
+    from ridecalc.errors import InputError
+    from ridecalc.input import keys
 
     s = _setup(setup)
     if not isinstance(values, dict) or not values:
-        from ridecalc.errors import InputError
-
         raise InputError("set_values: expected a mapping {dotted.key: number}")
     data = s.model_dump()
     for key, v in values.items():
-        study.number_at(data, str(key), f"set_values {key!r}")
+        keys.number_at(data, str(key), f"set_values {key!r}")
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-            from ridecalc.errors import InputError
-
             raise InputError(f"set_values {key!r}: expected a number, not {v!r}")
-    return study.point_setup(s, [str(k) for k in values], [float(v) for v in values.values()], s.name,
-                             said="set_values at")
+    return setups.with_values(s, {str(k): float(v) for k, v in values.items()}, s.name, said="set_values at")
 
 
 def load_setup(path: str | Path) -> Setup:
@@ -171,11 +167,13 @@ def load_setup(path: str | Path) -> Setup:
         s = ridecalc.load_setup("configs/setup2_porpoising.yaml")
         s.static_ride_height_mm.front    # 14.0 [mm]
     """
-    return _load_setup(path)
+    from ridecalc.analysis import setups
+
+    return setups.load_setup(path)
 
 
 def _setup(setup) -> Setup:
-    return setup if not isinstance(setup, (str, Path)) else _load_setup(setup)
+    return setup if not isinstance(setup, (str, Path)) else load_setup(setup)
 
 
 def _speeds(setup, speeds_kph) -> list[float]:
@@ -447,6 +445,17 @@ def _quarter_sweep(s, heights_mm, rule, progress) -> Result:
     return _result(report.quarter_sweep_report(res), "sweep", ("quarter_sweep_plot", (res,), {}), data=res)
 
 
+def optimise_budget(budget) -> int:
+    """An optimisation's budget, checked (a whole number of evaluations within the optimiser's bounds)."""
+    from ridecalc.analysis import optimiser
+    from ridecalc.errors import InputError
+
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or \
+            not optimiser.MIN_BUDGET <= budget <= optimiser.MAX_BUDGET:
+        raise InputError(f"--budget {budget}: expected {optimiser.MIN_BUDGET} to {optimiser.MAX_BUDGET} evaluations")
+    return int(budget)
+
+
 def optimise(setup, vary, objective: str | None = None, budget: int = 2000, seed: int = 0,
              decision_kph: float | None = None, ref_speeds_kph=None, top_speed_kph: float | None = None,
              balance_tolerance_pct: float | None = None, margin_kph: float | None = None,
@@ -584,7 +593,7 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
     """
     import hashlib
 
-    from ridecalc import __version__
+    from ridecalc.install import VERSION as __version__
     from ridecalc.input.config import input_paths
     from ridecalc.output import debrief
     from ridecalc.output.report import Report
@@ -639,9 +648,9 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
             inputs.append((f, hashlib.sha256(Path(f).read_bytes()).hexdigest()[:16]))
         except OSError:
             inputs.append((f, "(not readable)"))
-    from ridecalc.analysis import mapinfo
+    from ridecalc.output import mapreport
 
-    check, _ = mapinfo.check_report(s)
+    check, _ = mapreport.check_report(s)
     sections.append(("Resolved configuration", "<details open><summary>every key as the run used it</summary>"
                      + debrief.table(check) + "</details>"))
     tick("page", 0.95)
@@ -651,10 +660,128 @@ def report(setup, track=None, time_domain: bool = True, progress=None, files=())
     return _result(rep, "report", data=page, html=page)
 
 
-def _is_quarter(s) -> bool:
+def half_car(setup, command: str):
+    """The setup if it is a half car; else an InputError naming the command and why it needs one."""
+    from ridecalc.physics import car as carmod
+
+    return carmod.require_half(_setup(setup), command)
+
+
+def sweep_size(setup, front_mm=None, rear_mm=None, vary=None, samples: int | None = None,
+               time_domain: bool = True) -> int:
+    """How many points a sweep (or a study with ``vary``) will run, its keys checked first: what
+    a progress bar says before a cluster is announced (the sweep checks everything again)."""
+    import math
+
+    from ridecalc.analysis import ride_height_sweep as sweepmod
+    from ridecalc.analysis import study
+
+    s = _setup(setup)
+    if vary:
+        factors = study.factors_from(vary)
+        study.check_keys(s, factors, time_domain)
+        return int(samples) if samples is not None else math.prod(len(f.values) for f in factors)
+    cfg = s.sweep
+    return (sweepmod.axis(front_mm or cfg.front_mm, "--front" if front_mm else "sweep.front_mm").size *
+            sweepmod.axis(rear_mm or cfg.rear_mm, "--rear" if rear_mm else "sweep.rear_mm").size)
+
+
+def cluster(workers: int | None = None, scheduler: str | None = None) -> str | None:
+    """Where the points will run, checked before any work (dask there, the numbers sane): a line to
+    say, or None for this process."""
+    if workers is None and scheduler is None:
+        return None
+    from ridecalc.analysis import engines
+
+    engines.check(workers, scheduler)
+    return "running the points on " + (f"a local dask cluster of {workers} workers" if workers is not None
+                                       else f"the dask scheduler {scheduler}")
+
+
+def check(setup) -> Result:
+    """The resolved configuration the run will use, key by key, and what follows from it at rest
+    (``ridecalc check``); ``extra["warnings"]``: what the maps miss.
+
+        ridecalc.check(s)["value"]
+    """
+    from ridecalc.output import mapreport
+
+    rep, warnings = mapreport.check_report(_setup(setup))
+    return _result(rep, "check", warnings=warnings)
+
+
+def map_info(source, points=(), fit: str | None = None, kernel: str | None = None, smoothing: float | None = None,
+             columns: dict | None = None, ride_height_unit: str = "mm", export: bool = False) -> Result:
+    """What an aero map holds (``ridecalc map``): a map file (a grid, a tidy file, an ``.aer``, a run
+    list with ``columns`` {frh, rrh, NAME: column}, a floor map) or a setup's maps (a setup, or a
+    path ending .yaml): domain, missing cells, fit residuals, held-out errors, values at
+    ``points`` ((FRH, RRH) mm; a floor map: (RH,)). ``fit``/``kernel``/``smoothing`` replace the
+    setup's fit; ``export``: a setup's fitted maps on a 1 mm grid in ``extra["grid"]``.
+
+        ridecalc.map_info(s, points=[(10, 30)]).to_rows()
+    """
+    from ridecalc.analysis import mapinfo
+    from ridecalc.errors import InputError
+    from ridecalc.input.mapfile import is_floor_map
+    from ridecalc.output import mapreport
+    from ridecalc.physics import aero
+
+    if fit is not None and fit not in aero.FITS:
+        raise InputError(f"--fit {fit!r}: expected {', '.join(aero.FITS)}")
+    if (kernel is not None or smoothing is not None) and fit not in (None, "rbf"):
+        raise InputError(f"--kernel and --smoothing belong to --fit rbf, not --fit {fit}")
+    if kernel is not None and kernel not in aero.RBF_KERNELS:
+        raise InputError(f"--kernel {kernel!r}: expected {', '.join(aero.RBF_KERNELS)}")
+    if smoothing is not None and not 0 <= smoothing <= 1000:
+        raise InputError(f"--smoothing {smoothing:g}: expected 0 to 1000")
+    given = {"fit": fit or ("rbf" if kernel is not None or smoothing is not None else None), "kernel": kernel,
+             "smoothing": smoothing}
+    override = {k: v for k, v in given.items() if v is not None}
+    is_setup = not isinstance(source, (str, Path)) or str(source).lower().endswith((".yaml", ".yml"))
+    grid = None
+    if is_setup:
+        s = mapinfo.with_fit(_setup(source), override)
+        if export:
+            grid = mapreport.export_grid(s)
+        if _is_quarter(s):
+            floor = s.aero.floor.file
+            rep = mapreport.floor_report(floor, points)
+            from ridecalc.input.mapfile import read_floor_map
+
+            picture = ("floor_plot", (s.name, *read_floor_map(floor)), {"static_mm": s.static_ride_height_mm})
+        else:
+            fits = mapinfo.fitted_setup(s)
+            rep = mapreport.maps_report(f"{s.name}: aero maps (absolute values)", fits, mapinfo.aero_points(points),
+                                        {"setup": s.name})
+            sr = s.static_ride_height_mm
+            picture = ("map_plot", (s.name, fits), {"static_mm": (sr.front, sr.rear)})
+        return _result(rep, "map", picture, grid=grid, data=s)
+    if export:
+        raise InputError("--export takes a setup (its fitted maps), not a map file")
+    if columns is None and not str(source).lower().endswith(".aer") and is_floor_map(source):
+        from ridecalc.input.mapfile import read_floor_map
+
+        rep = mapreport.floor_report(source, points)
+        return _result(rep, "map", ("floor_plot", (str(source), *read_floor_map(source)), {"static_mm": None}))
+    try:
+        fits = mapinfo.fitted_file(source, mapinfo.file_fit(override), columns, ride_height_unit)
+    except InputError as exc:
+        if columns is None and ":1:" in str(exc) and "expected a number" in str(exc):
+            raise InputError(f"{exc}; if it is a run list (a CFD or rig export, one run per row), name its "
+                             "columns: --columns frh=COL,rrh=COL,NAME=COL [--ride-height-unit m]") from None
+        raise
+    rep = mapreport.maps_report(f"{source}: aero map", fits, mapinfo.aero_points(points), {"file": str(source)})
+    return _result(rep, "map", ("map_plot", (str(source), fits), {"static_mm": None}))
+
+
+def is_quarter(setup) -> bool:
+    """Whether the setup is a quarter car (``model: quarter_car``)."""
     from ridecalc.analysis import runs
 
-    return runs.is_quarter(s)
+    return runs.is_quarter(_setup(setup))
+
+
+_is_quarter = is_quarter
 
 
 def lap(setup, track=None, time_domain: bool = True, seed: int | None = None, seeds: int | None = None,
@@ -697,7 +824,22 @@ def _lap_speed_cover(rep, s) -> None:
         rep.notes.append(f"{text}; {ramp}the sweep's margin reach{'' if ramp else 'es'} {reach:g} kph")
 
 
-def compare(a, b, *more, speeds_kph=None, time_domain: bool = True, rule=None, margin_kph: float | None = None) -> Result:
+def fail_if_conditions(conditions, setups: int = 2) -> list[str]:
+    """``--fail-if`` conditions parsed (bad usage before any work): each ``WHICH.NAME OP NUMBER``
+    with WHICH one of the ``setups`` compared."""
+    from ridecalc.analysis import comparison as comparemod
+    from ridecalc.errors import InputError
+
+    if setups > comparemod.MAX_SETUPS:
+        raise InputError(f"compare: at most {comparemod.MAX_SETUPS} setups (found {setups})")
+    conditions = [conditions] if isinstance(conditions, str) else list(conditions)
+    for c in conditions:
+        comparemod.parse_condition(c)
+    return conditions
+
+
+def compare(a, b, *more, speeds_kph=None, time_domain: bool = True, rule=None, margin_kph: float | None = None,
+            fail_if=()) -> Result:
     """Figures of two or more setups side by side with their deltas against the first (``ridecalc
     compare``), and which of their inputs differ (``summary["differs"]``).
 
@@ -706,17 +848,23 @@ def compare(a, b, *more, speeds_kph=None, time_domain: bool = True, rule=None, m
 
     Each setup is analysed to its top speed plus the rule's margin and judged by the rule
     (``rule``, ``margin_kph`` on top; the setup's ``sweep:`` section by default): ``holds_rule``.
+    ``fail_if``: conditions (``"b.stability_onset_kph < 300"``) checked before any work (a figure
+    the comparison will not have is an error) and after it: those that hold in ``extra["held"]``.
     """
     from ridecalc.analysis import comparison as comparemod
     from ridecalc.output import report
 
     rule = Rule.build(rule, margin_kph=margin_kph)
-
-    sa, sb, *rest = (_setup(x) for x in (a, b, *more))
+    setups = [_setup(x) for x in (a, b, *more)]
+    conditions = fail_if_conditions(fail_if, len(setups))
+    sa = setups[0]
     sp = (sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph])) if speeds_kph is None
           else [float(v) for v in speeds_kph])
-    cmp = comparemod.compare(sa, sb, sp, time_domain, *rest, rule=rule)
-    return _result(report.compare_report(cmp), "compare", data=cmp)
+    comparemod.check_conditions(conditions, _is_quarter(sa), sp, time_domain,
+                                all(comparemod.has_lap(s) for s in setups), len(setups))
+    cmp = comparemod.compare(*setups[:2], sp, time_domain, *setups[2:], rule=rule)
+    held = comparemod.failing(cmp, conditions)
+    return _result(report.compare_report(cmp), "compare", data=cmp, held=held)
 
 
 def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | None = None,

@@ -15,7 +15,7 @@ from typing import Optional
 
 import typer
 
-from ridecalc import __version__
+from ridecalc.install import VERSION as __version__
 from ridecalc.errors import (
     EXIT_INTERNAL,
     CheckFailed,
@@ -134,8 +134,8 @@ def main_options(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress and no messages on stderr (also after "
                                                              "the command)."),
     scenario: Optional[str] = typer.Option(None, "--scenario", metavar="NAME",
-                                           help="Run the command in one of the setup's scenarios: (also after "
-                                                "the command)."),
+                                           help="Run the command in one of the setup's scenarios (also "
+                                                "accepted after the command)."),
 ):
     STATE["debug"] = debug
     STATE["quiet"] = quiet
@@ -290,22 +290,34 @@ def _load(path: Path, *targets: Optional[Path], also: tuple = (), in_scenario: b
     inputs (the setup, its car: chain, every file it names, and the files in ``also``). With
     ``--scenario`` it is the setup in that scenario (``in_scenario=False``: the command applies it
     itself, point by point: sweep, target)."""
-    from ridecalc.input.config import input_paths, load_setup
+    from ridecalc import api
+    from ridecalc.input.config import input_paths
     from ridecalc.output import outfile
 
-    setup = load_setup(path)
+    setup = api.load_setup(path)
     outfile.refuse_inputs(targets, [path, *input_paths(setup), *(a for a in also if a is not None)])
     if STATE["scenario"] is not None and in_scenario:
-        from ridecalc.analysis import scenarios
+        from ridecalc.input import keys
 
         name = STATE["scenario"]
-        changed = scenarios.changes(setup, name) if name in setup.scenarios else []
-        setup = scenarios.apply(setup, name)  # says which scenarios there are when there is no such one
+        changed = keys.scenario_changes(setup, name) if name in setup.scenarios else []
+        setup = api.scenario(setup, name)  # says which scenarios there are when there is no such one
         info(f"scenario {name}: " + (", ".join(f"{k} = {v:g}" for k, v in changed) or "no changes"))
     return setup
 
 
-SeedOpt = typer.Option(None, "--seed", help="Road roughness seed (default: the setup's).")
+SeedOpt = typer.Option(None, "--road-seed", help="Road roughness seed (default: the setup's).")
+OldSeedOpt = typer.Option(None, "--seed", hidden=True, help="The old name of --road-seed (this release still takes it).")
+
+
+def _renamed(new_value, old_value, old: str, new: str):
+    """An option under its new name, or its old one with a note (one release takes both)."""
+    if old_value is None:
+        return new_value
+    if new_value is not None:
+        raise InputError(f"{old} and {new} are one option ({old} is its old name): give {new} once")
+    info(f"note: {old} is now {new} (the old name works in this release)")
+    return old_value
 SeedsOpt = typer.Option(None, "--seeds", metavar="N",
                         help="Roads in the ensemble: the seed and the next N-1 (default: the setup's, 5).")
 RoughOpt = typer.Option(None, "--roughness", help="Road roughness scale on its ISO 8608 class (0 = smooth).")
@@ -335,9 +347,8 @@ SchedulerOpt = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT",
 
 
 def _road_options(seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None,
-                  seed_name: str = "--seed") -> None:
-    """--seed (optimise: --road-seed), --roughness and --seeds checked before any work (the API
-    applies them)."""
+                  seed_name: str = "--road-seed") -> None:
+    """--road-seed, --roughness and --seeds checked before any work (the API applies them)."""
     bounded(scale, "--roughness", 0.0, 1000.0)
     if seed is not None and not 0 <= seed <= 2**32 - 1:
         raise InputError(f"{seed_name} {seed}: expected a whole number from 0 to {2**32 - 1}")
@@ -349,6 +360,31 @@ def draw_result(r, path: Path) -> None:
     """A result's picture (:meth:`ridecalc.api.Result.plot`) to ``path``."""
     r.plot(path)
     info(f"wrote {path}")
+
+
+def WrittenOpt(what: str):
+    return typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml|FILE.json",
+                        help=f"Write {what} (.yaml: it names SETUP and sets only what changed; only if it holds the "
+                             "rule) and/or the results (.csv, .json, .txt) by extension; repeatable.")
+
+
+def split_outputs(paths, what: str) -> tuple[Optional[Path], Optional[Path]]:
+    """A writing command's -o files by extension: the new setup (.yaml) and the results (.csv, .json,
+    .txt or none), at most one of each, checked before any work."""
+    from ridecalc.output import outfile
+
+    setup_out = results_out = None
+    for p in paths or []:
+        if p.suffix.lower() in (".yaml", ".yml"):
+            if setup_out is not None:
+                raise InputError(f"-o {p}: one setup file at a time ({setup_out} is one already)")
+            outfile.check_target(p, (".yaml", ".yml"), what)
+            setup_out = p
+        else:
+            if results_out is not None:
+                raise InputError(f"-o {p}: one results file at a time ({results_out} is one already)")
+            results_out = p
+    return setup_out, results_out
 
 
 WriteFailingOpt = typer.Option(False, "--write-failing",
@@ -384,13 +420,12 @@ def solve(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML.")
     """Quasi-static ride heights, loads, balance and efficiency vs speed (against the logged ride
     heights when the manoeuvre is a log that has them)."""
     from ridecalc import api
-    from ridecalc.physics import car as carmod
 
     outputs(fmt, output, plot)
     s = _load(setup, output, plot)
     sp = parse_speeds(speeds, s)
     if plot is not None:
-        carmod.require_half(s, "solve --plot")
+        api.half_car(s, "solve --plot")
     r = api.solve(s, sp, partial=True)
     if r.failure:
         # only the speeds that converged, and no file unless asked: a table of unconverged rows misleads
@@ -435,7 +470,7 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
              fail_on_porpoising: bool = typer.Option(False, "--fail-on-porpoising",
                                                      help="Exit 1 when the run porpoises."),
              duration: Optional[float] = typer.Option(None, "--duration", help="Stop after this many seconds."),
-             seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt,
+             seed: Optional[int] = SeedOpt, old_seed: Optional[int] = OldSeedOpt, seeds: Optional[int] = SeedsOpt,
              roughness: Optional[float] = RoughOpt, plot: Optional[Path] = PlotOpt):
     """Time-domain run of the setup's manoeuvre: porpoising verdict, onset, frequency, driver metrics."""
 
@@ -447,6 +482,7 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     if output is not None:
         outfile.check_target(output, (".csv", ".json"), "the trace")
     bounded(duration, "--duration", MIN_DURATION_S, MAX_DURATION_S)
+    seed = _renamed(seed, old_seed, "--seed", "--road-seed")
     _road_options(seed, roughness, seeds)
     r = api.simulate(_load(setup, output, plot), duration_s=duration, seed=seed, seeds=seeds, roughness=roughness)
     kind = fmt.value if fmt else "table"
@@ -491,8 +527,8 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
                                                                    "distance_m,curvature_1_per_m (default: lap.track)."),
         no_time_domain: bool = typer.Option(False, "--no-time-domain",
                                             help="Quasi-static aero only: no porpoising cost (fast)."),
-        seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
-        fmt: Optional[Format] = FormatOpt,
+        seed: Optional[int] = SeedOpt, old_seed: Optional[int] = OldSeedOpt, seeds: Optional[int] = SeedsOpt,
+        roughness: Optional[float] = RoughOpt, fmt: Optional[Format] = FormatOpt,
         output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="FILE",
                                               help="Write the trace vs distance (CSV/JSON)."),
         plot: Optional[Path] = PlotOpt,
@@ -506,6 +542,7 @@ def lap(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (hal
     outputs(None, None, plot)
     if output is not None:
         outfile.check_target(output, (".csv", ".json"), "the lap trace")
+    seed = _renamed(seed, old_seed, "--seed", "--road-seed")
     _road_options(seed, roughness, seeds)
     bounded(accel_scale, "--accel-scale-g", 0.0, 100.0, lo_open=True)
     r = api.lap(_load(setup, output, plot, also=(track,)), track=track, time_domain=not no_time_domain, seed=seed, seeds=seeds,
@@ -543,25 +580,25 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           scheduler: Optional[str] = SchedulerOpt,
           chunk_size: int = typer.Option(1000, "--chunk-size", metavar="N",
                                          help="Points per chunk (a task on a cluster)."),
-          seed: Optional[int] = SeedOpt, seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
+          seed: Optional[int] = SeedOpt, old_seed: Optional[int] = OldSeedOpt, seeds: Optional[int] = SeedsOpt,
+          roughness: Optional[float] = RoughOpt,
           wide: bool = typer.Option(False, "--wide", help="The table with every figure column (CSV and JSON carry "
                                                           "all of them anyway)."),
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt,
           plot: Optional[Path] = PlotOpt):
     """Sweep static front x rear ride heights: downforce and balance bought, porpoising risked, best pick."""
     from ridecalc import api
-    from ridecalc.analysis import ride_height_sweep as sweepmod
     from ridecalc.output import report
-    from ridecalc.physics import car as carmod
 
     outputs(fmt, output, plot, TABLE_SUFFIXES + (".parquet",))
+    seed = _renamed(seed, old_seed, "--seed", "--road-seed")
     rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
                  ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=seed, seeds=seeds,
                  roughness=roughness)
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     s = _load(setup, output, plot, in_scenario=False)
-    if not isinstance(s, carmod.HalfCarSetup):  # a quarter car: its one static height, --front START:STOP:STEP
+    if api.is_quarter(s):  # a quarter car: its one static height, --front START:STOP:STEP
         if rear is not None or vary or samples is not None or STATE["scenario"]:
             raise InputError("sweep of a quarter car: its one static height (--front START:STOP:STEP, absolute mm); "
                              "no --rear, --vary, --samples or --scenario")
@@ -571,15 +608,13 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
         if plot is not None:
             draw_result(r, plot)
         return
-    cfg = s.sweep
     fa = _triple(front, "--front") if front else None
     ra = _triple(rear, "--rear") if rear else None
-    size = (sweepmod.axis(fa or cfg.front_mm, "--front" if front else "sweep.front_mm").size *
-            sweepmod.axis(ra or cfg.rear_mm, "--rear" if rear else "sweep.rear_mm").size)
-    what = f"study of {_study_size(s, vary, samples, not no_time_domain)} setups" if vary else f"sweep of {size} setups"
+    size = api.sweep_size(s, fa, ra, vary, samples, rule.time_domain)
+    what = f"study of {size} setups" if vary else f"sweep of {size} setups"
     _cluster_note(workers, scheduler)
     with _progress(what) as tick:
-        r = api.sweep(s, front_mm=fa, rear_mm=ra, absolute=True if absolute else (None if vary else cfg.absolute),
+        r = api.sweep(s, front_mm=fa, rear_mm=ra, absolute=True if absolute else (None if vary else s.sweep.absolute),
                       rule=rule, vary=vary, samples=samples, design=design_kind.value, design_seed=design_seed,
                       workers=workers, scheduler=scheduler, chunk_size=chunk_size, progress=tick,
                       scenario=STATE["scenario"])
@@ -600,7 +635,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
 
 
 def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, clearance=None, ref=None,
-          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, seed_flag="--seed"):
+          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, seed_flag="--road-seed"):
     """The rule's options as one Rule, checked before any work (its bounds are the Rule's)."""
     from ridecalc.input.rule import Rule
 
@@ -613,12 +648,11 @@ def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, 
 
 def _cluster_note(workers, scheduler) -> None:
     """Options and dask checked before any work, and the engine said."""
-    if workers is not None or scheduler is not None:
-        from ridecalc.analysis import engines
+    from ridecalc import api
 
-        engines.check(workers, scheduler)
-        info("running the points on " + (f"a local dask cluster of {workers} workers" if workers is not None
-                                         else f"the dask scheduler {scheduler}"))
+    said = api.cluster(workers, scheduler)
+    if said:
+        info(said)
 
 
 @app.command(short_help="The best setup over many keys under the sweep's rule.")
@@ -631,7 +665,8 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
              objective: Optional[Objective] = ObjectiveOpt, at: Optional[float] = AtOpt,
              budget: int = typer.Option(2000, "--budget", metavar="N",
                                         help="At most this many distinct points evaluated in the search."),
-             search_seed: int = typer.Option(0, "--seed", metavar="S", help="The search's seed (same seed, same "
+             search_seed: Optional[int] = typer.Option(None, "--search-seed", metavar="S",
+                                                       help="The search's seed (default 0; same seed, same "
                                                                             "answer)."),
              ref: Optional[str] = RefOpt, top: Optional[float] = TopOpt, tolerance: Optional[float] = ToleranceOpt,
              no_time_domain: bool = NoTimeDomainOpt, margin: Optional[float] = MarginOpt,
@@ -641,40 +676,37 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
                                                                               "setup's)."),
              seeds: Optional[int] = SeedsOpt, roughness: Optional[float] = RoughOpt,
              fmt: Optional[Format] = FormatOpt,
-             output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="BEST.yaml",
-                                                   help="Write the best setup: it names SETUP and sets only what "
-                                                        "changed (only if it holds the rule)."),
+             output: Optional[list[Path]] = WrittenOpt("the best setup"),
+             old_seed: Optional[int] = typer.Option(None, "--seed", hidden=True,
+                                                    help="The old name of --search-seed (this release still takes it)."),
              write_failing: bool = WriteFailingOpt,
              plot: Optional[Path] = PlotOpt):
     """Search many keys at once (scipy's differential evolution, stepped and listed values as
     catalogues) for the most downforce or the shortest lap under the sweep's rule; the time
     domain, the height tolerance, the scenarios and the road seeds on the finalists."""
     from ridecalc import api
-    from ridecalc.analysis import optimiser
     from ridecalc.input.rule import FLAGS
-    from ridecalc.output import outfile
-    from ridecalc.physics import car as carmod
 
-    if output is not None:
-        outfile.check_target(output, (".yaml", ".yml"), "the best setup")
-    outputs(fmt, None, plot)
+    output, results = split_outputs(output, "the best setup")
+    outputs(fmt, results, plot)
+    search_seed = _renamed(search_seed, old_seed, "--seed", "--search-seed")
+    search_seed = 0 if search_seed is None else search_seed
     rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
                  ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=road_seed, seeds=seeds,
                  roughness=roughness, seed_flag="--road-seed")
-    if not optimiser.MIN_BUDGET <= budget <= optimiser.MAX_BUDGET:
-        raise InputError(f"--budget {budget}: expected {optimiser.MIN_BUDGET} to {optimiser.MAX_BUDGET} evaluations")
+    api.optimise_budget(budget)
     if not 0 <= search_seed <= 2**32 - 1:
-        raise InputError(f"--seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")
-    s = carmod.require_half(_load(setup, output, plot, in_scenario=False), "optimise")
+        raise InputError(f"--search-seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")
+    s = api.half_car(_load(setup, output, results, plot, in_scenario=False), "optimise")
     if STATE["scenario"]:
         raise InputError("optimise --scenario: the pick must hold in every scenario of the setup already; write "
                          "the scenario's keys into a setup of its own to optimise the car in it")
-    _study_size(s, vary, budget, rule.time_domain)  # the keys checked before a cluster is announced
+    api.sweep_size(s, vary=vary, samples=budget, time_domain=rule.time_domain)  # keys checked before a cluster
     _cluster_note(workers, scheduler)
     with _progress(f"optimising {len(vary)} keys") as tick:
         r = api.optimise(s, vary, rule=rule, budget=budget, seed=search_seed, workers=workers, scheduler=scheduler,
                          progress=tick)
-    emit(r.report, fmt, None)
+    emit(r.report, fmt, results)
     o = r.data
     if plot is not None:
         draw_result(r, plot)
@@ -685,12 +717,11 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
             raise CheckFailed("no setup found holds the rule")
         keys = o.changed(o.shown)
         given = {k: v for k, v in rule.model_dump(exclude_unset=True).items() if k != "time_domain"}
-        flags = {"road_seed": "--road-seed"}
-        said = "".join(f" {flags.get(k, FLAGS[k])} {','.join(f'{x:g}' for x in v) if isinstance(v, tuple) else v:g}"
-                       if not isinstance(v, str) else f" {FLAGS[k]} {v}" for k, v in given.items())
+        said = "".join(f" {FLAGS[k]} " + (",".join(f"{x:g}" for x in v) if isinstance(v, tuple) else
+                                          v if isinstance(v, str) else f"{v:g}") for k, v in given.items())
         write_judged(output, setup, o.setup(failing=True).model_copy(update={"name": f"{s.name}, optimised"}), keys,
                      f"ridecalc optimise {setup} " + " ".join(f"--vary {x}" for x in vary)
-                     + f" --budget {budget} --seed {search_seed}{said}"
+                     + f" --budget {budget} --search-seed {search_seed}{said}"
                      + (" --no-time-domain" if no_time_domain else "") + f": {r.notes[0]}", v, write_failing)
 
 
@@ -736,31 +767,35 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
               frh: Optional[str] = typer.Option(None, "--frh", metavar="CHANNEL", help="--log's front ride height."),
               rrh: Optional[str] = typer.Option(None, "--rrh", metavar="CHANNEL", help="--log's rear ride height."),
               fmt: Optional[Format] = FormatOpt,
-              output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml",
-                                                    help="Write a setup that names SETUP and sets only the fitted keys "
-                                                         "(only when every key was determined and it holds the rule)."),
-              write_failing: bool = WriteFailingOpt,
+              output: Optional[list[Path]] = typer.Option(
+                  None, "--output", "-o", parser=out_path, metavar="NEW.yaml|FILE.json",
+                  help="Write the calibrated setup (.yaml: it names SETUP and sets only the fitted keys; only when "
+                       "every key was determined) and/or the results (.csv, .json, .txt) by extension; repeatable."),
+              write_failing: bool = typer.Option(False, "--write-failing",
+                                                 help="Write the setup (-o) even when the fit determined too little; "
+                                                      "the exit code is 1 all the same."),
               plot: Optional[Path] = PlotOpt):
     """Make the model agree with a logged run: bounded least squares of the chosen keys and the
     logger's offsets to the logged ride heights at steady speed, each with a 95 % interval."""
     import os
 
     from ridecalc import api
-    from ridecalc.output import outfile
-    from ridecalc.physics import car as carmod
 
-    if output is not None:
-        outfile.check_target(output, (".yaml", ".yml"), "the calibrated setup")
+    output, results = split_outputs(output, "the calibrated setup")
     if porpoising and plot is not None:
         raise InputError("--plot draws the quasi-static calibration; with --porpoising, simulate --plot the "
                          "calibrated setup (-o) instead")
-    outputs(fmt, None, plot)
-    s = carmod.require_half(_load(setup, output, plot, also=(log,) if log is not None else ()), "calibrate")
+    outputs(fmt, results, plot)
+    s = api.half_car(_load(setup, output, results, plot, also=(log,) if log is not None else ()), "calibrate")
     channels = (f" --log {log}" if log else "") + "".join(f" --{n} '{v}'" for n, v in (("speed", speed), ("frh", frh),
                                                                                       ("rrh", rrh)) if v)
     with _progress("calibrating") as tick:
         r = api.calibrate(s, fit or [], log=log, speed=speed, frh=frh, rrh=rrh, porpoising=porpoising, progress=tick)
-    emit(r.report, fmt, None)
+    emit(r.report, fmt, results)
+    if _fmt(fmt, results) != "table" or results is not None:  # the table shows them; stderr says them otherwise
+        for note in r.report.notes:
+            if note.startswith("warning: "):
+                info(note)
     command = f"ridecalc calibrate {setup} " + " ".join(f"--fit {f}" for f in fit or []) + channels
     if porpoising:
         if output is not None:
@@ -768,8 +803,6 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
                          r.extra["verdict"], write_failing, gate=False)
         return
     c = r.data
-    for w in r.report.warnings:
-        info(f"warning: {w}")
     if plot is not None:
         draw_result(r, plot)
     if output is not None:
@@ -783,27 +816,15 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
         offsets = [k for k in c.fitted if k.startswith("log.")]
         if offsets and log is None:
             keys += [f"manoeuvre.{k.split('.', 1)[1]}" for k in offsets]
-        elif offsets:  # the log given here: the whole manoeuvre, its file as seen from the new setup's folder
-            rel = os.path.relpath(os.path.abspath(log), os.path.dirname(os.path.abspath(output)))
-            m = new.manoeuvre.model_copy(update={k.split(".", 1)[1]: c.value[k] for k in offsets} | {"file": rel})
+        elif offsets:  # the log given here: the whole manoeuvre (its file made relative to the file written)
+            m = new.manoeuvre.model_copy(update={k.split(".", 1)[1]: c.value[k] for k in offsets}
+                                         | {"file": os.path.abspath(log)})
             new = new.model_copy(update={"manoeuvre": m})
             keys.append("manoeuvre")
         write_judged(output, setup, new, keys, command, r.extra["verdict"], write_failing, gate=False,
                      also=("written with --write-failing although " + "; ".join(unfit)) if unfit else "")
         if unfit:
             raise CheckFailed("the fit is not a setup to write: " + "; ".join(unfit))
-
-
-def _study_size(s, vary, samples, time_domain: bool) -> int:
-    """The points of a study, for the progress bar; its keys checked first, so that a bad key is
-    told before the cluster is announced (the API checks keys and values again before it starts one)."""
-    import math
-
-    from ridecalc.analysis import study
-
-    factors = study.factors_from(vary)
-    study.check_keys(s, factors, time_domain)
-    return int(samples) if samples is not None else math.prod(len(f.values) for f in factors)
 
 
 def _triple(text: str, name: str) -> list[float]:
@@ -868,30 +889,16 @@ def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the refere
     """Side-by-side figures of setups and their deltas against A (b - a, c - a, ...), what differs
     in their inputs first; --fail-if for CI (WHICH: a, b, c, ..., delta = b - a, delta_c = c - a)."""
     from ridecalc import api
-    from ridecalc.analysis import comparison as comparemod
-    from ridecalc.analysis import runs
 
     outputs(fmt, output)
-    conditions = list(fail_if or [])
-    for c in conditions:
-        comparemod.parse_condition(c)  # bad conditions are bad usage, before any work
-    paths = [a, b, *(more or [])]
-    if len(paths) > comparemod.MAX_SETUPS:
-        raise InputError(f"compare: at most {comparemod.MAX_SETUPS} setups (found {len(paths)})")
-    setups = [_load(p, output) for p in paths]
-    sa = setups[0]
-    if speeds is None:
-        sp = sorted(set(list(sa.sweep.reference_speeds_kph) + [sa.top_speed_kph]))
-    else:
-        sp = parse_speeds(speeds, sa)
-    comparemod.check_conditions(conditions, runs.is_quarter(sa), sp, time_domain,
-                                all(comparemod.has_lap(s) for s in setups), len(setups))
-    rule = _rule(margin=margin, time_domain=time_domain)
-    r = api.compare(*setups, speeds_kph=sp, time_domain=time_domain, rule=rule)
+    conditions = api.fail_if_conditions(fail_if or [], setups=2 + len(more or []))  # bad usage, before any work
+    setups = [_load(p, output) for p in [a, b, *(more or [])]]
+    sp = None if speeds is None else parse_speeds(speeds, setups[0])
+    r = api.compare(*setups, speeds_kph=sp, time_domain=time_domain, rule=_rule(margin=margin, time_domain=time_domain),
+                    fail_if=conditions)
     emit(r.report, fmt, output)
-    held = comparemod.failing(r.data, conditions)
-    if held:
-        raise CheckFailed("; ".join(f"--fail-if holds: {h}" for h in held))
+    if r.extra["held"]:
+        raise CheckFailed("; ".join(f"--fail-if holds: {h}" for h in r.extra["held"]))
 
 
 @app.command(short_help="Static heights (or keys) that give target ride heights and balance at a speed.")
@@ -907,26 +914,22 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
                                                        "aero.wings.0.angle_deg); the static heights take the "
                                                        "ride-height targets the --by keys leave."),
            fmt: Optional[Format] = FormatOpt,
-           output: Optional[Path] = typer.Option(None, "--output", "-o", parser=out_path, metavar="NEW.yaml",
-                                                 help="Write a setup that names SETUP and sets only what changed "
-                                                      "(rounded to the crew's steps; only if it holds the rule)."),
+           output: Optional[list[Path]] = WrittenOpt("the new setup (rounded to the crew's steps)"),
            write_failing: bool = WriteFailingOpt):
     """The inverse of solve: the static heights (and --by keys) that give the dynamic ride heights and
     balance asked at a speed, solved jointly; the changes, in the crew's units with adjusters:."""
     from ridecalc import api
     from ridecalc.input.config import MAX_KPH
-    from ridecalc.output import outfile
-    from ridecalc.physics import car as carmod
 
-    if output is not None:
-        outfile.check_target(output, (".yaml", ".yml"), "the new setup")
+    output, results = split_outputs(output, "the new setup")
+    outputs(fmt, results)
     bounded(at, "--at", 0.0, MAX_KPH, lo_open=True)
     for value, name in ((frh, "--frh"), (rrh, "--rrh")):
         bounded(value, name, -500.0, 500.0)
     bounded(balance, "--balance", 0.0, 100.0)
-    s = carmod.require_half(_load(setup, output, in_scenario=False), "target")
+    s = api.half_car(_load(setup, output, results, in_scenario=False), "target")
     r = api.target(s, at, frh_mm=frh, rrh_mm=rrh, balance_pct=balance, by=by or [], scenario=STATE["scenario"])
-    emit(r.report, fmt, None)
+    emit(r.report, fmt, results)
     if output is not None:
         where = f" in scenario {STATE['scenario']}" if STATE["scenario"] else ""
         new = r.extra["setup"].model_copy(update={"name": f"{s.name}, target at {at:g} kph{where}"})
@@ -953,23 +956,6 @@ def _run_columns(text: str | None, unit: str) -> dict | None:
     return out
 
 
-def _fit_override(fit: str | None, kernel: str | None, smoothing: float | None) -> dict:
-    """``map --fit --kernel --smoothing``: the aero keys they replace, checked."""
-    from ridecalc.physics import aero
-
-    if fit is not None and fit not in aero.FITS:
-        raise InputError(f"--fit {fit!r}: expected {', '.join(aero.FITS)}")
-    if (kernel is not None or smoothing is not None) and fit not in (None, "rbf"):
-        raise InputError(f"--kernel and --smoothing belong to --fit rbf, not --fit {fit}")
-    if kernel is not None and kernel not in aero.RBF_KERNELS:
-        raise InputError(f"--kernel {kernel!r}: expected {', '.join(aero.RBF_KERNELS)}")
-    if smoothing is not None and not 0 <= smoothing <= 1000:
-        raise InputError(f"--smoothing {smoothing:g}: expected 0 to 1000")
-    given = {"fit": fit or ("rbf" if kernel is not None or smoothing is not None else None),
-             "kernel": kernel, "smoothing": smoothing}
-    return {k: v for k, v in given.items() if v is not None}
-
-
 @app.command(name="map", short_help="What an aero or floor map holds.")
 @guarded
 def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map or floor-map CSV, or a setup YAML "
@@ -994,7 +980,7 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
             fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """What an aero map holds: domain, missing cells, fit residuals, held-out errors of the
     polynomial and rbf fits, values at chosen points."""
-    from ridecalc.analysis import mapinfo
+    from ridecalc import api
     from ridecalc.output import outfile, report
 
     outputs(fmt, output, plot)
@@ -1010,40 +996,18 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
         if any(abs(v) > 500 for v in vals):
             raise InputError(f"--at {item!r}: ride heights must lie within -500 to 500 mm")
         points.append(tuple(vals))
-    override = _fit_override(fit, kernel, smoothing)
     if source.suffix.lower() in (".yaml", ".yml"):
-        s = mapinfo.with_fit(_load(source, output, plot, export), override)
-        rep = mapinfo.setup_maps_report(s, points)
-        if export is not None:
-            grid = mapinfo.export_grid(s)
-            report.write_atomic(export, report.render(grid, "csv"))
-            info(f"wrote {export} ({len(grid.rows)} points)")
-        fits, title = (lambda: mapinfo.fitted_setup(s)), s.name
-        static = None if isinstance(s.static_ride_height_mm, (int, float)) else (s.static_ride_height_mm.front, s.static_ride_height_mm.rear) if hasattr(s.static_ride_height_mm,
-                                                                                          "front") else None
+        r = api.map_info(_load(source, output, plot, export), points, fit, kernel, smoothing, export=export is not None)
     else:
         outfile.refuse_inputs([output, plot], [source])
-        cols = _run_columns(columns, rh_unit)
-        try:
-            rep = mapinfo.file_report(source, mapinfo.file_fit(override), points, cols, rh_unit)
-        except InputError as exc:
-            if cols is None and ":1:" in str(exc) and "expected a number" in str(exc):
-                raise InputError(f"{exc}; if it is a run list (a CFD or rig export, one run per row), name its "
-                                 "columns: --columns frh=COL,rrh=COL,NAME=COL [--ride-height-unit m]") from None
-            raise
-        fits, title = (lambda: mapinfo.fitted_file(source, mapinfo.file_fit(override), cols, rh_unit)), str(source)
-        static = None
-    emit(rep, fmt, output)
-    if plot is not None and rep.title.endswith("floor map"):  # a quarter car's floor: one curve
-        from ridecalc.input.mapfile import read_floor_map
-
-        floor_file = rep.summary.get("file") or str(source)
-        rh, cz = read_floor_map(floor_file)
-        quarter_static = getattr(s, "static_ride_height_mm", None) if source.suffix.lower() in (".yaml", ".yml") else None
-        draw("floor_plot", plot, title, rh, cz, static_mm=quarter_static if isinstance(quarter_static, (int, float))
-             else None)
-    elif plot is not None:
-        draw("map_plot", plot, title, fits(), static_mm=static)
+        r = api.map_info(str(source), points, fit, kernel, smoothing, _run_columns(columns, rh_unit), rh_unit)
+    if r.extra.get("grid") is not None:
+        grid = r.extra["grid"]
+        report.write_atomic(export, report.render(grid, "csv"))
+        info(f"wrote {export} ({len(grid.rows)} points)")
+    emit(r.report, fmt, output)
+    if plot is not None:
+        draw_result(r, plot)
 
 
 @app.command(short_help="Validate a setup; the configuration it resolves to.")
@@ -1051,14 +1015,13 @@ def map_cmd(source: Path = typer.Argument(..., metavar="FILE", help="An aero-map
 def check(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML."),
           fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt):
     """Validate the car, setup and maps; print the resolved configuration."""
-    from ridecalc.analysis import mapinfo
+    from ridecalc import api
 
     outputs(fmt, output)
-    s = _load(setup, output)
-    rep, warnings = mapinfo.check_report(s)
-    for w in warnings:
+    r = api.check(_load(setup, output))
+    for w in r.extra["warnings"]:
         info(f"warning: {w}")
-    emit(rep, fmt, output)
+    emit(r.report, fmt, output)
     info(f"{setup}: ok")
 
 

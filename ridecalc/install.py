@@ -1,8 +1,11 @@
-"""How to install an optional part, said as it works where this ridecalc is installed."""
+"""This installation: its version, and how to install an optional part, said as it works where
+this ridecalc is installed."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+VERSION = "0.9.0"  # ridecalc.__version__; the packaging reads it here (pyproject.toml)
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = {"plot": "matplotlib", "cluster": "dask[distributed]", "parquet": "pyarrow", "pandas": "pandas"}

@@ -8,8 +8,8 @@ from conftest import ROOT, write_grid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ridecalc.physics import aero
 from ridecalc.input.mapfile import read_map
+from ridecalc.physics import aero
 
 FRH = np.arange(0, 25.1, 2.5)
 RRH = np.arange(5, 60.1, 5.0)
@@ -119,7 +119,7 @@ def test_a_surface_called_from_python_gives_the_kernels_bits():
     solver and the kernel use: the same values and slopes to the last bit, inside and outside."""
     from ridecalc.input.config import load_setup
     from ridecalc.physics.aero import eval_surface
-    from ridecalc.physics.car import load_maps
+    from ridecalc.analysis.aeromaps import load as load_maps
 
     s = load_setup(ROOT / "configs" / "setup1_baseline.yaml")
     rng = np.random.default_rng(7)

@@ -12,8 +12,10 @@ from conftest import CONFIGS
 from typer.testing import CliRunner
 
 import ridecalc
-from ridecalc.analysis import calibration, study
+from ridecalc.analysis import calibration
+from ridecalc.analysis.setups import with_values
 from ridecalc.cli import app
+from ridecalc.input import keys as keymod
 
 runner = CliRunner()
 TRUTH = {"aero.correlation.czs_scale": 0.95, "suspension.rear.spring_n_per_mm": 560.0}
@@ -42,7 +44,7 @@ def logged_setup(tmp_path, ch, name="logged.yaml"):
 def truth_log(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cal")
     base = ridecalc.load_setup(CONFIGS / "setup1_baseline.yaml")
-    truth = study.point_setup(base, list(TRUTH), list(TRUTH.values()), "truth")
+    truth = with_values(base, TRUTH, "truth")
     t, v = calibration.straight_line_speeds()
     ch = calibration.synthetic_run(truth, t, v, *OFFSETS, noise_mm=0.3, seed=4)
     return logged_setup(tmp, ch), ch
@@ -187,7 +189,7 @@ def porpoising_log(tmp_path, exponent, lag, known_lag=None):
     """A log of #2 with a chosen decay exponent and aero lag (the time domain on the default
     150-300 kph ramp, 0.3 mm noise) and a setup naming it (the lag set to ``known_lag`` if given)."""
     base = ridecalc.load_setup(CONFIGS / "setup2_porpoising.yaml")
-    truth = study.point_setup(base, list(calibration.PORPOISING_KEYS), [exponent, lag], "truth")
+    truth = with_values(base, dict(zip(calibration.PORPOISING_KEYS, [exponent, lag])), "truth")
     sim = ridecalc.simulate(truth)
     rng = np.random.default_rng(2)
     ch = {"t_s": sim.time_s, "speed_kph": sim.speed_kph, "frh_mm": sim.frh_mm + rng.normal(0, 0.3, sim.frh_mm.size),
@@ -215,7 +217,7 @@ def test_porpoising_calibration_recovers_one_key(tmp_path, exponent, lag, key):
     assert abs(doc["after"]["onset_kph"] - doc["logged"]["onset_kph"]) < calibration.ONSET_SCALE_KPH
     assert doc["margin_kph"] is not None and doc["margin_kph"] < 0     # it porpoises below its top speed
     fitted = ridecalc.load_setup(out)
-    assert study._get(fitted.model_dump(), key) == pytest.approx(doc["value"][key], rel=1e-9)
+    assert keymod.get(fitted.model_dump(), key) == pytest.approx(doc["value"][key], rel=1e-9)
 
 
 def test_porpoising_calibration_of_two_keys_says_what_the_log_cannot_tell(tmp_path):
@@ -248,7 +250,7 @@ def test_what_the_fit_cannot_say_is_said(truth_log, tmp_path):
     bound is said; a fit that leaves a bias is said; a constant-speed log on a bin's edge works."""
     t = np.arange(0, 30, 0.05)
     base = ridecalc.load_setup(CONFIGS / "setup1_baseline.yaml")
-    truth = study.point_setup(base, list(TRUTH), list(TRUTH.values()), "truth")
+    truth = with_values(base, TRUTH, "truth")
     ch = calibration.synthetic_run(truth, t, np.full(t.size, 200.0), *OFFSETS, noise_mm=0.3, seed=5)
     r = ridecalc.calibrate(ridecalc.load_setup(logged_setup(tmp_path, ch)),
                            fit=["aero.correlation.czs_scale", "log.frh_offset_mm", "log.rrh_offset_mm"])

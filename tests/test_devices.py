@@ -7,6 +7,7 @@ import pytest
 from conftest import CONFIGS
 
 import ridecalc
+from ridecalc.analysis import aeromaps
 
 
 def with_heave_damper(tmp_path, name, front):
@@ -39,9 +40,9 @@ def test_a_heave_damper_is_the_corner_damper_it_replaces(tmp_path):
 def test_check_shows_the_heave_damper(tmp_path):
     s = with_heave_damper(tmp_path, "h", "    third_element: {spring_n_per_mm: 50, damper: {bump_n_s_per_mm: 5, "
                                          "rebound_n_s_per_mm: 7}}\n")
-    from ridecalc.analysis import mapinfo
+    from ridecalc.output import mapreport
 
-    rows = dict((r[0], r[1]) for r in mapinfo.check_report(s)[0].rows)
+    rows = dict((r[0], r[1]) for r in mapreport.check_report(s)[0].rows)
     assert rows["suspension.front.third_element.damper.bump_n_s_per_mm"] == 5
     assert ridecalc.set_values(s, {"suspension.front.third_element.damper.rebound_n_s_per_mm": 9}) \
         .suspension.front.third_element.damper.rebound_n_s_per_mm == 9
@@ -157,11 +158,10 @@ def test_half_car_inerters_in_the_mass_matrix(tmp_path):
     inerter (30 kg at its ratio 1.2): M + sum_i B_i g_i g_i' with g_i the axle's wheel travel per
     coordinate, B_front = 2 x 80 / 1.6^2, B_rear = 2 x 50 / 1.5^2 + 30 / 1.2^2."""
     from ridecalc.analysis import runs
-    from ridecalc.physics import car as carmod
 
     s = _undamped_gp2(tmp_path, front=", inerter_kg: 80", rear=", inerter_kg: 50, third_element: "
                                                                "{spring_n_per_mm: 0, motion_ratio: 1.2, inerter_kg: 30}")
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     st, _ = runs.stability_of([s], [0.0])
     M, K, g = _gp2_matrices(b)
     M = M + 2 * 80 / 1.6 ** 2 * np.outer(g[0], g[0]) + (2 * 50 / 1.5 ** 2 + 30 / 1.2 ** 2) * np.outer(g[1], g[1])
@@ -175,12 +175,11 @@ def test_half_car_mass_damper_off_the_cg(tmp_path):
     inertia: the body alone is ms - 15 kg with the mass matrix [[ms - m, -m x], [-m x, I - m x^2]]
     about the sprung CG; the damper (absolute coordinate) on k_d to the body point z + x theta."""
     from ridecalc.analysis import runs
-    from ridecalc.physics import car as carmod
 
     md, f, x = 15.0, 6.0, 1.2
     s = _undamped_gp2(tmp_path, f"mass_damper: {{mass_kg: {md}, frequency_hz: {f}, damping_ratio: 0, "
                                 f"x_from_cg_m: {x}}}\n")
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     st, _ = runs.stability_of([s], [0.0])
     M4, K4, _ = _gp2_matrices(b)
     ms, inertia = M4[0, 0], M4[1, 1]
@@ -224,7 +223,6 @@ def test_the_inerter_term_of_a_changing_motion_ratio_conserves_energy(tmp_path):
     from scipy.integrate import solve_ivp
 
     from ridecalc.analysis import quasistatic as qs
-    from ridecalc.physics import car as carmod
     from ridecalc.physics.dynamics import Q_VZ, Q_VZU, Q_Z, Q_ZU, inputs, rhs_one
     from ridecalc.physics.elements import G, motion_ratio_map
 
@@ -232,7 +230,7 @@ def test_the_inerter_term_of_a_changing_motion_ratio_conserves_energy(tmp_path):
     p = tmp_path / "q.yaml"
     p.write_text(QUARTER.format(b=80.0, c=0.0, mr="[[0, 1.0], [40, 1.3], [100, 1.8]]", cp=0.0, extra="", k=150))
     s = ridecalc.load_setup(p)
-    b = carmod.quarter_batch([s])
+    b = aeromaps.batch([s])
     car = b.arrays
     x0 = qs.solve_model(b, [0.0]).states(b)[0, 0]
     x0[Q_Z] += 0.015
@@ -310,9 +308,10 @@ def test_the_time_domain_grows_at_the_linearisation_s_rate_near_an_onset(tmp_pat
     """The article's dynamic quarter car with an inerter and a mass damper, 8 kph past its linear
     onset: kicked 0.01 mm, the kernel's oscillation grows at the rate of the least damped eigenvalue
     (0.81 1/s; within 1 %: 0.01 % is measured, 5 % once it is 9 mm)."""
+    from scipy.signal import find_peaks
+
     from ridecalc.analysis import runs
     from ridecalc.physics.dynamics import Q_Z
-    from scipy.signal import find_peaks
 
     p = tmp_path / "q.yaml"
     p.write_text(f"car: {CONFIGS / 'quarter_dynamic.yaml'}\nsuspension: {{inerter_kg: 15}}\n"
@@ -386,11 +385,11 @@ def test_studies_and_the_optimiser_take_the_devices_keys():
 
 
 def test_check_shows_the_devices():
-    from ridecalc.analysis import mapinfo
+    from ridecalc.output import mapreport
 
     s = ridecalc.set_values(ridecalc.load_setup(CONFIGS / "setup2_mass_damper.yaml"),
                             {"suspension.rear.inerter_kg": 90})
-    rows = dict((r[0], r[1]) for r in mapinfo.check_report(s)[0].rows)
+    rows = dict((r[0], r[1]) for r in mapreport.check_report(s)[0].rows)
     assert rows["mass_damper.frequency_hz"] == 7.5
     assert rows["derived.rear.axle_inertance_at_wheel_kg"] == pytest.approx(2 * 90 / 1.5 ** 2)
     assert rows["derived.mass_damper.spring_n_per_mm"] == pytest.approx(10 * (2 * np.pi * 7.5) ** 2 / 1e3)

@@ -7,11 +7,11 @@ import pytest
 from conftest import CONFIGS
 from scipy.integrate import solve_ivp
 
-from ridecalc.physics import car as carmod
-from ridecalc.physics import inputs
-from ridecalc.analysis import simulation
+from ridecalc.analysis import aeromaps, simulation
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.input.config import load_setup
+from ridecalc.physics import car as carmod
+from ridecalc.physics import inputs
 from ridecalc.physics.dynamics import inputs as rhs_inputs
 from ridecalc.physics.dynamics import rhs_one
 from ridecalc.physics.models import HALF
@@ -61,7 +61,7 @@ def _ours(b, setup, v_kph, duration, step, x0, at_s=0.3, h=0.004, length=1.0):
 @pytest.fixture(scope="module")
 def setup2():
     s = load_setup(CONFIGS / "setup2_porpoising.yaml")
-    return s, carmod.batch([s])
+    return s, aeromaps.batch([s])
 
 
 def test_half_car_matches_solve_ivp(setup2):
@@ -96,7 +96,7 @@ def test_halving_the_step_on_a_smooth_quarter_car_is_fourth_order():
     # flat road, symmetric damper, no bump stop, C2 floor spline, released 2 mm off equilibrium:
     # nothing non-smooth on the path, so the error must fall by 2^4
     s = load_setup(CONFIGS / "quarter_dynamic.yaml")
-    b = carmod.quarter_batch([s])
+    b = aeromaps.batch([s])
     x0 = qs.solve_model(b, [200.0]).states(b)[0, 0]
     x0[0] += 0.002
     ref = _reference(b, s, 200.0, 1.0, x0, h=0.0)
@@ -108,7 +108,7 @@ def test_halving_the_step_on_a_smooth_quarter_car_is_fourth_order():
 
 def test_quarter_car_with_unsteady_aero_matches_solve_ivp():
     s = load_setup(CONFIGS / "quarter_dynamic.yaml")
-    b = carmod.quarter_batch([s])
+    b = aeromaps.batch([s])
     x0 = qs.solve_model(b, [200.0]).states(b)[0, 0]
     ref = _reference(b, s, 200.0, 1.5, x0, h=0.01)
     ours = _ours(b, s, 200.0, 1.5, 0.0005, x0, h=0.01)
@@ -119,7 +119,7 @@ def test_quarter_car_with_unsteady_aero_matches_solve_ivp():
 
 def test_constant_speed_settles_on_the_quasi_static_solution():
     s = load_setup(CONFIGS / "setup1_baseline.yaml")
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     x_start = qs.equilibrium_states(b, qs.solve(b, [150.0]))[0, 0]   # from another speed's equilibrium
     target = qs.solve(b, [200.0])
     drv = inputs.drive(inputs.constant(200.0, 14.0), inputs.RoadSpec(), s.wheelbase_m, 0.001, 14.0)
@@ -135,14 +135,14 @@ def test_batch_runs_each_setup_as_if_alone(setup2):
     other = carmod.with_static_heights(s, 19.0, 45.0)
     drv = inputs.drive(inputs.ramp(200, 260, 3.0), inputs.RoadSpec(rough_gd_m3=16e-6, rough_scale=0.02),
                        s.wheelbase_m, 0.001, 3.0)
-    both = simulation.run(carmod.batch([s, other]), drv, 0.005)
-    alone = simulation.run(carmod.batch([other]), drv, 0.005)
+    both = simulation.run(aeromaps.batch([s, other]), drv, 0.005)
+    alone = simulation.run(aeromaps.batch([other]), drv, 0.005)
     np.testing.assert_array_equal(both.data[1], alone.data[0])
 
 
 def test_inertial_pitch_under_acceleration():
     s = load_setup(CONFIGS / "setup1_baseline.yaml")
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     x = qs.equilibrium_states(b, qs.solve(b, [150.0]))[0, 0]
     still, _ = rhs_one(b.arrays, 0, x, rhs_inputs(v=150 / 3.6))
     accel, _ = rhs_one(b.arrays, 0, x, rhs_inputs(v=150 / 3.6, acc=5.0))

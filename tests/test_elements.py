@@ -8,9 +8,8 @@ from conftest import CONFIGS
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ridecalc.physics import car as carmod
+from ridecalc.analysis import aeromaps, runs
 from ridecalc.analysis import quasistatic as qs
-from ridecalc.analysis import runs
 from ridecalc.input.config import load_setup
 from ridecalc.physics.elements import (
     G,
@@ -85,7 +84,7 @@ def test_third_element_closed_form(simple_car):
     path.write_text(text + extra)
     s = load_setup(path)
     speeds = np.arange(0, 301, 25.0)
-    res = qs.solve(carmod.batch([s]), speeds)
+    res = qs.solve(aeromaps.batch([s]), speeds)
     dfw = 0.5 * 1.2 * (speeds / 3.6) ** 2 * 1.5 * 0.40 / 2            # per front wheel [N]
     kw, k3, gap = 100.0, 60.0, 2.0                                     # N/mm, N/mm, mm
     dw = np.where(dfw / kw <= gap, dfw / kw, (dfw + 0.5 * k3 * gap) / (kw + 0.5 * k3))
@@ -100,7 +99,7 @@ def test_third_element_engaged_at_static(simple_car):
                                     "{spring_n_per_mm: 60, motion_ratio: 1.0, gap_mm: -1.0}}", 1)
     path.write_text(text)
     s = load_setup(path)
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     from ridecalc.physics.forces import wheel_force
 
     # at static the wheel carries its static load, the third element 60 N/mm x 1 mm of it
@@ -119,7 +118,7 @@ def test_decay_reference_in_mm(tmp_path):
     p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\n"
                  "aero: {decay: {exponent: 7, reference: {front_mm: 30, rear_mm: 60}}}\n")
     s = load_setup(p)
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     res = qs.solve(b, [0.0, 200.0])
     q = 0.5 * 1.2 * (200 / 3.6) ** 2
     frh, rrh = res["frh"][0, 1] * 1e3, res["rrh"][0, 1] * 1e3
@@ -133,8 +132,8 @@ def test_interpolated_maps_through_the_solver(tmp_path, fit):
     p = tmp_path / "fit.yaml"
     p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\naero: {{fit: {fit}}}\n")
     s = load_setup(p)
-    res = qs.solve(carmod.batch([s]), np.arange(0, 291, 10.0))
-    poly = qs.solve(carmod.batch([load_setup(CONFIGS / "setup1_baseline.yaml")]), np.arange(0, 291, 10.0))
+    res = qs.solve(aeromaps.batch([s]), np.arange(0, 291, 10.0))
+    poly = qs.solve(aeromaps.batch([load_setup(CONFIGS / "setup1_baseline.yaml")]), np.arange(0, 291, 10.0))
     assert res.converged.all()
     # another fit of the same map: the same car within a fraction of a millimetre
     assert np.abs(res["frh"] - poly["frh"]).max() < 0.3e-3
@@ -145,7 +144,7 @@ def test_convective_lag_time_constant(tmp_path):
     p.write_text(f"car: {CONFIGS / 'gp2_car.yaml'}\nstatic_ride_height_mm: {{front: 14, rear: 35}}\n"
                  "aero: {decay: {exponent: 7}, unsteady: {convective_lengths: 1.0}}\n")
     s = load_setup(p)
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     from ridecalc.physics.dynamics import _lag_tau
 
     assert _lag_tau(b.body[0], 70.0) == pytest.approx(2.5 / 70.0)
@@ -175,8 +174,8 @@ def test_drag_height_moves_load_to_the_rear(simple_car):
     high = load_setup(simple_car(extra=""))
     high = high.model_copy(update={"aero": high.aero.model_copy(update={"drag_height_m": 0.3})})
     v = 250.0
-    r0 = qs.solve(carmod.batch([base]), [v])
-    r1 = qs.solve(carmod.batch([high]), [v])
+    r0 = qs.solve(aeromaps.batch([base]), [v])
+    r1 = qs.solve(aeromaps.batch([high]), [v])
     fd = 0.5 * 1.2 * (v / 3.6) ** 2 * 1.0                       # CdS 1 m^2
     transfer = fd * 0.3 / 3.0 / 2                                # per wheel
     assert r0["tyre_f"][0, 0] - r1["tyre_f"][0, 0] == pytest.approx(transfer, rel=1e-9)
@@ -189,7 +188,7 @@ def test_wing_delta_adds_to_the_map(simple_car):
     text = path.read_text().replace("  fit: polynomial\n", "  fit: polynomial\n" + extra)
     path.write_text(text)
     s = load_setup(path)
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     assert float(b.maps.czs(10.0, 30.0)) == pytest.approx(1.5 + 0.04 + 0.10 + 0.02)
 
 

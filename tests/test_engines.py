@@ -14,12 +14,12 @@ import pytest
 from conftest import CONFIGS
 from typer.testing import CliRunner
 
-from ridecalc.analysis import engines, study
-from ridecalc.output import report
+from ridecalc.analysis import aeromaps, engines, study
 from ridecalc.analysis import ride_height_sweep as sweepmod
 from ridecalc.cli import app
 from ridecalc.input.config import load_setup
 from ridecalc.input.rule import Rule
+from ridecalc.output import report
 
 distributed = pytest.importorskip("distributed")
 S2 = CONFIGS / "setup2_porpoising.yaml"
@@ -95,7 +95,7 @@ def test_a_chunk_whose_worker_dies_is_run_again(tmp_path):
     marker = str(tmp_path / "died-once")
     setups = [load_setup(S2)] * 4
     ref, speeds = [150.0, 250.0], sweepmod.stability_speeds(290.0, 10.0)
-    maps = sweepmod.carmod.load_maps(setups[0])
+    maps = aeromaps.load(setups[0])
 
     def dies_once(chunk, ref, speeds, maps, td, marker=marker):
         from ridecalc.analysis import ride_height_sweep

@@ -17,7 +17,7 @@ from ridecalc import cli, examples, kernel_cache
 
 def test_version_in_one_place():
     text = (ROOT / "pyproject.toml").read_text()
-    assert 'dynamic = ["version"]' in text and 'attr = "ridecalc.__version__"' in text
+    assert 'dynamic = ["version"]' in text and 'attr = "ridecalc.install.VERSION"' in text
     assert f"## {ridecalc.__version__}" in (ROOT / "CHANGELOG.md").read_text()
     assert "MIT License" in (ROOT / "LICENSE").read_text()
 

@@ -9,9 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq, fsolve
 
-from ridecalc.physics import car as carmod
+from ridecalc.analysis import aeromaps
 from ridecalc.analysis import quasistatic as qs
 from ridecalc.input.config import load_setup
+from ridecalc.physics import car as carmod
 from ridecalc.physics.elements import G, bump_force
 
 SPEEDS = np.array([0.0, 80.0, 150.0, 220.0, 300.0])
@@ -39,7 +40,7 @@ def _hand_ride_heights(s, v_kph, czs=1.5, bal=0.40, t2=0.0, t7=0.0):
 @pytest.mark.parametrize("mr", [1.0, 1.5])
 def test_linear_car_matches_hand_calculation(simple_car, mr):
     s = load_setup(simple_car(mrf=mr, mrr=mr, kf=150 * mr ** 2, kr=120 * mr ** 2))
-    res = qs.solve(carmod.batch([s]), SPEEDS)
+    res = qs.solve(aeromaps.batch([s]), SPEEDS)
     frh, rrh = _hand_ride_heights(s, SPEEDS)
     assert res.converged.all()
     np.testing.assert_allclose(res["frh"][0] * 1e3, frh, atol=1e-6)
@@ -50,7 +51,7 @@ def test_linear_car_matches_hand_calculation(simple_car, mr):
 
 def test_speed_dependent_tyre_matches_hand_calculation(simple_car):
     s = load_setup(simple_car(t2=0.0125, t7=-2.2e-4))
-    res = qs.solve(carmod.batch([s]), SPEEDS)
+    res = qs.solve(aeromaps.batch([s]), SPEEDS)
     frh, rrh = _hand_ride_heights(s, SPEEDS, t2=0.0125, t7=-2.2e-4)
     np.testing.assert_allclose(res["frh"][0] * 1e3, frh, atol=1e-6)
     np.testing.assert_allclose(res["rrh"][0] * 1e3, rrh, atol=1e-6)
@@ -60,7 +61,7 @@ def test_preload_holds_the_car_until_the_load_exceeds_it(simple_car):
     # static spring force front: (600 g 0.45 / 2 - 15 g) = 1177 N; preload 2000 N holds it
     s = load_setup(simple_car(pf=2000.0, kf=100.0))
     speeds = np.arange(0, 301, 10.0)
-    res = qs.solve(carmod.batch([s]), speeds)
+    res = qs.solve(aeromaps.batch([s]), speeds)
     travel_mm = (res["w_f"][0] - res["w_f"][0, 0]) * 1e3
     q = 0.5 * 1.2 * (speeds / 3.6) ** 2
     load = 600 * G * 0.45 / 2 - 15 * G + q * 1.5 * 0.40 / 2
@@ -75,7 +76,7 @@ def test_preload_holds_the_car_until_the_load_exceeds_it(simple_car):
 def test_negative_bump_gap_is_engaged_at_static(simple_car):
     bump = ", bump_stop: {gap_mm: -1.0, coefficients: [50, 20, 0, 0]}"
     s = load_setup(simple_car(bumpf=bump))
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     res = qs.solve(b, SPEEDS)
     e = (50e3, 20e6, 0.0, 0.0)
     f_static = 600 * G * 0.45 / 2 - 15 * G
@@ -126,7 +127,7 @@ def _independent_residual(b, s, v):
 @pytest.mark.parametrize("name", ["setup1_baseline.yaml", "setup2_porpoising.yaml"])
 def test_bundled_car_agrees_with_fsolve(name):
     s = load_setup(CONFIGS / name)
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     speeds = np.arange(0, 291, 10.0)
     res = qs.solve(b, speeds)
     assert res.converged.all()
@@ -139,7 +140,7 @@ def test_bundled_car_agrees_with_fsolve(name):
 
 def test_bundled_baseline_falls_and_moves_balance_forward():
     s = load_setup(CONFIGS / "setup1_baseline.yaml")
-    res = qs.solve(carmod.batch([s]), np.arange(0, 291, 10.0))
+    res = qs.solve(aeromaps.batch([s]), np.arange(0, 291, 10.0))
     assert np.all(np.diff(res["frh"][0]) < 0) and np.all(np.diff(res["rrh"][0]) < 0)
     assert np.all(np.diff(res.balance_front[0, 1:]) > 0)
 
@@ -147,14 +148,14 @@ def test_bundled_baseline_falls_and_moves_balance_forward():
 def test_batch_equals_single_setups():
     s1 = load_setup(CONFIGS / "setup1_baseline.yaml")
     s3 = carmod.with_static_heights(s1, 19.0, 45.0)
-    both = qs.solve(carmod.batch([s1, s3]), SPEEDS)
-    alone = qs.solve(carmod.batch([s3]), SPEEDS)
+    both = qs.solve(aeromaps.batch([s1, s3]), SPEEDS)
+    alone = qs.solve(aeromaps.batch([s3]), SPEEDS)
     np.testing.assert_array_equal(both.raw[1], alone.raw[0])
 
 
 def test_plank_contact_is_flagged(simple_car):
     s = load_setup(simple_car(czs=12.0, kf=20.0, kr=20.0))
-    res = qs.solve(carmod.batch([s]), np.arange(0, 301, 20.0))
+    res = qs.solve(aeromaps.batch([s]), np.arange(0, 301, 20.0))
     assert res.converged.all()
     assert res.plank_contact[0].any()
     assert res["plank_f"][0][res["frh"][0] < 0].min() > 0
@@ -179,7 +180,7 @@ def test_any_linear_car_matches_the_hand_calculation(tmp_path_factory, kf, kr, m
     (folder / "car.yaml").write_text(text)
     s = load_setup(folder / "car.yaml")
     speeds = np.array([0.0, 120.0, 240.0])
-    res = qs.solve(carmod.batch([s]), speeds)
+    res = qs.solve(aeromaps.batch([s]), speeds)
     frh_hand, rrh_hand = _hand_ride_heights(s, speeds, czs=czs, bal=bal)
     ok = (frh_hand > 0) & (rrh_hand > 0)          # off the plank: the hand formula holds
     np.testing.assert_allclose(res["frh"][0][ok] * 1e3, frh_hand[ok], atol=1e-6)

@@ -15,10 +15,11 @@ from typer.testing import CliRunner
 
 import ridecalc
 from ridecalc import cli
-from ridecalc.analysis import adjust, calibration, study, verdict
+from ridecalc.analysis import adjust, calibration, verdict
+from ridecalc.analysis.setups import with_values
+from ridecalc.analysis.wording import sides
 from ridecalc.cli import app
 from ridecalc.errors import InputError
-from ridecalc.fmt import sides
 from ridecalc.input.rule import Rule
 
 S2 = CONFIGS / "setup2_porpoising.yaml"
@@ -81,8 +82,8 @@ def test_judge_is_the_sweeps_check():
     reason the sweep gives it."""
     sw = ridecalc.sweep(S2, time_domain=False)
     res = sw.data
-    pick = study.point_setup(res.base, ["static_ride_height_mm.front", "static_ride_height_mm.rear"],
-                             [res.frh_mm[res.best], res.rrh_mm[res.best]], "pick")
+    pick = with_values(res.base, {"static_ride_height_mm.front": res.frh_mm[res.best],
+                                         "static_ride_height_mm.rear": res.rrh_mm[res.best]}, "pick")
     r = Rule(time_domain=False)
     v_pick, v_base = verdict.judge([pick, res.base], r, base=res.base)
     assert v_pick.holds and v_pick.why == "holds"
@@ -179,7 +180,7 @@ def test_steps_default_by_kind_and_the_car_overrides_them(tmp_path):
     own = ridecalc.load_setup(p)
     new, steps = adjust.rounded(own, ["static_ride_height_mm.front", "static_ride_height_mm.rear"])
     assert new.static_ride_height_mm.front == 14.0 and [r.step for r in steps] == [0.25, 0.1]
-    moved = study.point_setup(own, ["static_ride_height_mm.front"], [17.16398625], "x")
+    moved = with_values(own, {"static_ride_height_mm.front": 17.16398625}, "x")
     new, _ = adjust.rounded(moved, ["static_ride_height_mm.front"])
     assert new.static_ride_height_mm.front == 17.25
 

@@ -7,8 +7,7 @@ import pytest
 from conftest import CONFIGS
 from reference_values import SETUP2_FREQ_HZ, SETUP2_ONSET_KPH, SETUP3_DELAY_KPH
 
-from ridecalc.physics import car as carmod
-from ridecalc.analysis import runs
+from ridecalc.analysis import aeromaps, runs
 from ridecalc.input.config import load_setup
 
 QUARTER_NO_AERO = """\
@@ -60,7 +59,7 @@ def test_half_car_static_modes_match_the_linear_stiffness_matrix(tmp_path):
                  "suspension: {front: {damper: {bump_n_s_per_mm: 0, rebound_n_s_per_mm: 0}},\n"
                  "             rear: {damper: {bump_n_s_per_mm: 0, rebound_n_s_per_mm: 0}}}\n")
     s = load_setup(p)
-    b = carmod.batch([s])
+    b = aeromaps.batch([s])
     st, _ = runs.stability_of([s], [0.0])
     # undamped check on the 4x4 mass/stiffness system at rest (no aero at 0 kph)
     a, bb = b.col("a")[0], b.col("b")[0]

@@ -11,6 +11,7 @@ from conftest import CONFIGS
 from typer.testing import CliRunner
 
 from ridecalc.analysis import runs, study
+from ridecalc.analysis.setups import with_values
 from ridecalc.cli import app
 from ridecalc.errors import InputError
 from ridecalc.input.config import load_setup
@@ -39,15 +40,17 @@ def test_study_points_equal_single_runs_and_the_sensitivity_has_the_physics_sign
     assert len(rows) == 6 and {row["suspension.rear.spring_n_per_mm"] for row in rows} == {400, 500, 600}
     base = load_setup(S2)
     one = rows[3]   # 500 N/mm, 39 mm
-    s = study.point_setup(base, ["suspension.rear.spring_n_per_mm", "static_ride_height_mm.rear"], [500, 39], "x")
+    s = with_values(base, {"suspension.rear.spring_n_per_mm": 500, "static_ride_height_mm.rear": 39}, "x")
     _, res = runs.solve([s], [250.0])
     assert one["downforce_250kph_n"] == pytest.approx(float(res["aero_f"][0, 0] + res["aero_r"][0, 0]), rel=1e-9)
     st, _ = runs.stability_of([s], np.arange(0.0, 320.0 + 1e-9, 5.0))
     assert one["stability_onset_kph"] == pytest.approx(float(st.onset_kph[0]), abs=1e-6)
     assert rows[2]["base"] and not rows[3]["base"]          # 500 N/mm at the base's 35 mm
     sens = doc["summary"]["sensitivity"]
-    # a stiffer rear spring and a higher rear both delay the onset
-    assert sens["onset_kph:suspension.rear.spring_n_per_mm"] > 0 and sens["onset_kph:static_ride_height_mm.rear"] > 0
+    # a stiffer rear spring and a higher rear both delay the onset: highest at their top values
+    spring, rear = sens["onset_kph:suspension.rear.spring_n_per_mm"], sens["onset_kph:static_ride_height_mm.rear"]
+    assert spring["end_to_end"] > 0 and spring["highest_at"] == 600 and spring["spread"] > 0
+    assert rear["end_to_end"] > 0 and rear["highest_at"] == 39
 
 
 def test_sampled_designs_stay_in_their_ranges():

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ridecalc.analysis import study
+from ridecalc.analysis.setups import with_values
+from ridecalc.input import keys
 
 # the default step of a key by its unit (longest suffix first): what a crew can set and measure
 DEFAULT_STEPS = (("_n_s_per_mm", 0.1), ("_n_per_mm", 1.0), ("_n_per_deg", 1.0), ("_mm", 0.1), ("_deg", 0.1),
@@ -55,16 +56,16 @@ def to_step(value, step: float):
     return out if isinstance(value, np.ndarray) else float(out)
 
 
-def rounded(setup, keys: list[str], name: str | None = None, said: str = "rounded to the crew's steps:"):
-    """The setup with ``keys`` rounded to their steps, validated as a file would be, and each key's
+def rounded(setup, names: list[str], name: str | None = None, said: str = "rounded to the crew's steps:"):
+    """The setup with the keys ``names`` rounded to their steps, validated as a file would be, and each key's
     rounding (:class:`Rounded`)."""
     data = setup.model_dump()
     out = []
-    for k in keys:
-        v = float(study.number_at(data, k, f"{said} {k}"))
+    for k in names:
+        v = float(keys.number_at(data, k, f"{said} {k}"))
         step = step_of(setup, k)
         out.append(Rounded(k, v, to_step(v, step), step))
     if not out:
         return setup, out
-    new = study.point_setup(setup, [r.key for r in out], [r.set_to for r in out], name or setup.name, said=said)
+    new = with_values(setup, {r.key: r.set_to for r in out}, name or setup.name, said=said)
     return new, out

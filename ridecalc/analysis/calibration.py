@@ -24,8 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ridecalc.analysis import logs, runs, study
+from ridecalc.analysis import aeromaps, logs, runs, study
+from ridecalc.analysis.setups import with_values
 from ridecalc.errors import ConvergenceError, InputError
+from ridecalc.input import keys as keymod
 
 OFFSETS = {"log.frh_offset_mm": "frh", "log.rrh_offset_mm": "rrh"}
 ALIASES = {"manoeuvre.frh_offset_mm": "log.frh_offset_mm", "manoeuvre.rrh_offset_mm": "log.rrh_offset_mm"}
@@ -76,6 +78,21 @@ class Calibration:
     at_bound: list = field(default_factory=list)       # fitted keys that ended on an end of their range
     undetermined: list = field(default_factory=list)   # keys in a combination the log cannot see (no interval)
 
+    def bin_rms(self, centres_kph, width_kph: float) -> list[tuple[float, int, dict]]:
+        """Per speed bin (its lower end [kph], the used samples in it): each axle's model - log RMS
+        before and after the fit [mm]."""
+        out = []
+        for v in centres_kph:
+            lo = v - width_kph / 2
+            sel = self.used & (self.speed_kph >= lo) & (self.speed_kph < lo + width_kph)
+            rms = {}
+            for a in self.logged_mm:
+                d0 = self.before_mm[a][sel] - self.logged_mm[a][sel]
+                d1 = self.after_mm[a][sel] - self.logged_mm[a][sel]
+                rms[a] = (float(np.sqrt(np.mean(d0 ** 2))), float(np.sqrt(np.mean(d1 ** 2))))
+            out.append((lo, int(sel.sum()), rms))
+        return out
+
     def comparison(self, which: str) -> logs.Comparison:
         model = self.before_mm if which == "before" else self.after_mm
         sel = {a: np.where(self.used, model[a], np.nan) for a in model}
@@ -110,10 +127,10 @@ def unknowns_of(base, fit: list[str]) -> list[Unknown]:
             start = float(getattr(m, f"{OFFSETS[key]}_offset_mm", 0.0) or 0.0)
             lo, hi = start - OFFSET_RANGE_MM, start + OFFSET_RANGE_MM
         else:
-            if any(key == k or key.startswith(k + ".") for k in study.MAP_KEYS):
+            if study.is_map_key(key):
                 raise InputError(f"--fit {key}: a map's own keys cannot be fitted; fit aero.correlation.czs_scale, "
                                  "cds_scale or balance_shift_pct instead")
-            start = study.number_at(data, key, f"--fit {key}")
+            start = keymod.number_at(data, key, f"--fit {key}")
             if isinstance(start, int):
                 raise InputError(f"--fit {key}: a whole-number key cannot be fitted by least squares")
             start = float(start)
@@ -129,7 +146,7 @@ def unknowns_of(base, fit: list[str]) -> list[Unknown]:
             raise InputError(f"--fit {key}={lo:g}:{hi:g}: a logger's offset lies within +-{OFFSET_LIMIT_MM:g} mm")
         if key not in OFFSETS:
             for v in (lo, hi):  # the car takes each end of the range
-                study.point_setup(base, [key], [v], base.name, said="--fit at")
+                with_values(base, {key: v}, base.name, said="--fit at")
         given = None
         if not lo <= start <= hi:
             given, start = start, min(max(start, lo), hi)
@@ -154,7 +171,7 @@ class _Model:
     def heights(self, params: np.ndarray) -> np.ndarray:
         """(P, A, N) model ride heights plus each vector's offsets, for parameter vectors (P, K)."""
         params = np.atleast_2d(params)
-        setups = [study.point_setup(self.base, self.keys, p[self.cols], f"{self.base.name} [{i}]", said="--fit at")
+        setups = [with_values(self.base, dict(zip(self.keys, p[self.cols])), f"{self.base.name} [{i}]", said="--fit at")
                   for i, p in enumerate(params)] if self.keys else [self.base] * len(params)
         _, res = runs.solve(setups, self.grid, self.maps)
         self.solves += 1
@@ -212,11 +229,42 @@ def not_determined(c: Calibration) -> list[str]:
 
 def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calibration:
     """Fit ``fit`` (keys, ``KEY=LO:HI``) to the logged ride heights (module docstring)."""
-    from scipy.optimize import least_squares
-
-    from ridecalc.physics import car as carmod
 
     tick = progress or (lambda stage, frac: None)
+    axles, unknowns = _checked(base, run, fit)
+    logged, speed, used = _samples(base, run, unknowns, axles)
+    y = np.concatenate([logged[a][used] for a in axles])
+    lo = np.array([u.low for u in unknowns])
+    hi = np.array([u.high for u in unknowns])
+    x0 = np.array([u.start for u in unknowns])
+    columns = _Columns(_Model(base, unknowns, speed[used], axles, aeromaps.load(base)), unknowns, axles,
+                       int(used.sum()), 1e-4 * (hi - lo))
+    tick("what the log can see", 0.05)
+    everything = list(range(len(unknowns)))
+    h0, j0 = columns(x0, everything)
+    rms_change = np.sqrt(np.mean((j0 * (0.5 * (hi - lo))[None, :]) ** 2, axis=0))
+    free = [k for k in everything if rms_change[k] >= SEEN_MM]
+    unseen = {unknowns[k].key: float(rms_change[k]) for k in everything if k not in free}
+    tick("fitting", 0.2)
+    x, message, nfev = _least_squares(columns, x0, free, y, lo, hi)
+    tick("intervals", 0.9)
+    h1, j1 = columns(x, free) if free else (h0, np.zeros((h0.size, 0)))
+    spread = _Spread(speed.size, used, axles)
+    ci, corr, rho, undetermined = _intervals(h1 - y, j1, free, unknowns, len(axles), (hi - lo)[free])
+    fitted = [unknowns[k].key for k in free]
+    c = Calibration(base=base, run=run, unknowns=unknowns, fitted=fitted, unseen=unseen,
+                    value={u.key: float(v) for u, v in zip(unknowns, x)}, ci95=ci, correlation=corr, used=used,
+                    speed_kph=speed, logged_mm=logged, before_mm=spread(h0), after_mm=spread(h1),
+                    cost_evaluations=nfev, message=str(message), autocorrelation=rho,
+                    setup=_calibrated(base, unknowns, x, fitted))
+    c.at_bound = [unknowns[k].key for k in free if min(x[k] - lo[k], hi[k] - x[k]) <= 1e-3 * (hi[k] - lo[k])]
+    c.undetermined = undetermined
+    return c
+
+
+def _checked(base, run: logs.LoggedRun, fit: list[str]) -> tuple[list[str], list[Unknown]]:
+    """The log's ride-height axles and the unknowns of ``fit``, once the log and the keys were
+    found fit to calibrate with (an InputError saying why not)."""
     if not fit:
         raise InputError("calibrate: give at least one --fit KEY (e.g. aero.correlation.czs_scale, "
                          "log.frh_offset_mm)")
@@ -231,7 +279,12 @@ def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calib
     for u in unknowns:
         if u.offset is not None and u.offset not in axles:
             raise InputError(f"--fit {u.key}: the log has no {u.offset.upper()} channel")
-    # ``run`` as logged (no offsets taken off): an offset not fitted is the manoeuvre's, known
+    return axles, unknowns
+
+
+def _samples(base, run: logs.LoggedRun, unknowns: list[Unknown], axles: list[str]):
+    """The logged ride heights (an offset not fitted taken off: the manoeuvre's, known), every
+    sample's speed [kph] and which samples the fit uses (steady, every ride height logged)."""
     fitted_offsets = {u.offset for u in unknowns if u.offset}
     known = {a: 0.0 if a in fitted_offsets else float(getattr(base.manoeuvre, f"{a}_offset_mm", 0.0) or 0.0)
              for a in axles}
@@ -244,110 +297,105 @@ def calibrate(base, run: logs.LoggedRun, fit: list[str], progress=None) -> Calib
         raise InputError(f"{run.file}: {int(used.sum())} steady samples (speed held within "
                          f"{STEADY_ACCEL_M_S2:g} m/s^2 over {SMOOTH_S:g} s, at {MIN_SPEED_KPH:g} kph or more, with "
                          f"every ride height logged); calibrating needs {MIN_SAMPLES} or more")
-    maps = carmod.load_maps(base)
-    model = _Model(base, unknowns, speed[used], axles, maps)
-    y = np.concatenate([logged[a][used] for a in axles])
-    x0 = np.array([u.start for u in unknowns])
-    lo = np.array([u.low for u in unknowns])
-    hi = np.array([u.high for u in unknowns])
-    steps = 1e-4 * (hi - lo)
+    return logged, speed, used
 
-    def columns(x, free):
-        """Model at x and the Jacobian's columns of the free unknowns: one batch."""
-        pts = [x] + [x + steps[k] * np.eye(len(x))[k] for k in free if unknowns[k].offset is None]
-        h = model.heights(np.array(pts)).reshape(len(pts), -1)
+
+class _Columns:
+    """The model's ride heights at the used samples for unknowns ``x`` and the Jacobian's columns of
+    the ``free`` ones: one batch (an offset's column is 1 on its axle)."""
+
+    def __init__(self, model, unknowns, axles, n_used: int, steps: np.ndarray):
+        self.model, self.unknowns, self.axles, self.n, self.steps = model, unknowns, axles, n_used, steps
+
+    def __call__(self, x, free):
+        u, steps = self.unknowns, self.steps
+        pts = [x] + [x + steps[k] * np.eye(len(x))[k] for k in free if u[k].offset is None]
+        h = self.model.heights(np.array(pts)).reshape(len(pts), -1)
         jac = np.zeros((h.shape[1], len(free)))
         it = iter(range(1, len(pts)))
         for c, k in enumerate(free):
-            if unknowns[k].offset is None:
+            if u[k].offset is None:
                 jac[:, c] = (h[next(it)] - h[0]) / steps[k]
             else:
-                j = axles.index(unknowns[k].offset)
-                n = int(used.sum())
-                jac[j * n:(j + 1) * n, c] = 1.0
+                j = self.axles.index(u[k].offset)
+                jac[j * self.n:(j + 1) * self.n, c] = 1.0
         return h[0], jac
 
-    tick("what the log can see", 0.05)
-    everything = list(range(len(unknowns)))
-    h0, j0 = columns(x0, everything)
-    rms_change = np.sqrt(np.mean((j0 * (0.5 * (hi - lo))[None, :]) ** 2, axis=0))
-    free = [k for k in everything if rms_change[k] >= SEEN_MM]
-    unseen = {unknowns[k].key: float(rms_change[k]) for k in everything if k not in free}
+
+def _least_squares(columns: _Columns, x0, free, y, lo, hi):
+    """scipy's bounded least squares of the free unknowns (the others at their start): the values,
+    scipy's message and its evaluations."""
+    from scipy.optimize import least_squares
+
     x = x0.copy()
-    message, nfev = "nothing to fit: the log sees none of the keys", 0
-    if free:
-        memo = {}
+    if not free:
+        return x, "nothing to fit: the log sees none of the keys", 0
+    memo = {}
 
-        def at(z):
-            full = x0.copy()
-            full[free] = z
-            key = full.tobytes()
-            if key not in memo:
-                memo.clear()
-                memo[key] = columns(full, free)
-            return memo[key]
+    def at(z):
+        full = x0.copy()
+        full[free] = z
+        key = full.tobytes()
+        if key not in memo:
+            memo.clear()
+            memo[key] = columns(full, free)
+        return memo[key]
 
-        def fun(z):
-            return at(z)[0] - y
+    sol = least_squares(lambda z: at(z)[0] - y, x0[free], jac=lambda z: at(z)[1], bounds=(lo[free], hi[free]),
+                        x_scale="jac", method="trf", xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
+    x[free] = sol.x
+    return x, sol.message, int(sol.nfev)
 
-        def jac(z):
-            return at(z)[1]
 
-        tick("fitting", 0.2)
-        sol = least_squares(fun, x0[free], jac=jac, bounds=(lo[free], hi[free]), x_scale="jac", method="trf",
-                            xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
-        x[free] = sol.x
-        message, nfev = sol.message, int(sol.nfev)
-    tick("intervals", 0.9)
-    h1, j1 = columns(x, free) if free else (h0, np.zeros((h0.size, 0)))
-    r = h1 - y
+def _intervals(r, j1, free, unknowns, n_axles: int, span):
+    """95 % intervals of the free unknowns from the Jacobian and the residual variance widened by the
+    residuals' lag-one autocorrelation, their correlation matrix, that autocorrelation, and the
+    keys in a direction the log cannot see (no interval: undetermined)."""
     m, n = r.size, len(free)
     ci, corr, rho, undetermined = {}, np.zeros((n, n)), 0.0, []
-    if n:
-        n_each = int(used.sum())
-        rs = [r[j * n_each:(j + 1) * n_each] for j in range(len(axles))]
-        num = sum(float(np.dot(q[1:] - q.mean(), q[:-1] - q.mean())) for q in rs)
-        den = sum(float(np.dot(q - q.mean(), q - q.mean())) for q in rs)
-        rho = max(0.0, num / den) if den > 0 else 0.0
-        s2 = float(r @ r) / max(m - n, 1) * (1 + rho) / (1 - rho) if rho < 1 else np.inf
-        span = (hi - lo)[free]
-        sv, vt = np.linalg.svd(j1 * span[None, :], full_matrices=False)[1:]
-        null = sv < RANK_TOL * sv.max() if sv.size else np.zeros(0, bool)
-        cov = np.linalg.pinv(j1.T @ j1) * s2
-        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-        corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
-        # a direction of the unknowns the log cannot see: the keys in it have no interval
-        blind = np.zeros(n, bool)
-        for row in vt[null]:
-            blind |= np.abs(row) > 1e-3
-        for c, k in enumerate(free):
-            ci[unknowns[k].key] = float("inf") if blind[c] else float(1.96 * sd[c])
-            if blind[c]:
-                undetermined.append(unknowns[k].key)
-    n_all = speed.size
+    if not n:
+        return ci, corr, rho, undetermined
+    n_each = m // n_axles
+    rs = [r[j * n_each:(j + 1) * n_each] for j in range(n_axles)]
+    num = sum(float(np.dot(q[1:] - q.mean(), q[:-1] - q.mean())) for q in rs)
+    den = sum(float(np.dot(q - q.mean(), q - q.mean())) for q in rs)
+    rho = max(0.0, num / den) if den > 0 else 0.0
+    s2 = float(r @ r) / max(m - n, 1) * (1 + rho) / (1 - rho) if rho < 1 else np.inf
+    sv, vt = np.linalg.svd(j1 * span[None, :], full_matrices=False)[1:]
+    null = sv < RANK_TOL * sv.max() if sv.size else np.zeros(0, bool)
+    cov = np.linalg.pinv(j1.T @ j1) * s2
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
+    blind = np.zeros(n, bool)
+    for row in vt[null]:
+        blind |= np.abs(row) > 1e-3
+    for c, k in enumerate(free):
+        ci[unknowns[k].key] = float("inf") if blind[c] else float(1.96 * sd[c])
+        if blind[c]:
+            undetermined.append(unknowns[k].key)
+    return ci, corr, rho, undetermined
 
-    def spread(h):
+
+class _Spread:
+    """Model heights at the used samples back onto every sample of the log (NaN where unused)."""
+
+    def __init__(self, n_all: int, used, axles):
+        self.n_all, self.used, self.axles = n_all, used, axles
+
+    def __call__(self, h) -> dict:
         out = {}
-        for j, a in enumerate(axles):
-            full = np.full(n_all, np.nan)
-            full[used] = h.reshape(len(axles), -1)[j]
+        for j, a in enumerate(self.axles):
+            full = np.full(self.n_all, np.nan)
+            full[self.used] = h.reshape(len(self.axles), -1)[j]
             out[a] = full
         return out
-
-    setup = _calibrated(base, unknowns, x, [unknowns[k].key for k in free])
-    at_bound = [unknowns[k].key for k in free if min(x[k] - lo[k], hi[k] - x[k]) <= 1e-3 * (hi[k] - lo[k])]
-    c = Calibration(base, run, unknowns, [unknowns[k].key for k in free], unseen,
-                    {u.key: float(v) for u, v in zip(unknowns, x)}, ci, corr, used, speed, logged, spread(h0),
-                    spread(h1), nfev, str(message), rho, setup)
-    c.at_bound, c.undetermined = at_bound, undetermined
-    return c
 
 
 def _calibrated(base, unknowns, x, fitted: list[str]):
     """The setup with the fitted keys set (offsets into the log manoeuvre, when it is the setup's)."""
     keys = [u.key for u in unknowns if u.key in fitted and u.offset is None]
     vals = [v for u, v in zip(unknowns, x) if u.key in fitted and u.offset is None]
-    s = study.point_setup(base, keys, vals, f"{base.name}, calibrated") if keys else \
+    s = with_values(base, dict(zip(keys, vals)), f"{base.name}, calibrated") if keys else \
         base.model_copy(update={"name": f"{base.name}, calibrated"})
     offs = {f"{u.offset}_offset_mm": float(v) for u, v in zip(unknowns, x) if u.key in fitted and u.offset}
     if offs and s.manoeuvre.type == "log":
@@ -377,9 +425,8 @@ def synthetic_run(truth_setup, t_s: np.ndarray, speed_kph: np.ndarray, frh_offse
     """A logged run made from the model: the quasi-static ride heights of ``truth_setup`` at each
     sample's speed, plus the logger's offsets and white noise of ``noise_mm`` (a known truth to
     calibrate against). Returns the channels: t_s, speed_kph, frh_mm, rrh_mm."""
-    from ridecalc.physics import car as carmod
 
-    maps = carmod.load_maps(truth_setup)
+    maps = aeromaps.load(truth_setup)
     grid = np.arange(np.floor(speed_kph.min()), speed_kph.max() + GRID_KPH, GRID_KPH)
     _, res = runs.solve([truth_setup], grid, maps)
     runs.check_converged(res, [truth_setup])
@@ -444,16 +491,9 @@ def _cost(verdicts, onset_kph: float, freq_hz: float, no_onset_kph: float) -> np
     return np.hypot((on - onset_kph) / ONSET_SCALE_KPH, (hz - freq_hz) / FREQ_SCALE_HZ)
 
 
-def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=None) -> dict:
-    """Fit up to two keys (default the decay exponent and the aero lag) so that the time-domain run
-    driven by the log's speed porpoises from the logged onset at the logged frequency, judged by
-    the same detector as the log: GRID_LEVELS grids of GRID_N x GRID_N setups (the ranges, then a
-    cell either side of the best, twice), each one batch, the best point kept. Returns the logged, starting and fitted onset [kph] and frequency [Hz],
-    the fitted values and the fitted car's margin at its top speed (both analyses)."""
-    from ridecalc.physics import car as carmod
-
-    tick = progress or (lambda stage, frac: None)
-    keys = list(keys)
+def _porpoising_log(base, run: logs.LoggedRun, keys: list[str]):
+    """The log's own porpoising verdict, once the log and the keys were found fit for an onset's
+    calibration (an InputError saying why not)."""
     if not 1 <= len(keys) <= 2:
         raise InputError("--porpoising fits one or two keys")
     for k in keys:
@@ -475,9 +515,22 @@ def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=Non
         raise InputError(f"{run.file}: the log does not porpoise by the project's detector (ride heights "
                          f"{base.porpoising.rh_pp_mm:g} mm peak to peak for {base.porpoising.cycles} growing cycles): "
                          "nothing to calibrate the onset to")
+    return logged
+
+
+def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=None) -> dict:
+    """Fit up to two keys (default the decay exponent and the aero lag) so that the time-domain run
+    driven by the log's speed porpoises from the logged onset at the logged frequency, judged by
+    the same detector as the log: GRID_LEVELS grids of GRID_N x GRID_N setups (the ranges, then a
+    cell either side of the best, twice), each one batch, the best point kept. Returns the logged, starting and fitted onset [kph] and frequency [Hz],
+    the fitted values and the fitted car's margin at its top speed (both analyses)."""
+
+    tick = progress or (lambda stage, frac: None)
+    keys = list(keys)
+    logged = _porpoising_log(base, run, keys)
     unknowns = unknowns_of(base, keys)
     keys = [u.key for u in unknowns]   # without their =LO:HI
-    maps = carmod.load_maps(base)
+    maps = aeromaps.load(base)
     top = float(run.v_m_s.max() * 3.6)
     no_onset = top + 20.0
     lo = np.array([u.low for u in unknowns])
@@ -486,7 +539,7 @@ def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=Non
     v0 = _model_verdicts([base], maps, run)[0]
 
     def batch(points):
-        setups = [study.point_setup(base, keys, p, f"{base.name} [{i}]") for i, p in enumerate(points)]
+        setups = [with_values(base, dict(zip(keys, p)), f"{base.name} [{i}]") for i, p in enumerate(points)]
         return _cost(_model_verdicts(setups, maps, run), logged.onset_kph, logged.freq_hz, no_onset), setups
 
     axes = [np.linspace(a, b, GRID_N) for a, b in zip(lo, hi)]
@@ -510,7 +563,7 @@ def porpoising_fit(base, run: logs.LoggedRun, keys=PORPOISING_KEYS, progress=Non
     tried, costs = np.array(tried), np.array(costs)
     near = tried[costs <= best_cost + 1.0]
     ranges = {k: (float(near[:, j].min()), float(near[:, j].max())) for j, k in enumerate(keys)}
-    fitted = study.point_setup(base, keys, best, f"{base.name}, calibrated")
+    fitted = with_values(base, dict(zip(keys, best)), f"{base.name}, calibrated")
     v1 = _model_verdicts([fitted], maps, run)[0]
     st, _ = runs.stability_of([fitted], np.arange(0.0, base.top_speed_kph + 40.0 + 1e-9, 2.5), maps,
                               bottoming_ends=True)

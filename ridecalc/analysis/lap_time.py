@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ridecalc.physics import car as carmod
-from ridecalc.physics import inputs
-from ridecalc.analysis import porpoising, runs, simulation
+from ridecalc.analysis import aeromaps
 from ridecalc.analysis import point_mass_lap as lapmod
-from ridecalc.input.config import HalfCarSetup
+from ridecalc.analysis import porpoising, runs, simulation
 from ridecalc.errors import ConvergenceError, InputError
+from ridecalc.input.config import HalfCarSetup
 from ridecalc.input.mapfile import read_track
+from ridecalc.physics import inputs
 
 AVERAGE_S = 0.3
 PEDAL_S = 0.2
@@ -174,7 +174,7 @@ def _time_domain(setup, res: lapmod.LapResult, car: lapmod.LapCar, maps, seeds):
     trace = _driven(t, v)
     seed_list = runs.road_seeds(setup, seeds)
     roads = [runs.road_spec(setup, k) for k in seed_list]
-    b = carmod.batch([setup], maps)
+    b = aeromaps.batch([setup], maps)
     step = setup.integration.step_s
     drives = [inputs.drive(trace, road, setup.wheelbase_m, step, res.lap_time_s) for road in roads]
     members = (np.zeros(len(roads), np.int64), np.arange(len(roads)))

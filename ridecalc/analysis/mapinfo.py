@@ -6,13 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ridecalc.analysis import aeromaps
 from ridecalc.errors import InputError
-
-from ridecalc.physics import aero
-from ridecalc.physics import car as carmod
 from ridecalc.input.config import Setup
 from ridecalc.input.mapfile import read_map
-from ridecalc.output.report import Report
+from ridecalc.physics import aero
+from ridecalc.physics import car as carmod
 
 MM = 1e-3
 
@@ -125,7 +124,7 @@ def fitted_setup(setup) -> list[Fitted]:
     """A half car's CzS, CdS and balance: its points made absolute (reference, units, wing
     deltas) and the fitted surfaces the solver uses."""
     setup = carmod.require_half(setup, "map of a setup")
-    maps = carmod.load_maps(setup)
+    maps = aeromaps.load(setup)
     out = []
     for q, unit in (("czs", "m^2"), ("cds", "m^2"), ("balance", BALANCE)):
         data = maps.sources[q]
@@ -134,61 +133,6 @@ def fitted_setup(setup) -> list[Fitted]:
                               data.missing)
         out.append(Fitted(q, unit, absolute, getattr(maps, q), carmod.fit_choice(setup.aero)))
     return out
-
-
-def _maps_report(title: str, fits: list[Fitted], points, meta: dict) -> Report:
-    rows, notes = [], []
-    for f in fits:
-        rows += _fit_rows(f.label, f.data, f.surface, points, f.unit, f.choice)
-        notes += [str(m) for m in f.data.missing]
-    meta = dict(meta, missing=sum(len(f.data.missing) for f in fits))
-    return Report(title, ["map", "item", "value", "note"], rows, notes, meta)
-
-
-def file_report(path, choice: aero.FitChoice, points, columns: dict | None = None, unit: str = "mm") -> Report:
-    """One map file: a grid, a tidy file with one or more quantity columns (each reported), or a
-    run list in its own column names (``columns``, ride heights in ``unit``)."""
-    from ridecalc.input.mapfile import is_floor_map
-
-    if columns is None and not str(path).lower().endswith(".aer") and is_floor_map(path):
-        return floor_report(path, points)
-    return _maps_report(f"{path}: aero map", fitted_file(path, choice, columns, unit),
-                        _points(points, 2, "an aero map"), {"file": str(path)})
-
-
-def floor_report(path, points) -> Report:
-    """A quarter car's floor map (``rh_mm, czs_m2``): its range, peak, the slopes either side of
-    it (the stall side's is what feeds porpoising) and values at the ride heights of ``points``."""
-    from ridecalc.input.mapfile import read_floor_map
-
-    points = _points(points, 1, "a floor map")
-    rh, cz = read_floor_map(path)
-    curve = aero.FloorCurve.from_points(rh, cz)
-    fine = np.linspace(rh[0], rh[-1], 2001)
-    slope = np.gradient(curve(fine), fine)
-    below, above = fine < curve.peak_rh_mm, fine > curve.peak_rh_mm
-    label = "floor"
-    rows = [[label, "points", rh.size, ""], [label, "rh_min_mm", float(rh[0]), ""],
-            [label, "rh_max_mm", float(rh[-1]), ""], [label, "fit", "cubic spline", "natural ends"],
-            [label, "peak_rh_mm", curve.peak_rh_mm, ""], [label, "peak_czs_m2", curve.peak_czs_m2, "m^2"],
-            [label, "stall_side_max_slope_m2_per_mm", float(slope[below].max()) if below.any() else np.nan,
-             "below the peak: less downforce as the car drops"],
-            [label, "attached_side_min_slope_m2_per_mm", float(slope[above].min()) if above.any() else np.nan,
-             "above the peak"]]
-    for (r,) in points:
-        note = "m^2" + ("" if rh[0] <= r <= rh[-1] else " (outside the map: held at the end value)")
-        rows.append([label, f"value at RH {r:g}", float(curve(r)), note])
-    return Report(f"{path}: floor map", ["map", "item", "value", "note"], rows, [], {"file": str(path)})
-
-
-def setup_maps_report(setup: Setup, points) -> Report:
-    """The three maps of a half car, or the floor map of a quarter car."""
-    from ridecalc.input.config import QuarterCarSetup
-
-    if isinstance(setup, QuarterCarSetup):
-        return floor_report(setup.aero.floor.file, points)
-    return _maps_report(f"{setup.name}: aero maps (absolute values)", fitted_setup(setup),
-                        _points(points, 2, "an aero map"), {"setup": setup.name})
 
 
 EXPORT_STEP_MM = 1.0
@@ -211,26 +155,16 @@ def file_fit(override: dict) -> aero.FitChoice:
                           override.get("smoothing", d.smoothing))
 
 
-def export_grid(setup: Setup) -> Report:
-    """A half car's three fitted maps, absolute and with its wing deltas, on a 1 mm grid over the
-    CzS map's domain, as a tidy CSV that ridecalc reads back (``frh_mm, rrh_mm, czs_m2, cds_m2,
-    balance_front``): what a run list or a coarse grid becomes after the fit."""
-    s = carmod.require_half(setup, "map --export")
-    maps = carmod.load_maps(s)
-    x0, x1, y0, y1 = maps.czs.domain
-    fx = np.arange(np.ceil(x0), np.floor(x1) + 1e-9, EXPORT_STEP_MM)
-    fy = np.arange(np.ceil(y0), np.floor(y1) + 1e-9, EXPORT_STEP_MM)
-    gx, gy = (a.ravel() for a in np.meshgrid(fx, fy, indexing="ij"))
-    cols = [gx, gy, maps.czs(gx, gy), maps.cds(gx, gy), maps.balance(gx, gy)]
-    return Report(f"{s.name}: fitted maps on a {EXPORT_STEP_MM:g} mm grid",
-                  ["frh_mm", "rrh_mm", "czs_m2", "cds_m2", "balance_front"], [list(r) for r in zip(*cols)])
-
-
 def _flatten(d, prefix=""):
+    """Each key of a setup's data by its dotted name; a list of mappings (the wings) by index, so
+    that each row is one key the user can set (``aero.wings.0.angle_deg``)."""
     for k, v in d.items():
         key = f"{prefix}{k}"
         if isinstance(v, dict):
             yield from _flatten(v, key + ".")
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            for i, x in enumerate(v):
+                yield from _flatten(x, f"{key}.{i}.")
         else:
             yield key, v
 
@@ -281,13 +215,67 @@ def _device_rows(b) -> list[list]:
     return rows
 
 
-def check_report(setup: Setup) -> tuple[Report, list[str]]:
-    """The resolved configuration the run will use, key by key, plus what follows from it at rest."""
+def floor_rows(path, points) -> list[list]:
+    """A quarter car's floor map (``rh_mm, czs_m2``): its range, peak, the slopes either side of
+    it (the stall side's is what feeds porpoising) and values at the ride heights of ``points``."""
+    from ridecalc.input.mapfile import read_floor_map
+
+    points = _points(points, 1, "a floor map")
+    rh, cz = read_floor_map(path)
+    curve = aero.FloorCurve.from_points(rh, cz)
+    fine = np.linspace(rh[0], rh[-1], 2001)
+    slope = np.gradient(curve(fine), fine)
+    below, above = fine < curve.peak_rh_mm, fine > curve.peak_rh_mm
+    label = "floor"
+    rows = [[label, "points", rh.size, ""], [label, "rh_min_mm", float(rh[0]), ""],
+            [label, "rh_max_mm", float(rh[-1]), ""], [label, "fit", "cubic spline", "natural ends"],
+            [label, "peak_rh_mm", curve.peak_rh_mm, ""], [label, "peak_czs_m2", curve.peak_czs_m2, "m^2"],
+            [label, "stall_side_max_slope_m2_per_mm", float(slope[below].max()) if below.any() else np.nan,
+             "below the peak: less downforce as the car drops"],
+            [label, "attached_side_min_slope_m2_per_mm", float(slope[above].min()) if above.any() else np.nan,
+             "above the peak"]]
+    for (r,) in points:
+        note = "m^2" + ("" if rh[0] <= r <= rh[-1] else " (outside the map: held at the end value)")
+        rows.append([label, f"value at RH {r:g}", float(curve(r)), note])
+    return rows
+
+
+def map_rows(fits: list[Fitted], points) -> tuple[list[list], list[str], int]:
+    """Each fitted map's rows (domain, fit, residuals, held-out errors, values at ``points``), the
+    notes on missing cells, and how many cells are missing."""
+    rows, notes = [], []
+    for f in fits:
+        rows += _fit_rows(f.label, f.data, f.surface, points, f.unit, f.choice)
+        notes += [str(m) for m in f.data.missing]
+    return rows, notes, sum(len(f.data.missing) for f in fits)
+
+
+def aero_points(points) -> list[tuple]:
+    return _points(points, 2, "an aero map")
+
+
+def grid(setup: Setup) -> dict:
+    """A half car's three fitted maps, absolute and with its wing deltas, on a 1 mm grid over the
+    CzS map's domain (``frh_mm, rrh_mm, czs_m2, cds_m2, balance_front``): what a run list or a
+    coarse grid becomes after the fit."""
+    s = carmod.require_half(setup, "map --export")
+    maps = aeromaps.load(s)
+    x0, x1, y0, y1 = maps.czs.domain
+    fx = np.arange(np.ceil(x0), np.floor(x1) + 1e-9, EXPORT_STEP_MM)
+    fy = np.arange(np.ceil(y0), np.floor(y1) + 1e-9, EXPORT_STEP_MM)
+    gx, gy = (a.ravel() for a in np.meshgrid(fx, fy, indexing="ij"))
+    return {"frh_mm": gx, "rrh_mm": gy, "czs_m2": maps.czs(gx, gy), "cds_m2": maps.cds(gx, gy),
+            "balance_front": maps.balance(gx, gy)}
+
+
+def resolved(setup: Setup) -> tuple[list[list], list[str]]:
+    """The resolved configuration the run will use, key by key, plus what follows from it at rest
+    (``derived.*``), and the maps' warnings (missing cells)."""
     rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))
             if applies(setup, k)]
     warnings: list[str] = []
     if isinstance(setup, carmod.HalfCarSetup):
-        b = carmod.batch([setup])
+        b = aeromaps.batch([setup])
         maps = b.maps
         for q in ("czs", "cds", "balance"):
             warnings += [str(m) for m in maps.sources[q].missing]
@@ -299,12 +287,8 @@ def check_report(setup: Setup) -> tuple[Report, list[str]]:
                      [f"derived.{label}.bump_stop_contact_spring_mm", b.col("spring.d_bump", axle)[0] / MM]]
         rows += [["derived.sprung_mass_kg", b.col("m_sprung")[0]], ["derived.cg_to_front_axle_m", b.col("a")[0]]]
     else:
-        b = carmod.quarter_batch([setup])
+        b = aeromaps.batch([setup])
         rows += [["derived.floor_peak_rh_mm", b.floor.peak_rh_mm], ["derived.floor_peak_czs_m2", b.floor.peak_czs_m2],
                  ["derived.static_wheel_travel_mm", b.col("w_static", 0)[0] / MM]]
     rows += _device_rows(b)
-    from ridecalc.output.report import AS_GIVEN, SIGNIFICANT_4
-
-    digits = {r[0]: SIGNIFICANT_4 if r[0].startswith("derived.") else AS_GIVEN for r in rows}
-    return Report(f"{setup.name}: resolved configuration", ["key", "value"], rows, [], {"setup": setup.name},
-                  digits=digits), warnings
+    return rows, warnings

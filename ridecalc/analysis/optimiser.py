@@ -32,12 +32,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ridecalc.analysis import aeromaps, runs, study
 from ridecalc.analysis import ride_height_sweep as sweepmod
-from ridecalc.analysis import runs, study
 from ridecalc.analysis.engines import InProcess, run_chunks
+from ridecalc.analysis.wording import sides
 from ridecalc.errors import InputError
-from ridecalc.fmt import sides
-from ridecalc.physics import car as carmod
+from ridecalc.input import keys as keymod
 
 FINALISTS = 12          # best feasible points of the search taken to the final checks
 # keys of the analysis, the road or the run, not of the car: the rule is judged with them
@@ -182,7 +182,7 @@ def check_ends(base, factors: list[study.Factor]) -> None:
         if any(f.key == k or f.key.startswith(k + ".") for k in NOT_THE_CAR):
             raise InputError(f"--vary {f.key}: not a setting of the car (the rule is judged with it); set it in the "
                              "setup or with the command's options")
-        if isinstance(study._get(data, f.key), int) and (f.continuous or any(not float(v).is_integer()
+        if isinstance(keymod.get(data, f.key), int) and (f.continuous or any(not float(v).is_integer()
                                                                              for v in f.values)):
             raise InputError(f"--vary {f.key}: a whole-number key; give whole values (START:STOP:STEP with a whole "
                              "step, or a list)")
@@ -377,7 +377,7 @@ def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, see
     study.check_keys(base, factors, rule.time_domain)
     check_ends(base, factors)
     tick = progress or (lambda stage, frac: None)
-    maps = carmod.load_maps(base)
+    maps = aeromaps.load(base)
     _, base_qs = runs.solve([base], rule.speeds_kph, maps)
     runs.check_converged(base_qs, [base])
     base_bal = 100 * base_qs.balance_front[0]
@@ -386,7 +386,7 @@ def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, see
     search = Search(base, factors, rule, speeds=speeds, maps=maps, base_bal=base_bal, engine=eng, workers=workers,
                     progress=tick, budget=budget)
     data = base.model_dump()
-    here = np.array([study._get(data, k) for k in search.keys], float)
+    here = np.array([keymod.get(data, k) for k in search.keys], float)
     base_fig = search.figures(np.array([here]), feasible_only=False, count=False)[0]
     scale = base_fig[LAP] if objective == "laptime" else abs(base_fig[DF])
     search.scale = float(scale) if np.isfinite(scale) and scale > 0 else 1.0

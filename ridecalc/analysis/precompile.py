@@ -17,14 +17,13 @@ import numpy as np
 def time_domain_kernels() -> None:
     """Compile (or load) every kernel a half-car time-domain run calls, with zero runs."""
     from ridecalc import examples
-    from ridecalc.analysis import porpoising, runs, simulation
-    from ridecalc.input.config import load_setup
-    from ridecalc.physics import car as carmod
+    from ridecalc.analysis import aeromaps, porpoising, runs, simulation
+    from ridecalc.analysis.setups import load_setup
     from ridecalc.physics.dynamics import NO, DriveArrays, integrate
     from ridecalc.physics.models import HALF
 
     setup = load_setup(examples.source()["configs"] / "setup2_porpoising.yaml")
-    batch = carmod.batch([setup])
+    batch = aeromaps.batch([setup])
     none = np.zeros(0, np.int64)
     drive = DriveArrays(*(np.zeros((1, 3)) for _ in DriveArrays._fields))
     integrate(batch.arrays, drive, np.zeros((0, HALF.n_states)), 1e-3, none, none, 1, np.zeros((0, NO, 1)))

@@ -13,6 +13,7 @@ means the last Newton step and the force residual expressed as travel are both b
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,17 @@ from numba import njit, prange
 
 from ridecalc.physics.aero import eval_floor
 from ridecalc.physics.car import FRONT, REAR, CarBatch
-from ridecalc.physics.dynamics import Q_LAG, Q_Z, Q_ZU, X_LAG_F, X_LAG_R, X_TH, X_Z, X_ZU_F, X_ZU_R
+from ridecalc.physics.dynamics import (
+    Q_LAG,
+    Q_Z,
+    Q_ZU,
+    X_LAG_F,
+    X_LAG_R,
+    X_TH,
+    X_Z,
+    X_ZU_F,
+    X_ZU_R,
+)
 from ridecalc.physics.elements import MM, G, plank_force, tyre_growth, tyre_rate
 from ridecalc.physics.forces import (
     A_BAL,
@@ -74,57 +85,62 @@ def _tyre_and_height(c, fw, w, v):
     return kt, ft, dr, c.rh_static - (w - c.w_static) - (dr - c.dr_static)
 
 
+# one axle's wheel at a travel, by name (a named tuple: nothing to allocate at every evaluation)
+AxleAt = namedtuple("AxleAt", ["force", "rate", "spring_defl", "tyre_load", "tyre_defl", "rh", "drh_dw", "plank",
+                               "dplank_drh"])
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _axle(car, b, ax, w, v):
-    """One axle's wheel at travel ``w``: force and rate, spring deflection, tyre load and
-    deflection, ride height and its slope per travel, the plank's force and slope at rest
-    (a tuple: no arrays to allocate at every evaluation)."""
+    """One axle's wheel at travel ``w`` [m]: its force [N] and rate [N/m], the spring's deflection,
+    the tyre's load [N] and deflection [m], the ride height [m] and its slope per travel, the
+    plank's force [N] and slope per ride height at rest (:data:`AxleAt`)."""
     c = car.corner[b, ax]
     body = car.body[b]
     fw, kw, _, dsp = wheel_force(c, car.dtab[b, ax], w)
     kt, ft, dr, rh = _tyre_and_height(c, fw, w, v)
     pl, dpl = plank_force(rh, 0.0, body.k_plank, body.c_plank)
-    return fw, kw, dsp, ft, dr, rh, -1.0 - kw / kt, pl, dpl
+    return AxleAt(fw, kw, dsp, ft, dr, rh, -1.0 - kw / kt, pl, dpl)
 
 
 @njit(cache=True, error_model="numpy")
 def _state(car, b, w_f, w_r, v, aer, res):
     """Residuals and Jacobian at wheel travels (w_f, w_r); fills ``res`` with the intermediate values."""
     body = car.body[b]
-    fw0, kw0, dsp0, ft0, dr0, rh0, drdw0, pl0, dpl0 = _axle(car, b, FRONT, w_f, v)
-    fw1, kw1, dsp1, ft1, dr1, rh1, drdw1, pl1, dpl1 = _axle(car, b, REAR, w_r, v)
-    axle_aero(car, b, rh0, rh1, v, aer)
+    f = _axle(car, b, FRONT, w_f, v)
+    r = _axle(car, b, REAR, w_r, v)
+    axle_aero(car, b, f.rh, r.rh, v, aer)
     hl = body.h_drag / body.wheelbase
     tr = aer[A_DRAG] * hl
-    g0 = fw0 - car.corner[b, 0].f_static - 0.5 * (aer[A_FZF] - pl0 - tr)
-    g1 = fw1 - car.corner[b, 1].f_static - 0.5 * (aer[A_FZR] - pl1 + tr)
+    g0 = f.force - car.corner[b, 0].f_static - 0.5 * (aer[A_FZF] - f.plank - tr)
+    g1 = r.force - car.corner[b, 1].f_static - 0.5 * (aer[A_FZR] - r.plank + tr)
     # d(load)/d(rh_j)
-    j00 = kw0 - 0.5 * (aer[A_DFZF_DFRH] - dpl0 - aer[A_DDRAG_DFRH] * hl) * drdw0
-    j01 = -0.5 * (aer[A_DFZF_DRRH] - aer[A_DDRAG_DRRH] * hl) * drdw1
-    j10 = -0.5 * (aer[A_DFZR_DFRH] + aer[A_DDRAG_DFRH] * hl) * drdw0
-    j11 = kw1 - 0.5 * (aer[A_DFZR_DRRH] - dpl1 + aer[A_DDRAG_DRRH] * hl) * drdw1
-    res[C_FRH] = rh0
-    res[C_RRH] = rh1
+    j00 = f.rate - 0.5 * (aer[A_DFZF_DFRH] - f.dplank_drh - aer[A_DDRAG_DFRH] * hl) * f.drh_dw
+    j01 = -0.5 * (aer[A_DFZF_DRRH] - aer[A_DDRAG_DRRH] * hl) * r.drh_dw
+    j10 = -0.5 * (aer[A_DFZR_DFRH] + aer[A_DDRAG_DFRH] * hl) * f.drh_dw
+    j11 = r.rate - 0.5 * (aer[A_DFZR_DRRH] - r.dplank_drh + aer[A_DDRAG_DRRH] * hl) * r.drh_dw
+    res[C_FRH] = f.rh
+    res[C_RRH] = r.rh
     res[C_WF] = w_f
     res[C_WR] = w_r
-    res[C_DRF] = dr0
-    res[C_DRR] = dr1
-    res[C_TF] = ft0
-    res[C_TR] = ft1
+    res[C_DRF] = f.tyre_defl
+    res[C_DRR] = r.tyre_defl
+    res[C_TF] = f.tyre_load
+    res[C_TR] = r.tyre_load
     res[C_AF] = aer[A_FZF]
     res[C_AR] = aer[A_FZR]
     res[C_DRAG] = aer[A_DRAG]
     res[C_CZS] = aer[A_CZS]
     res[C_CDS] = aer[A_CDS]
     res[C_AB] = aer[A_BAL]
-    res[C_PF] = pl0
-    res[C_PR] = pl1
-    res[C_KWF] = kw0
-    res[C_KWR] = kw1
+    res[C_PF] = f.plank
+    res[C_PR] = r.plank
+    res[C_KWF] = f.rate
+    res[C_KWR] = r.rate
     res[C_SLF] = aer[A_DFZF_DFRH]
     res[C_SLR] = aer[A_DFZR_DRRH]
-    res[C_SF] = dsp0
-    res[C_SR] = dsp1
+    res[C_SF] = f.spring_defl
+    res[C_SR] = r.spring_defl
     return g0, g1, j00, j01, j10, j11
 
 

@@ -20,13 +20,13 @@ from typing import Callable
 
 import numpy as np
 
-from ridecalc.physics import car as carmod
-from ridecalc.analysis import runs
+from ridecalc.analysis import aeromaps, runs
+from ridecalc.analysis.engines import InProcess, run_chunks
+from ridecalc.analysis.wording import sides
+from ridecalc.errors import InputError
 from ridecalc.input.config import HalfCarSetup
 from ridecalc.input.rule import Rule
-from ridecalc.analysis.engines import InProcess, run_chunks
-from ridecalc.errors import InputError
-from ridecalc.fmt import sides
+from ridecalc.physics import car as carmod
 
 STABILITY_STEP_KPH = 5.0
 
@@ -85,7 +85,7 @@ class SweepResult:
     lap_time_s: np.ndarray | None = None  # quasi-static lap time per point (objective laptime)
     varied_keys: list = field(default_factory=list)   # a study's keys (ridecalc.analysis.study), else none
     varied: np.ndarray | None = None                  # (P, keys) their values at each point
-    sensitivity: list = field(default_factory=list)   # (figure, key, standardised coefficient)
+    sensitivity: list = field(default_factory=list)   # study.Sensitivity per figure and key
     coverage_warning: str | None = None  # the time domain stopped short of what the rule needs
     min_clearance_mm: float = 0.0        # the floor must stay above this (0: no plank contact)
     scenario_onsets: dict = field(default_factory=dict)   # candidate -> {scenario: onset [kph], NaN: none}
@@ -94,6 +94,7 @@ class SweepResult:
     ruled_out: list = field(default_factory=list)         # per point: why not the pick (a code; "" if not)
     ruled_out_detail: list = field(default_factory=list)  # ... and in words
     rule: Rule | None = None             # what the points were judged by (resolved for the base)
+    base_exact: bool = True              # point base_index is the base itself (else only the nearest point)
 
     @property
     def balance_shift_pct(self) -> np.ndarray:
@@ -193,64 +194,30 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, rule: Rule, *,
     candidates here, best first, until one holds (``candidates``: at most this many, 0 the
     sweep's MAX_CANDIDATES; -1 every eligible point, none taken as the pick: :func:`judge`)."""
     tick = progress or (lambda stage, frac: None)
-    if not rule.resolved:
-        rule = rule.of(base)
-    top_kph, tolerance_pct, margin_kph = rule.top_speed_kph, rule.balance_tolerance_pct, rule.margin_kph
-    rh_tolerance_mm, min_clearance_mm, time_domain = rule.rh_tolerance_mm, rule.min_clearance_mm, rule.time_domain
-    objective, decision = rule.objective, float(rule.decision_kph)
-    f0, r0 = getattr(setups, "base_statics", (base.static_ride_height_mm.front, base.static_ride_height_mm.rear))
-    if hasattr(setups, "static_heights"):  # a study's lazy setups, or a grid in a scenario
-        frh, rrh = setups.static_heights()
-    else:
-        frh = np.array([s.static_ride_height_mm.front for s in setups], float)
-        rrh = np.array([s.static_ride_height_mm.rear for s in setups], float)
-    maps = carmod.load_maps(base)
-    ref = rule.speeds_kph
-    _, base_qs = runs.solve([base], ref, maps)
-    base_bal = 100 * base_qs.balance_front[0]
-    speeds = stability_speeds(top_kph, margin_kph)
+    rule = rule if rule.resolved else rule.of(base)
+    maps = aeromaps.load(base)
+    _, base_qs = runs.solve([base], rule.speeds_kph, maps)
+    speeds = stability_speeds(rule.top_speed_kph, rule.margin_kph)
     tick("points", 0.0)
-    eng = engine or InProcess()
-    parts = run_chunks(eng, chunk_figures, setups, chunk_size, (ref, speeds, maps, time_domain),
+    parts = run_chunks(engine or InProcess(), chunk_figures, setups, chunk_size,
+                       (rule.speeds_kph, speeds, maps, rule.time_domain),
                        lambda done, total: tick(f"points {done}/{total}", 0.7 * done / total))
-    fz, drag, bal, plank, onset, hz, div = (np.concatenate([getattr(p, k) for p in parts]) for k in (
-        "downforce_n", "drag_n", "balance_front", "plank", "onset_kph", "hz", "divergence_kph"))
-    modes = [m for p in parts for m in p.modes]
-    td = [v for p in parts for v in p.td] if time_domain else [None] * len(setups)
-    td_max = max(p.td_max_kph for p in parts) if time_domain else np.inf
-    res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, ref, fz, drag, 100 * bal, plank, onset, hz, modes, div, td,
-                      top_kph, base_index, decision, tolerance_pct, base_bal, shape=shape, margin_kph=margin_kph,
-                      rh_tolerance_mm=rh_tolerance_mm, stab_max_kph=float(speeds[-1]), td_max_kph=td_max,
-                      min_clearance_mm=min_clearance_mm, rule=rule)
-    res.min_rh_mm = np.concatenate([p.min_rh_mm for p in parts])
-    k = ref.index(decision)
-    if objective == "laptime":
+    res = _gathered(base, setups, base_index, rule, parts, 100 * base_qs.balance_front[0], float(speeds[-1]), shape)
+    if rule.objective == "laptime":
         tick("lap times", 0.65)
         res.lap_time_s = _lap_times(setups, maps)
         score = -res.lap_time_s
     else:
-        score = fz[:, k]
-    res.objective = objective
-    # porpoising, for the rule, is an onset short of the top speed plus the margin
-    ok, _ = recommend(score, _short_of(res.onset_kph, top_kph + margin_kph), np.abs(res.balance_shift_pct).max(axis=1), tolerance_pct)
-    if time_domain:  # "no onset found" clears a point only where the run reached the speed the rule needs
-        from ridecalc.analysis import coverage
-
-        res.coverage_warning = coverage.short_of(
-            res.td_max_kph, top_kph + margin_kph, "the time domain's manoeuvre",
-            f"a ramp to {top_kph + margin_kph:g} kph or more: manoeuvre.to_kph, or no manoeuvre for the default ramp")
-        if res.coverage_warning:
-            ok = np.zeros_like(ok)
-    ok &= res.lowest_mm() > min_clearance_mm  # the floor's clearance: 0, no plank contact
-    res.eligible = ok
+        score = res.downforce_n[:, rule.decision_index]
+    res.eligible = _screened(res, score)
     res.ruled_out, res.ruled_out_detail = _why_not(res, score)
-    order = [int(i) for i in np.argsort(-score, kind="stable") if ok[i]]
+    order = [int(i) for i in np.argsort(-score, kind="stable") if res.eligible[i]]
     tick("candidates", 0.7)
     every = candidates < 0
     order = order if every else order[:candidates or MAX_CANDIDATES]
     for n, cand in enumerate(order):
         res.scenario_onsets[cand] = {}
-        passed, why, spent, seeds, code = _holds(base, setups[cand], rule, speeds, maps, base_bal,
+        passed, why, spent, seeds, code = _holds(base, setups[cand], rule, speeds, maps, res.base_balance_pct,
                                                  res.scenario_onsets[cand])
         res.extra_runs += spent
         res.seeds = seeds
@@ -260,18 +227,65 @@ def evaluate(base: HalfCarSetup, setups: list, base_index: int, rule: Rule, *,
         if passed and not every:
             res.best = cand
             break
-    if res.best >= 0 and base.lap.track is not None:  # the pick's lap against the base's
+    _laps_and_words(res, setups, maps)
+    tick("done", 1.0)
+    return res
+
+
+def _gathered(base, setups, base_index: int, rule: Rule, parts: list, base_bal, stab_max_kph: float,
+              shape) -> SweepResult:
+    """The chunks' figures as one result, each point at its static heights and offsets."""
+    f0, r0 = getattr(setups, "base_statics", (base.static_ride_height_mm.front, base.static_ride_height_mm.rear))
+    if hasattr(setups, "static_heights"):  # a study's lazy setups, or a grid in a scenario
+        frh, rrh = setups.static_heights()
+    else:
+        frh = np.array([s.static_ride_height_mm.front for s in setups], float)
+        rrh = np.array([s.static_ride_height_mm.rear for s in setups], float)
+    fz, drag, bal, plank, onset, hz, div = (np.concatenate([getattr(p, k) for p in parts]) for k in (
+        "downforce_n", "drag_n", "balance_front", "plank", "onset_kph", "hz", "divergence_kph"))
+    modes = [m for p in parts for m in p.modes]
+    td = [v for p in parts for v in p.td] if rule.time_domain else [None] * len(setups)
+    td_max = max(p.td_max_kph for p in parts) if rule.time_domain else np.inf
+    res = SweepResult(base, frh, rrh, frh - f0, rrh - r0, rule.speeds_kph, fz, drag, 100 * bal, plank, onset, hz,
+                      modes, div, td, rule.top_speed_kph, base_index, float(rule.decision_kph),
+                      rule.balance_tolerance_pct, base_bal, shape=shape, margin_kph=rule.margin_kph,
+                      rh_tolerance_mm=rule.rh_tolerance_mm, stab_max_kph=stab_max_kph, td_max_kph=td_max,
+                      min_clearance_mm=rule.min_clearance_mm, rule=rule, objective=rule.objective)
+    res.min_rh_mm = np.concatenate([p.min_rh_mm for p in parts])
+    return res
+
+
+def _screened(res: SweepResult, score: np.ndarray) -> np.ndarray:
+    """The points that pass the rule on their own figures (both analyses' onsets past the top speed
+    plus the margin, the balance, the clearance), before the candidate checks."""
+    clear = res.top_kph + res.margin_kph
+    # porpoising, for the rule, is an onset short of the top speed plus the margin
+    ok, _ = recommend(score, _short_of(res.onset_kph, clear), np.abs(res.balance_shift_pct).max(axis=1),
+                      res.tolerance_pct)
+    if res.rule.time_domain:  # "no onset found" clears a point only where the run reached the speed the rule needs
+        from ridecalc.analysis import coverage
+
+        res.coverage_warning = coverage.short_of(
+            res.td_max_kph, clear, "the time domain's manoeuvre",
+            f"a ramp to {clear:g} kph or more: manoeuvre.to_kph, or no manoeuvre for the default ramp")
+        if res.coverage_warning:
+            ok = np.zeros_like(ok)
+    return ok & (res.lowest_mm() > res.min_clearance_mm)  # the floor's clearance: 0, no plank contact
+
+
+def _laps_and_words(res: SweepResult, setups, maps) -> None:
+    """The pick's lap against the base's (where the car names a track), and why each eligible point
+    that was never checked is not the pick."""
+    if res.best >= 0 and res.base.lap.track is not None:
         if res.lap_time_s is not None:
             res.laps_s = (float(res.lap_time_s[res.base_index]), float(res.lap_time_s[res.best]))
         else:
             t = _lap_times([setups[res.base_index], setups[res.best]], maps)
             res.laps_s = (float(t[0]), float(t[1]))
-    for i in np.flatnonzero(ok):
+    for i in np.flatnonzero(res.eligible):
         if res.ruled_out_detail[i] == "eligible":  # never checked: the pick came first, or none held
             res.ruled_out_detail[i] = ("eligible, not checked: the pick scores higher" if res.best >= 0 else
                                        f"eligible, not checked (the best {MAX_CANDIDATES} candidates were)")
-    tick("done", 1.0)
-    return res
 
 
 RULED_OUT = ("onset", "margin", "coverage", "clearance", "balance", "tolerance", "seeds")  # and "" (not ruled out)
@@ -320,8 +334,8 @@ def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]
 def _lap_times(setups, maps) -> np.ndarray:
     """Quasi-static lap time of every point on the base's track (one solve for the whole grid).
     The candidates clear the onset by the margin, so porpoising would cost them nothing."""
-    from ridecalc.analysis import point_mass_lap as lapmod
     from ridecalc.analysis import lap_time
+    from ridecalc.analysis import point_mass_lap as lapmod
 
     setups = list(setups)
     track = lap_time.track_of(setups[0])
@@ -587,37 +601,22 @@ def quarter_run(base, heights_mm, rule: Rule, *, progress=None) -> QuarterSweep:
     decision speed among the heights whose onset (linear and time domain) clears the top speed by
     the margin and whose floor stays above the clearance; the pick must still qualify with its
     height ``rh_tolerance_mm`` either way, in every scenario and on every road."""
-    from ridecalc.analysis import coverage, scenarios
+    from ridecalc.analysis import coverage
 
     tick = progress or (lambda stage, frac: None)
     rule = rule if rule.resolved else rule.of(base)
-    top_kph, margin_kph, rh_tolerance_mm = rule.top_speed_kph, rule.margin_kph, rule.rh_tolerance_mm
-    min_clearance_mm, time_domain = rule.min_clearance_mm, rule.time_domain
+    top_kph, clear, min_clearance_mm = rule.top_speed_kph, rule.clear_kph, rule.min_clearance_mm
     # the base's own height is always a point: "against the base" is the base
     heights = np.unique(np.append(np.asarray(heights_mm, float), float(base.static_ride_height_mm)))
     if (heights <= 0).any():
         raise InputError(f"sweep: static ride heights must be > 0 mm (found {heights.min():g})")
-
-    def at(s, h):
-        return s.model_copy(update={"static_ride_height_mm": float(h)})
-
-    setups = [at(base, h) for h in heights]
-    decision, ref, k = float(rule.decision_kph), rule.speeds_kph, rule.decision_index
-    clear = top_kph + margin_kph
-    speeds = stability_speeds(top_kph, margin_kph)
-
-    def figures(group):
-        _, qsres = runs.solve(group, ref)
-        good = runs.usable(qsres).all(axis=1)
-        low = np.where(qsres.plank_contact.any(axis=1), -np.inf, qsres["rh"].min(axis=1) / 1e-3)
-        st, _ = runs.stability_of(group, speeds, bottoming_ends=True)
-        return qsres["aero"], np.where(good, low, -np.inf), np.fmin(st.onset_kph, st.divergence_kph)
-
+    setups = [_at_height(base, h) for h in heights]
+    figures = _QuarterFigures(rule)
     tick("heights", 0.1)
     fz, low, stab = figures(setups)
     td = np.full(heights.size, np.nan)
-    td_max, warning, seeds = np.inf, None, 1
-    if time_domain:
+    td_max, warning = np.inf, None
+    if rule.time_domain:
         out = runs.simulate(setups, seeds=1)
         td = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
         td_max = float(out.sim.speed_kph.max())
@@ -635,37 +634,14 @@ def quarter_run(base, heights_mm, rule: Rule, *, progress=None) -> QuarterSweep:
             why.append("clearance")
         else:
             why.append("")
-    res = QuarterSweep(base, heights, ref, decision, top_kph, margin_kph, rh_tolerance_mm, min_clearance_mm, fz,
-                       low, stab, td, float(speeds[-1]), td_max,
+    res = QuarterSweep(base, heights, rule.speeds_kph, float(rule.decision_kph), top_kph, rule.margin_kph,
+                       rule.rh_tolerance_mm, min_clearance_mm, fz, low, stab, td, float(figures.speeds[-1]), td_max,
                        int(np.argmin(np.abs(heights - base.static_ride_height_mm))), ok, why, coverage_warning=warning)
     tick("candidates", 0.6)
-    for cand in [int(i) for i in np.argsort(-fz[:, k], kind="stable") if ok[i]][:MAX_CANDIDATES]:
-        h = heights[cand]
-        others = ([at(setups[cand], h + d) for d in (-rh_tolerance_mm, rh_tolerance_mm)] if rh_tolerance_mm > 0
-                  else [])
-        names = [f"at {d:+g} mm" for d in (-rh_tolerance_mm, rh_tolerance_mm)][:len(others)]
-        if rule.scenarios:
-            others += scenarios.all_of(setups[cand])
-            names += [f"in scenario {n}" for n in setups[cand].scenarios]
-        held, said = True, ""
-        if others:
-            _, olow, ostab = figures(others)
-            bad = np.flatnonzero(_short_of(ostab, clear) | (olow <= min_clearance_mm))
-            if bad.size:
-                held = False
-                said = (f"porpoises from {sides(ostab[bad[0]], clear)} kph {names[bad[0]]} (linear)" if _short_of(
-                    ostab[bad[:1]], clear)[0] else
-                    f"the floor comes down to {sides(olow[bad[0]], min_clearance_mm, 1)} mm {names[bad[0]]}")
-        if held and time_domain:
-            group = [setups[cand]] + others
-            out = runs.simulate(group)
-            seeds = len(runs.road_seeds(base))
-            tdo = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
-            bad = np.flatnonzero(_short_of(tdo, clear))
-            if bad.size:
-                held = False
-                said = (f"porpoises from {sides(tdo[bad[0]], clear)} kph " + (["itself, on another road"] + names)[bad[0]]
-                        + " (time domain)")
+    seeds = 1
+    for cand in [int(i) for i in np.argsort(-fz[:, rule.decision_index], kind="stable") if ok[i]][:MAX_CANDIDATES]:
+        held, said, roads = _quarter_holds(base, setups[cand], rule, figures)
+        seeds = roads or seeds  # the roads of the last time-domain check
         res.checked.append((cand, held, said))
         res.seeds = seeds
         if held:
@@ -674,3 +650,55 @@ def quarter_run(base, heights_mm, rule: Rule, *, progress=None) -> QuarterSweep:
         res.ruled_out[cand] = "tolerance" if "at " in said else "seeds" if "another road" in said else "scenario"
     tick("done", 1.0)
     return res
+
+
+def _at_height(s, h):
+    return s.model_copy(update={"static_ride_height_mm": float(h)})
+
+
+class _QuarterFigures:
+    """A quarter car's figures under a rule, one batch: downforce at the rule's speeds, its lowest
+    ride height (-inf: plank contact or no equilibrium) and its linear onset (flutter or divergence)."""
+
+    def __init__(self, rule: Rule):
+        self.ref = rule.speeds_kph
+        self.speeds = stability_speeds(rule.top_speed_kph, rule.margin_kph)
+
+    def __call__(self, group):
+        _, qsres = runs.solve(group, self.ref)
+        good = runs.usable(qsres).all(axis=1)
+        low = np.where(qsres.plank_contact.any(axis=1), -np.inf, qsres["rh"].min(axis=1) / 1e-3)
+        st, _ = runs.stability_of(group, self.speeds, bottoming_ends=True)
+        return qsres["aero"], np.where(good, low, -np.inf), np.fmin(st.onset_kph, st.divergence_kph)
+
+
+def _quarter_holds(base, cand, rule: Rule, figures: _QuarterFigures) -> tuple[bool, str, int]:
+    """A quarter car's candidate with its height the tolerance either way and in each scenario:
+    linear, then on every road in the time domain. Returns (held, why not, roads run: 0 without the
+    time domain)."""
+    from ridecalc.analysis import scenarios
+
+    clear, tol = rule.clear_kph, rule.rh_tolerance_mm
+    h = cand.static_ride_height_mm
+    others = [_at_height(cand, h + d) for d in (-tol, tol)] if tol > 0 else []
+    names = [f"at {d:+g} mm" for d in (-tol, tol)][:len(others)]
+    if rule.scenarios:
+        others += scenarios.all_of(cand)
+        names += [f"in scenario {n}" for n in cand.scenarios]
+    if others:
+        _, olow, ostab = figures(others)
+        bad = np.flatnonzero(_short_of(ostab, clear) | (olow <= rule.min_clearance_mm))
+        if bad.size:
+            return False, (f"porpoises from {sides(ostab[bad[0]], clear)} kph {names[bad[0]]} (linear)" if _short_of(
+                ostab[bad[:1]], clear)[0] else
+                f"the floor comes down to {sides(olow[bad[0]], rule.min_clearance_mm, 1)} mm {names[bad[0]]}"), 0
+    if not rule.time_domain:
+        return True, "", 0
+    out = runs.simulate([cand] + others)
+    seeds = len(runs.road_seeds(base))
+    tdo = np.array([v.onset_kph if v.porpoising else np.nan for v in out.verdicts])
+    bad = np.flatnonzero(_short_of(tdo, clear))
+    if bad.size:
+        return False, (f"porpoises from {sides(tdo[bad[0]], clear)} kph " + (["itself, on another road"] + names)[bad[0]]
+                       + " (time domain)"), seeds
+    return True, "", seeds

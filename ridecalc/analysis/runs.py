@@ -11,14 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from ridecalc.analysis import aeromaps, porpoising, simulation
+from ridecalc.analysis import quasistatic as qs
+from ridecalc.analysis import stability_analysis as stability
+from ridecalc.errors import ConvergenceError, InputError
+from ridecalc.input.config import MIN_DURATION_S, QuarterCarSetup, Setup
+from ridecalc.input.mapfile import read_road_profile, read_speed_trace
 from ridecalc.physics import car as carmod
 from ridecalc.physics import inputs
-from ridecalc.analysis import porpoising, simulation
-from ridecalc.analysis import stability_analysis as stability
-from ridecalc.analysis import quasistatic as qs
-from ridecalc.input.config import MIN_DURATION_S, QuarterCarSetup, Setup
-from ridecalc.errors import ConvergenceError, InputError
-from ridecalc.input.mapfile import read_road_profile, read_speed_trace
 
 MM = 1e-3
 
@@ -30,7 +30,7 @@ def is_quarter(setup: Setup) -> bool:
 # --- quasi-static -----------------------------------------------------------------------------
 def car_batch(setups: list[Setup], maps=None) -> carmod.CarBatch:
     """The setups (all of one model) as one batch of parameter records."""
-    return carmod.quarter_batch(setups) if is_quarter(setups[0]) else carmod.batch(setups, maps)
+    return aeromaps.batch(setups, maps)
 
 
 def solve(setups: list[Setup], speed_kph, maps=None):
@@ -166,6 +166,13 @@ class SimOutcome:
         (a quarter car has one corner, reported in both)."""
         rear = self.batch.corner.shape[1] - 1
         return float(self.batch.col("w_static", 0)[b]), float(self.batch.col("w_static", rear)[b])
+
+    def mass_damper_travel_mm(self, b: int) -> np.ndarray | None:
+        """Setup ``b``'s mass damper's travel from its rest on the body over each road, (roads,
+        samples) [mm] (its absolute value); None without a mass damper."""
+        if not (self.sim.model.extras and self.batch.col("md_mass")[b] > 0):
+            return None
+        return np.abs(self.sim["md_travel"][b::len(self.setups)]) / 1e-3
 
     def mean_downforce_n(self, b: int) -> tuple[float, float]:
         """Mean downforce over the run, in the time domain and quasi-statically at the same speeds:

@@ -7,24 +7,33 @@ the YAML (``suspension.rear.spring_n_per_mm``; list items by index); ``KEY=LO:HI
 between) is for sampled designs and the optimiser. The design is the full grid of the factors, or
 ``samples`` points of a Latin hypercube or of uniform random draws: a stepped or listed factor
 draws among its values (a 304.7 N/mm spring cannot be bought), a ``LO:HI`` one anywhere in it. Every point is validated like a file before any
-work. The aero maps (``aero.czs``, ``aero.cds``, ``aero.balance``, ``aero.wings``, ``aero.fit``)
-cannot vary: a batch shares one set of maps.
+work. The aero maps (``aero.czs``, ``aero.cds``, ``aero.balance``, a wing's coefficients, ``aero.fit``)
+cannot vary: a batch shares one set of maps; a wing's angle (``aero.wings.N.angle_deg``) and the
+maps' correlation can, each setup's own offset and scale.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import ValidationError
 
 from ridecalc.analysis import ride_height_sweep as sweepmod
-from ridecalc.input.config import HalfCarSetup
+from ridecalc.analysis import setups
 from ridecalc.errors import InputError
+from ridecalc.input import keys as keymod
+from ridecalc.input.config import HalfCarSetup
 
 MAP_KEYS = ("aero.czs", "aero.cds", "aero.balance", "aero.axles", "aero.aer", "aero.wings", "aero.fit", "aero.rbf")
+ADJUSTER = re.compile(r"^aero\.wings\.\d+\.angle_deg$")  # a wing's angle: a per-setup offset (Eq. 3), not a map
+
+
+def is_map_key(key: str) -> bool:
+    """A key of the aero maps themselves (shared by a batch), not a wing's angle or the correlation."""
+    return not ADJUSTER.match(key) and any(key == m or key.startswith(m + ".") for m in MAP_KEYS)
 MAX_POINTS = 100_000
 
 
@@ -113,30 +122,6 @@ def factors_from(vary) -> list[Factor]:
         raise InputError(f"vary: expected strings 'KEY=A:B:S' or a mapping {{key: values}}, not {vary!r}") from None
 
 
-def _get(data, key: str):
-    node = data
-    for part in key.split("."):
-        if isinstance(node, dict) and part in node:
-            node = node[part]
-        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
-            node = node[int(part)]
-        else:
-            return KeyError
-    return node
-
-
-def _set(data, key: str, value) -> None:
-    parts = key.split(".")
-    node = data
-    for part in parts[:-1]:
-        node = node[int(part)] if isinstance(node, list) else node[part]
-    last = parts[-1]
-    if isinstance(node, list):
-        node[int(last)] = value
-    else:
-        node[last] = value
-
-
 def check_keys(base: HalfCarSetup, factors: list[Factor], time_domain: bool) -> None:
     """Every key exists in the setup (or its car) and is a number; none is a map or, with the time
     domain, the wheelbase (a time-domain batch shares one road)."""
@@ -144,60 +129,18 @@ def check_keys(base: HalfCarSetup, factors: list[Factor], time_domain: bool) -> 
     if len({f.key for f in factors}) != len(factors):
         raise InputError("--vary: each key once")
     for f in factors:
-        if any(f.key == m or f.key.startswith(m + ".") for m in MAP_KEYS):
+        if is_map_key(f.key):
             raise InputError(f"--vary {f.key}: the aero maps cannot vary in a study (a batch shares one set of maps)")
         if f.key == "wheelbase_m" and time_domain:
             raise InputError("--vary wheelbase_m: a time-domain batch shares one road and so one wheelbase; "
                              "add --no-time-domain")
-        number_at(data, f.key, f"--vary {f.key}")
-
-
-def number_at(data: dict, key: str, where: str, hint: str = "") -> float:
-    """The number at the dotted ``key`` of a setup's data (``model_dump()``), or an InputError
-    starting with ``where``: no such key (the keys there listed, else ``hint``), or not a number."""
-    v = _get(data, key)
-    if v is KeyError:
-        parent = key.rpartition(".")[0]
-        node = _get(data, parent) if parent else data
-        near = sorted(node)[:12] if isinstance(node, dict) else []
-        there = f" (keys there: {', '.join(near)})" if near else hint
-        raise InputError(f"{where}: no such key in the setup or its car{there}")
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise InputError(f"{where}: not a number in the setup (it is {v!r})")
-    return v
+        keymod.number_at(data, f.key, f"--vary {f.key}")
 
 
 def point_setup(base: HalfCarSetup, keys: list[str], values, name: str, checked: bool = False,
                 said: str = "--vary at") -> HalfCarSetup:
-    """The base with ``keys`` set to ``values``, validated as a file would be (``checked``: its
-    static problems were looked for already, when the study began); an error starts with ``said``
-    and the values."""
-    from ridecalc.physics.car import static_problems
-
-    data = base.model_dump()
-    for k, v in zip(keys, values):
-        old = _get(data, k)
-        _set(data, k, int(v) if isinstance(old, int) and float(v).is_integer() else float(v))
-    data["name"] = name
-    where = ", ".join(f"{k}={v:g}" for k, v in zip(keys, values))
-    try:
-        s = type(base).model_validate(data)
-    except ValidationError as exc:
-        e = exc.errors()[0]
-        raise InputError(f"{said} {where}: {'.'.join(str(x) for x in e['loc'])}: {e['msg']}") from None
-    if not checked:  # the checks across keys a file gets when it loads
-        from ridecalc.input.config import _check_physical
-
-        try:
-            _check_physical(s, {}, "@")
-        except InputError as exc:
-            first = (getattr(exc, "problems", None) or [str(exc)])[0]
-            raise InputError(f"{said} {where}: {first.split(': ', 1)[-1]}") from None
-    problems = [] if checked else static_problems(s)  # a quarter car's too (its corner, a mass damper)
-    if problems:
-        key, msg = problems[0]
-        raise InputError(f"{said} {where}: {'.'.join(key)}: {msg}")
-    return s
+    """The base with ``keys`` set to ``values`` (:func:`ridecalc.analysis.setups.with_values`)."""
+    return setups.with_values(base, dict(zip(keys, values)), name, said=said, checked=checked)
 
 
 def design(factors: list[Factor], samples: int | None = None, kind: str = "grid", seed: int = 0) -> np.ndarray:
@@ -278,35 +221,59 @@ def run(base: HalfCarSetup, factors: list[Factor], points: np.ndarray, rule, *, 
         validate(base, factors, points)
     setups = PointSetups(base, keys, points)
     data = base.model_dump()
-    here = np.array([_get(data, k) for k in keys], float)
+    here = np.array([keymod.get(data, k) for k in keys], float)
     span = np.array([max(f.high - f.low, 1e-12) for f in factors])
     base_index = int(np.argmin((((points - here) / span) ** 2).sum(axis=1)))  # the point nearest the base
     res = sweepmod.evaluate(base, setups, base_index, rule, progress=progress, engine=engine,
                             chunk_size=chunk_size or sweepmod.STABILITY_CHUNK, candidates=candidates)
     res.varied_keys = keys
     res.varied = points
+    res.base_exact = bool(np.array_equal(points[base_index], here))
     res.sensitivity = sensitivity(res)
     return res
 
 
-def sensitivity(res) -> list[tuple[str, str, float]]:
-    """Standardised coefficients of a linear fit of the onset (capped at the analysed range) and
-    of the downforce at the decision speed on the varied values: (figure, key, coefficient)."""
+SENSITIVITY_BINS = 5  # a key with more values than this is read in this many equal-count groups
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """How much one figure moves over one key's range: the figure's mean at each of the key's
+    values (or groups of values), averaged over the other keys, and where it is highest."""
+
+    figure: str           # onset_kph (capped at the analysed range) or downforce_n (at the decision speed)
+    key: str
+    spread: float         # highest mean minus lowest
+    highest_at: float     # the key's value (a group's middle) with the highest mean
+    end_to_end: float     # the mean at the key's highest values minus at its lowest (the trend's sign)
+
+
+def sensitivity(res) -> list[Sensitivity]:
+    """Each varied key's effect on the onset and on the downforce at the decision speed, as the
+    spread of the figure's mean over the key's values: a peak (a mass damper's tuning) reads as
+    a peak, not as the slope of a line drawn through it."""
     x = np.asarray(res.varied, float)
-    if x.shape[0] < x.shape[1] + 2:
+    if x.shape[0] < 3:
         return []
     reach = res.reach_kph
     k = res.ref_kph.index(res.decision_kph)
     out = []
     for figure, y in (("onset_kph", np.minimum(np.nan_to_num(res.onset_kph, nan=reach), reach)),
                       ("downforce_n", res.downforce_n[:, k])):
-        sx, sy = x.std(axis=0), y.std()
-        use = sx > 0
-        if sy == 0 or not use.any():
-            continue
-        z = (x[:, use] - x[:, use].mean(axis=0)) / sx[use]
-        a = np.column_stack([z, np.ones(len(y))])
-        coef, *_ = np.linalg.lstsq(a, (y - y.mean()) / sy, rcond=None)
-        for key, c in zip(np.asarray(res.varied_keys)[use], coef[:-1]):
-            out.append((figure, str(key), float(c)))
+        for j, key in enumerate(res.varied_keys):
+            values = np.unique(x[:, j])
+            if values.size < 2:
+                continue
+            if values.size <= SENSITIVITY_BINS:
+                groups = [x[:, j] == v for v in values]
+                middles = values
+            else:  # equal-count groups along the key
+                order = np.argsort(x[:, j], kind="stable")
+                parts = np.array_split(order, SENSITIVITY_BINS)
+                groups = [np.isin(np.arange(x.shape[0]), p) for p in parts]
+                middles = np.array([float(np.median(x[p, j])) for p in parts])
+            means = np.array([float(np.mean(y[g])) for g in groups])
+            top = int(np.argmax(means))
+            out.append(Sensitivity(figure, str(key), float(means.max() - means.min()), float(middles[top]),
+                                   float(means[-1] - means[0])))
     return out

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ridecalc.analysis import runs, study
+from ridecalc.analysis.setups import with_values
 from ridecalc.errors import ConvergenceError, InputError
+from ridecalc.input import keys as keymod
 from ridecalc.input.config import HalfCarSetup
 
 STATIC = {"frh": "static_ride_height_mm.front", "rrh": "static_ride_height_mm.rear"}
@@ -58,7 +60,7 @@ def _speeds(at_kph: float, extra: float = 0.0) -> list[float]:
 
 
 def _maps_vary(keys: list[str]) -> bool:
-    return any(k == m or k.startswith(m + ".") for k in keys for m in study.MAP_KEYS)
+    return any(study.is_map_key(k) for k in keys)
 
 
 def _values(base: HalfCarSetup, keys: list[str]) -> np.ndarray:
@@ -66,7 +68,7 @@ def _values(base: HalfCarSetup, keys: list[str]) -> np.ndarray:
     if len(set(keys)) != len(keys):
         raise InputError("target: each --by key once")
     data = base.model_dump()
-    return np.array([float(study.number_at(data, k, f"--by {k}", " (a wing's angle is aero.wings.N.angle_deg)"))
+    return np.array([float(keymod.number_at(data, k, f"--by {k}", " (a wing's angle is aero.wings.N.angle_deg)"))
                      for k in keys])
 
 
@@ -77,87 +79,111 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
     own, what the pad shows: the scenario's changes come on top, as they would at the track)."""
     from scipy.optimize import root
 
-    from ridecalc.analysis import scenarios
-
-    def within(s):
-        return s if scenario is None else scenarios.apply(s, scenario)
-
     targets = {n: float(v) for n, v in (("frh", frh_mm), ("rrh", rrh_mm), ("balance", balance_pct)) if v is not None}
-    if not targets:
-        raise InputError("target: give what to reach: --frh MM, --rrh MM and/or --balance PCT")
-    by = list(by)
-    if balance_pct is not None and not by:
-        raise InputError("target --balance needs --by KEY: the key that moves the balance (e.g. a wing's "
-                         "aero.wings.0.angle_deg, or aero.balance.reference_front_pct)")
-    if len(by) > len(targets):
-        raise InputError(f"target: {len(by)} --by keys for {len(targets)} target(s): one unknown per target")
-    rest = [STATIC[n] for n in ("frh", "rrh") if n in targets][: len(targets) - len(by)]
-    keys = by + rest
+    keys = _unknowns(targets, list(by), balance_pct is not None)
     x0 = _values(base, keys)
-    names = list(targets)
-    maps = None if _maps_vary(keys) else runs.car_batch([base]).maps
-    x0_, x1_, y0_, y1_ = (maps or runs.car_batch([base]).maps).czs.domain
-    for n, lo, hi in (("frh", x0_, x1_), ("rrh", y0_, y1_)):
-        if n in targets and not lo <= targets[n] <= hi:
-            raise InputError(f"target: {n.upper()} {targets[n]:g} mm lies outside the aero map ({n.upper()} {lo:g}-"
-                             f"{hi:g} mm): the maps cannot tell what the car does there")
-    speeds = _speeds(at_kph, base.top_speed_kph)
-    k_at = speeds.index(at_kph)
-    steps = np.array([STEP_MM if k in STATIC.values() else STEP_REL * max(abs(v), 1.0) for k, v in zip(keys, x0)])
-    count = [0]
-
-    def solve(points):
-        """The quasi-static results of the base at each row of ``points`` (one batch where the maps
-        are shared)."""
-        setups = [within(study.point_setup(base, keys, p, f"{base.name} [target]")) for p in points]
-        count[0] += len(setups)
-        if maps is not None:
-            return [runs.solve(setups, speeds, maps)[1]], [(0, b) for b in range(len(setups))]
-        out = [runs.solve([s], speeds)[1] for s in setups]  # a map key: each its own maps
-        return out, [(i, 0) for i in range(len(setups))]
-
-    def residuals(points):
-        res, where = solve(points)
-        r = np.empty((len(points), len(names)))
-        for row, (i, b) in enumerate(where):
-            q = res[i]
-            if not q.converged[b, : k_at + 1].all():
-                raise ConvergenceError(runs.convergence_message(base, q, b))
-            got = _figures(q, k_at, b)
-            r[row] = [got[{"frh": "frh_mm", "rrh": "rrh_mm", "balance": "balance_front_pct"}[n]] - targets[n]
-                      for n in names]
-        return r
-
-    def fun(x):
-        pts = np.vstack([x, x + np.diag(steps)])
-        r = residuals(pts)
-        return r[0], ((r[1:] - r[0]) / steps[:, None]).T
-
+    problem = _Problem(base, at_kph, targets, keys, x0, scenario)
     try:
-        _, j0 = fun(x0)
+        _, j0 = problem(x0)
     except (InputError, ConvergenceError) as exc:
         raise InputError(f"target: the setup itself cannot be solved at {at_kph:g} kph ({exc})") from None
+    names = problem.names
     for k, col in zip(keys, j0.T):
         if not np.any(np.abs(col) > 1e-9):
             raise InputError(f"target: {', '.join(names)} at {at_kph:g} kph {'do' if len(names) > 1 else 'does'} not "
                              f"depend on {k} (the quasi-static "
                              "model does not use it there): name another --by key")
     try:
-        sol = root(fun, x0, jac=True, method="hybr", options={"xtol": 1e-12})
+        sol = root(problem, x0, jac=True, method="hybr", options={"xtol": 1e-12})
     except (InputError, ConvergenceError) as exc:
         why = str(exc).replace("--vary at ", "at ")
         raise InputError(f"target: not reachable from {base.name}: on the way the setup left what it can be "
                          f"({why}); " + _advice(names, keys)) from None
-    r = residuals(sol.x[None, :])[0]
+    r = problem.residuals(sol.x[None, :])[0]
     bad = [n for n, v in zip(names, r) if abs(v) > TOLERANCE[n]]
     if bad:
         raise InputError(f"target: no solution found from {base.name} ({' '.join(sol.message.split())}; still "
                          + ", ".join(f"{n} {v:+.3g}" for n, v in zip(names, r)) + " off): " + _advice(names, keys))
-    new = study.point_setup(base, keys, sol.x, base.name)
-    out = TargetResult(base, new, at_kph, keys, list(x0), [float(v) for v in sol.x], targets, {}, evaluations=count[0])
-    for which, s in (("base", base), ("new", new)):
-        _, q = runs.solve([within(s)], speeds)
-        for v in (at_kph, base.top_speed_kph):
+    new = with_values(base, dict(zip(keys, sol.x)), base.name)
+    out = TargetResult(base, new, at_kph, keys, list(x0), [float(v) for v in sol.x], targets, {},
+                       evaluations=problem.count)
+    _figures_of(out, problem)
+    out.achieved = {n: targets[n] + v for n, v in zip(names, r)}
+    return out
+
+
+def _unknowns(targets: dict, by: list[str], balance: bool) -> list[str]:
+    """The keys solved for: the ``by`` keys, then the static heights of the ride-height targets they
+    leave (an InputError when there is nothing to reach or not one unknown per target)."""
+    if not targets:
+        raise InputError("target: give what to reach: --frh MM, --rrh MM and/or --balance PCT")
+    if balance and not by:
+        raise InputError("target --balance needs --by KEY: the key that moves the balance (e.g. a wing's "
+                         "aero.wings.0.angle_deg, or aero.balance.reference_front_pct)")
+    if len(by) > len(targets):
+        raise InputError(f"target: {len(by)} --by keys for {len(targets)} target(s): one unknown per target")
+    return by + [STATIC[n] for n in ("frh", "rrh") if n in targets][: len(targets) - len(by)]
+
+
+class _Problem:
+    """The targets' residuals at the unknowns' values and their Jacobian (forward differences), each
+    evaluation one batch through the quasi-static solver where the maps are shared (called as
+    scipy's ``root`` calls it: ``x -> (residuals, Jacobian)``)."""
+
+    def __init__(self, base, at_kph: float, targets: dict, keys: list[str], x0, scenario: str | None):
+        from ridecalc.analysis import scenarios
+
+        self.base, self.targets, self.keys, self.names = base, targets, keys, list(targets)
+        self.within = (lambda s: s) if scenario is None else (lambda s: scenarios.apply(s, scenario))
+        self.maps = None if _maps_vary(keys) else runs.car_batch([base]).maps
+        x0_, x1_, y0_, y1_ = (self.maps or runs.car_batch([base]).maps).czs.domain
+        for n, lo, hi in (("frh", x0_, x1_), ("rrh", y0_, y1_)):
+            if n in targets and not lo <= targets[n] <= hi:
+                raise InputError(f"target: {n.upper()} {targets[n]:g} mm lies outside the aero map ({n.upper()} "
+                                 f"{lo:g}-{hi:g} mm): the maps cannot tell what the car does there")
+        self.at_kph = at_kph
+        self.speeds = _speeds(at_kph, base.top_speed_kph)
+        self.k_at = self.speeds.index(at_kph)
+        self.steps = np.array([STEP_MM if k in STATIC.values() else STEP_REL * max(abs(v), 1.0)
+                               for k, v in zip(keys, x0)])
+        self.count = 0
+
+    def solve(self, points):
+        """The quasi-static results of the base at each row of ``points`` (one batch where the maps
+        are shared)."""
+        base = self.base
+        setups = [self.within(with_values(base, dict(zip(self.keys, p)), f"{base.name} [target]")) for p in points]
+        self.count += len(setups)
+        if self.maps is not None:
+            return [runs.solve(setups, self.speeds, self.maps)[1]], [(0, b) for b in range(len(setups))]
+        out = [runs.solve([s], self.speeds)[1] for s in setups]  # a map key: each its own maps
+        return out, [(i, 0) for i in range(len(setups))]
+
+    def residuals(self, points):
+        res, where = self.solve(points)
+        r = np.empty((len(points), len(self.names)))
+        for row, (i, b) in enumerate(where):
+            q = res[i]
+            if not q.converged[b, : self.k_at + 1].all():
+                raise ConvergenceError(runs.convergence_message(self.base, q, b))
+            got = _figures(q, self.k_at, b)
+            r[row] = [got[{"frh": "frh_mm", "rrh": "rrh_mm", "balance": "balance_front_pct"}[n]] - self.targets[n]
+                      for n in self.names]
+        return r
+
+    def __call__(self, x):
+        pts = np.vstack([x, x + np.diag(self.steps)])
+        r = self.residuals(pts)
+        return r[0], ((r[1:] - r[0]) / self.steps[:, None]).T
+
+
+def _figures_of(out: TargetResult, problem: _Problem) -> None:
+    """The base's and the new setup's figures at the target speed and at top speed (in the scenario
+    the targets are in); the new setup's dynamic heights must lie inside the aero map."""
+    at_kph, speeds = out.at_kph, problem.speeds
+    for which, s in (("base", out.base), ("new", out.setup)):
+        _, q = runs.solve([problem.within(s)], speeds)
+        for v in (at_kph, out.base.top_speed_kph):
             out.figures[(which, v)] = _figures(q, speeds.index(v))
         if which == "new":
             if not q.converged[0].all():
@@ -168,8 +194,6 @@ def solve_target(base: HalfCarSetup, at_kph: float, frh_mm: float | None = None,
                 raise InputError(f"target: FRH {f:.1f} / RRH {rr:.1f} mm at {at_kph:g} kph lie outside the aero map "
                                  f"(FRH {x0_:g}-{x1_:g}, RRH {y0_:g}-{y1_:g} mm): the maps cannot tell what the car "
                                  "does there")
-    out.achieved = {n: targets[n] + v for n, v in zip(names, r)}
-    return out
 
 
 def _advice(names: list[str], keys: list[str]) -> str:

@@ -11,13 +11,16 @@ from __future__ import annotations
 import difflib
 import os
 import unicodedata
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
+    Tag,
     ValidationError,
     field_validator,
     model_validator,
@@ -109,12 +112,52 @@ class AerRef(_Model):
 
 
 class WingDelta(_Model):
-    """Eq. 3: delta = b1 alpha^2 + b2 alpha + b3 + c, in the quantity's absolute unit."""
+    """One map quantity's Eq. 3 term (the form of 0.9 and before, still read as it was): delta =
+    b1 alpha^2 + b2 alpha + b3 + c, alpha its ``angle_deg``, in the quantity's absolute unit. One
+    wing is one entry of :class:`Wing` with a term per quantity it moves and one angle."""
 
     quantity: Literal["czs", "cds", "balance"]
     angle_deg: num(ge=-90, le=90) = 0.0
     b: Annotated[list[Real], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
     c: Real = 0.0
+
+
+class Eq3(_Model):
+    """Eq. 3's coefficients for one quantity: delta = b1 a^2 + b2 a + b3 + c (CzS, CdS in m^2; the
+    balance in %-points), a the wing's angle change from the maps' (its ``reference_angle_deg``)."""
+
+    b: Annotated[list[Real], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    c: Real = 0.0
+
+
+class Wing(_Model):
+    """A wing (or a flap) the engineer turns: one angle for everything it moves. ``reference_angle_deg``
+    is the angle the aero maps were made at (there every term but b3 + c is nought)."""
+
+    name: Annotated[str, Field(min_length=1, max_length=40)]
+    angle_deg: num(ge=-90, le=90)
+    reference_angle_deg: num(ge=-90, le=90) = 0.0
+    czs: Eq3 | None = None
+    cds: Eq3 | None = None
+    balance: Eq3 | None = None
+
+    @model_validator(mode="after")
+    def _moves_something(self):
+        if self.czs is None and self.cds is None and self.balance is None:
+            raise ValueError("a wing moves at least one of czs, cds, balance (each {b: [b1, b2, b3], c})")
+        return self
+
+    def term(self, quantity: str):
+        return getattr(self, quantity)
+
+    @property
+    def alpha_deg(self) -> float:
+        return self.angle_deg - self.reference_angle_deg
+
+
+def _wing_entry(v):
+    """A wing entry's form: a one-quantity term (``quantity:``) or a wing (``name:``)."""
+    return "term" if isinstance(v, dict) and "quantity" in v or isinstance(v, WingDelta) else "wing"
 
 
 class DecayReference(_Model):
@@ -175,7 +218,8 @@ class HalfCarAero(_Model):
     floor_length_m: num(gt=0, le=20) = 2.5
     decay: Decay | None = None
     unsteady: Unsteady | None = None
-    wings: list[WingDelta] = []
+    wings: list[Annotated[Union[Annotated[WingDelta, Tag("term")], Annotated[Wing, Tag("wing")]],
+                          Discriminator(_wing_entry)]] = []
     correlation: Correlation = Correlation()
 
     @model_validator(mode="after")
@@ -691,8 +735,24 @@ def _load_chain(path: Path, seen: tuple[str, ...]):
     return data, locs
 
 
-def load_setup(path: str | Path) -> Setup:
-    """Read a setup (and the car it names), merge, validate; raise InputError listing every problem."""
+@dataclass(frozen=True)
+class Loaded:
+    """A setup as read from its files: the validated setup, where each key was found (``locations``)
+    for the messages of the checks made above this layer, the scenarios' problems (their keys
+    checked against the setup's), and the file named."""
+
+    setup: Setup
+    locations: Locations
+    file: str
+    scenario_problems: list
+
+
+def load_document(path: str | Path) -> Loaded:
+    """Read a setup (and the car it names), merge, validate the schema and the checks across keys;
+    raise InputError listing every problem (the element laws' checks are
+    :func:`ridecalc.analysis.setups.load_setup`'s, which every command uses)."""
+    from ridecalc.input import keys
+
     path = Path(path)
     file = str(path)
     data, locs = _load_chain(path, ())
@@ -706,24 +766,33 @@ def load_setup(path: str | Path) -> Setup:
     except ValidationError as exc:
         problems = _format_errors(exc, locs, file, cls)
         raise InputError(f"{file}: {len(problems)} problem(s)", problems) from None
-    _check_physical(setup, locs, file)
-    from ridecalc.physics.car import static_problems  # the element laws decide what is impossible
-
-    problems = [f"{_where(locs, key, file)}: {'.'.join(key)}: {msg}" for key, msg in static_problems(setup)]
-    from ridecalc.analysis import scenarios  # a scenario's keys are the setup's: checked with it
-
-    for name in setup.scenarios:
+    check_physical(setup, locs, file)
+    scenario_problems = []
+    for name in setup.scenarios:  # a scenario's keys are the setup's: checked with it
         try:
-            scenarios.changes(setup, name)
+            keys.scenario_changes(setup, name)
         except InputError as exc:
-            problems.append(f"{_where(locs, ('scenarios', name), file)}: {exc}")
-    if problems:
-        raise InputError(f"{file}: {len(problems)} problem(s)", problems)
-    return setup
+            scenario_problems.append(f"{_where(locs, ('scenarios', name), file)}: {exc}")
+    return Loaded(setup, locs, file, scenario_problems)
 
 
-def _check_physical(setup: Setup, locs: Locations, file: str) -> None:
-    """Checks across keys that a field validator cannot see."""
+def load_setup(path: str | Path) -> Setup:
+    """:func:`load_document`'s setup, its scenarios' problems raised (the element laws unchecked:
+    ``ridecalc.load_setup`` checks them too)."""
+    loaded = load_document(path)
+    if loaded.scenario_problems:
+        raise InputError(f"{loaded.file}: {len(loaded.scenario_problems)} problem(s)", loaded.scenario_problems)
+    return loaded.setup
+
+
+def where(locs: Locations, key: tuple, file: str) -> str:
+    """``file:line`` of ``key`` (a tuple of its parts) as the files of a setup give it."""
+    return _where(locs, key, file)
+
+
+def check_physical(setup: Setup, locs: Locations | None = None, file: str = "@") -> None:
+    """Checks across keys that a field validator cannot see (an InputError listing them)."""
+    locs = {} if locs is None else locs
     problems = []
     if setup.speeds_kph is not None and len(setup.speeds_kph) == 3:
         start, stop, step = setup.speeds_kph

@@ -32,7 +32,7 @@ from ridecalc.input.config import (
 FLAGS = {"top_speed_kph": "--top-speed", "margin_kph": "--margin-kph", "rh_tolerance_mm": "--rh-tolerance-mm",
          "balance_tolerance_pct": "--balance-tolerance", "min_clearance_mm": "--min-clearance-mm",
          "decision_kph": "--at", "ref_speeds_kph": "--ref-speeds", "objective": "--objective",
-         "road_seed": "--seed", "seeds": "--seeds", "roughness": "--roughness"}
+         "road_seed": "--road-seed", "seeds": "--seeds", "roughness": "--roughness"}
 MAX_SEED = 2**32 - 1
 
 

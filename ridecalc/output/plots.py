@@ -507,8 +507,10 @@ def short_names(keys: list[str]) -> list[str]:
 
 def study_plot(res, path: Path) -> None:
     """A design study: the porpoising onset against each varied key (no onset in the analysed
-    range drawn at that range's end, hollow), points that qualify in colour, the base and the
-    recommended point marked; the top speed and the margin as lines."""
+    range drawn at that range's end, hollow), each point coloured by the next key's value (so a
+    tuning peak over one key is seen against the other), points that qualify ringed in black, the
+    base (where it is a point of the study) and the recommended point marked; the top speed and the
+    margin as lines."""
     plt = _pyplot()
     keys = list(res.varied_keys)
     x = np.asarray(res.varied, float)
@@ -517,22 +519,38 @@ def study_plot(res, path: Path) -> None:
     none = ~np.isfinite(onset)
     y = np.where(none, reach, onset)
     ok = np.asarray(res.eligible, bool)
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 4.2), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys) + (0.8 if len(keys) > 1 else 0), 4.2),
+                             squeeze=False, sharey=True)
     for j, (a, key) in enumerate(zip(axes[0], keys)):
-        for sel, style in ((~ok & ~none, dict(color="0.55", marker="o", ls="", ms=4)),
-                           (~ok & none, dict(mec="0.55", mfc="none", marker="o", ls="", ms=4)),
-                           (ok & ~none, dict(color="tab:blue", marker="o", ls="", ms=5)),
-                           (ok & none, dict(mec="tab:blue", mfc="none", marker="o", ls="", ms=5, mew=1.3))):
-            a.plot(x[sel, j], y[sel], **style)
+        if len(keys) > 1:
+            other = (j + 1) % len(keys)
+            c = x[:, other]
+            for sel, face in ((~none, None), (none, "none")):
+                sc = a.scatter(x[sel, j], y[sel], c=c[sel], cmap="viridis", vmin=c.min(), vmax=c.max(), s=22,
+                               **({"facecolors": "none"} if face else {}))
+                if face:  # hollow: the colour on the edge
+                    sc.set_edgecolors(plt.get_cmap("viridis")((c[sel] - c.min()) / max(np.ptp(c), 1e-12)))
+            a.scatter(x[ok, j], y[ok], s=60, facecolors="none", edgecolors="k", linewidths=1.0)
+            bar = fig.colorbar(plt.cm.ScalarMappable(norm=plt.Normalize(c.min(), c.max()), cmap="viridis"), ax=a,
+                               pad=0.02)
+            bar.set_label(short_names(keys)[other], fontsize=8)
+        else:
+            for sel, style in ((~ok & ~none, dict(color="0.55", marker="o", ls="", ms=4)),
+                               (~ok & none, dict(mec="0.55", mfc="none", marker="o", ls="", ms=4)),
+                               (ok & ~none, dict(color="tab:blue", marker="o", ls="", ms=5)),
+                               (ok & none, dict(mec="tab:blue", mfc="none", marker="o", ls="", ms=5, mew=1.3))):
+                a.plot(x[sel, j], y[sel], **style)
         a.axhline(res.top_kph, color="k", lw=0.8)
         a.axhline(res.top_kph + res.margin_kph, color="k", lw=0.8, ls="--")
-        a.plot(x[res.base_index, j], y[res.base_index], "ks", mfc="none", ms=11, mew=1.4)
+        if res.base_exact:
+            a.plot(x[res.base_index, j], y[res.base_index], "ks", mfc="none", ms=11, mew=1.4)
         if res.best >= 0:
             a.plot(x[res.best, j], y[res.best], "w*", ms=15, mec="k")
         a.set(xlabel=key, title=short_names(keys)[j])
         a.grid(alpha=0.3)
     axes[0][0].set_ylabel("porpoising onset [kph]")
-    fig.suptitle(f"{res.base.name}: {x.shape[0]} points\nblue: qualify; hollow: no onset up to {reach:g} kph; "
+    how = ("colour: the next key's value; ringed: qualify" if len(keys) > 1 else "blue: qualify")
+    fig.suptitle(f"{res.base.name}: {x.shape[0]} points\n{how}; hollow: no onset up to {reach:g} kph; "
                  f"solid line: top speed, dashed: + margin; square: base; star: recommended", fontsize=9)
     fig.tight_layout()
     _save(fig, path)

@@ -377,8 +377,8 @@ def simulate_report(name: str, outcome, b: int = 0) -> Report:
                         if v.porpoising else "none porpoises"))
     if v.bump_response and not v.porpoising:
         notes.append(bump_text(v))
-    if outcome.sim.model.extras and outcome.batch.col("md_mass")[b] > 0:  # what stroke the mass damper needs
-        travel = np.abs(outcome.sim["md_travel"][b::len(outcome.setups)]) / MM
+    travel = outcome.mass_damper_travel_mm(b)
+    if travel is not None:  # what stroke the mass damper needs
         rows.append(["mass_damper_stroke_mm", float(travel.max())])
         notes.append(f"mass damper: travels up to {travel.max():.1f} mm from its rest on the body (over "
                      f"{travel.shape[0]} road{'s' if travel.shape[0] > 1 else ''}; no stroke limit is modelled)")
@@ -460,7 +460,7 @@ def sweep_rows(res, start: int = 0, stop: int | None = None) -> Iterator[list]:
             row += [v.porpoising, v.onset_kph, v.freq_hz, v.peak_g, v.wk_rms_m_s2, v.min_frh_mm, v.min_rrh_mm]
         low = res.min_rh_mm[i] if res.min_rh_mm is not None else (np.nan, np.nan)
         row += [bool(res.plank[i]), float(low[0]), float(low[1])] + ([res.lap_time_s[i]] if laps else []) + [
-            onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best, i == res.base_index,
+            onset_kph[i], margin[i], onset, bool(res.eligible[i]), i == res.best, i == res.base_index and res.base_exact,
             res.ruled_out[i] if res.ruled_out else "", res.ruled_out_detail[i] if res.ruled_out_detail else ""]
         yield row
 
@@ -503,6 +503,14 @@ def _parquet():
     return pq, pa
 
 
+def _base_values(res) -> list[float]:
+    """The base setup's values of a study's keys."""
+    from ridecalc.input import keys
+
+    data = res.base.model_dump()
+    return [float(keys.get(data, k)) for k in res.varied_keys]
+
+
 def _pick_lines(res) -> list[str]:
     """The recommendation, as an engineer reads it first: the pick and its changes, what it buys
     against the base, its balance shift, margin and lowest ride heights; or the nearest miss."""
@@ -530,7 +538,8 @@ def _pick_lines(res) -> list[str]:
     roads = f", on {res.seeds} roads" if res.seeds > 1 else ""
     out = [f"recommended: point {b}: {what}"]
     fz, fz0 = res.downforce_n[b, k], res.downforce_n[base, k]
-    buys = f"  downforce {fz:.0f} N at {d:g} kph ({fz - fz0:+.0f} N against the base's {fz0:.0f})"
+    whose = "the base's" if res.base_exact else f"point {base}'s, the nearest to the base"
+    buys = f"  downforce {fz:.0f} N at {d:g} kph ({fz - fz0:+.0f} N against {whose} {fz0:.0f})"
     if res.laps_s is not None:
         t0, t1 = res.laps_s
         buys += f"; quasi-static lap {t1:.2f} s ({t1 - t0:+.2f} s against the base's {t0:.2f})"
@@ -621,10 +630,16 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     rows = list(sweep_rows(res)) if rows else []
     marks = {}
     for i in range(len(rows)):
-        label = " ".join(x for x, on in (("base", i == res.base_index), ("BEST", i == res.best)) if on)
+        label = " ".join(x for x, on in (("base", i == res.base_index and res.base_exact), ("BEST", i == res.best))
+                         if on)
         if label:
             marks[i] = label
     notes = _pick_lines(res)
+    if not res.base_exact:
+        here = ", ".join(f"{k} = {v:g}" for k, v in zip(res.varied_keys, _base_values(res)))
+        near = ", ".join(f"{k} = {v:g}" for k, v in zip(res.varied_keys, res.varied[res.base_index]))
+        notes.insert(1, f"  the base ({here}) is not a point of this study; the nearest is point {res.base_index} "
+                        f"({near})")
     for i, passed, why in res.checked:
         if not passed:
             notes.append(f"  point {i} ({res.frh_mm[i]:g}/{res.rrh_mm[i]:g} mm) ruled out: {why}")
@@ -647,13 +662,15 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     notes.append(coverage.analysed(0, res.stab_max_kph, "linear stability")
                  + (f"; time domain up to {res.td_max_kph:.0f} kph" if np.isfinite(res.td_max_kph) else ""))
     if res.sensitivity:
-        for figure in ("onset_kph", "downforce_n"):
-            part = sorted((c for c in res.sensitivity if c[0] == figure), key=lambda c: -abs(c[2]))
+        for figure, unit in (("onset_kph", "kph"), ("downforce_n", "N")):
+            part = sorted((c for c in res.sensitivity if c.figure == figure), key=lambda c: -c.spread)
             if part:
-                notes.append(f"sensitivity of {figure} (standardised linear coefficients): "
-                             + ", ".join(f"{key} {c:+.2f}" for _, key, c in part))
+                notes.append(f"sensitivity of {figure} (its mean over each key's values, highest minus lowest): "
+                             + ", ".join(f"{c.key} {c.spread:.0f} {unit} (highest at {c.highest_at:g})"
+                                         for c in part))
     summary = {"setup": res.base.name, "points": int(res.frh_mm.size), "recommended_point": res.best if res.best >= 0 else None,
-               "base_point": res.base_index, "decision_kph": d, "top_kph": res.top_kph,
+               "base_point": res.base_index if res.base_exact else None, "nearest_base_point": res.base_index,
+               "decision_kph": d, "top_kph": res.top_kph,
                "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
                "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective,
                "rule": res.rule.describe() if res.rule is not None else None}
@@ -671,7 +688,8 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
         summary["scenario_onsets_kph"] = {str(c): {n: _clean(o) for n, o in on.items()}
                                           for c, on in res.scenario_onsets.items() if on}
     if res.sensitivity:
-        summary["sensitivity"] = {f"{f}:{k}": c for f, k, c in res.sensitivity}
+        summary["sensitivity"] = {f"{c.figure}:{c.key}": {"spread": c.spread, "highest_at": c.highest_at,
+                                                          "end_to_end": c.end_to_end} for c in res.sensitivity}
     if wide:
         table = ["point"] + keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
                 [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
@@ -983,12 +1001,13 @@ def optimise_report(o) -> Report:
                  "through the sweep's checks"
                  + (f" ({res.extra_runs} extra time-domain runs on {res.seeds} roads)" if res.extra_runs else ""))
     step = max(1, -(-len(o.history) // 8))
-    shown = o.history[::step] + ([o.history[-1]] if (len(o.history) - 1) % step else [])
+    last = len(o.history) - 1
+    shown = [(i, o.history[i]) for i in list(range(0, len(o.history), step)) + ([last] if last % step else [])]
     what = "shortest quasi-static lap" if o.objective == "laptime" else f"most downforce at {res.decision_kph:g} kph"
     notes.append(f"convergence ({what} among feasible points; generation: evaluations, best, feasible share): "
-                 + "; ".join(f"{o.history.index(g)}: {g.evaluations}, "
+                 + "; ".join(f"{i}: {g.evaluations}, "
                              + (fmt.format(g.best) + f" {unit}" if np.isfinite(g.best) else "none")
-                             + f", {100 * g.feasible_share:.0f} %" for g in shown))
+                             + f", {100 * g.feasible_share:.0f} %" for i, g in shown))
     by = "stability in the search; the time domain on the finalists" if res.td and res.td[0] is not None else \
         "stability only: --no-time-domain"
     notes.append(f"rule: {what}, onset ({by}) at least {res.margin_kph:g} kph over the top speed {res.top_kph:g} kph, "
@@ -1042,6 +1061,8 @@ def calibration_report(c) -> Report:
     """``ridecalc calibrate``: each unknown before and after with its 95 % interval (or why it was
     not fitted), the RMS differences before and after per ride height and per 20 kph bin, and the
     pairs of keys this log cannot tell apart."""
+    from ridecalc.analysis import calibration as cal
+
     rows = []
     for u in c.unknowns:
         after = c.value[u.key]
@@ -1050,14 +1071,49 @@ def calibration_report(c) -> Report:
         rows.append([u.key, u.given if u.given is not None else u.start, after, c.ci95.get(u.key, float("nan")),
                      u.low, u.high, status])
     used = int(c.used.sum())
-    notes = []
     before, after = c.comparison("before"), c.comparison("after")
+    notes = _calibration_findings(c, before, after)
+    first = len(notes)
+    notes.append(f"fitted to {used} of {c.speed_kph.size} samples: steady speed (within {cal.STEADY_ACCEL_M_S2:g} "
+                 f"m/s^2 over {cal.SMOOTH_S:g} s) at {cal.MIN_SPEED_KPH:g} kph or more, every ride height logged; "
+                 f"quasi-static model at each sample's speed; scipy's least_squares (trf, bounds): {c.message.rstrip('.')} "
+                 f"after {c.cost_evaluations} evaluations")
+    if c.fitted:
+        notes.append(f"95 % intervals from the Jacobian and the residual variance, widened by the residuals' lag-one "
+                     f"autocorrelation ({c.autocorrelation:.2f})")
+    lines = ["model - log RMS per 20 kph bin [mm]:", "    speed  samples" + "".join(
+        f"  {a.upper()} before  after" for a in c.logged_mm)]
+    width = cal.logs.BIN_KPH
+    for lo, count, rms in c.bin_rms(after.bins_kph, width):
+        parts = [f"  {rms[a][0]:10.2f} {rms[a][1]:6.2f}" for a in c.logged_mm]
+        lines.append(f"  {lo:3.0f}-{lo + width:<3.0f} {count:8d}" + "".join(parts))
+    notes.append("\n".join(lines))
+    names = list(c.fitted)
+    summary = {"setup": c.base.name, "log": c.run.file, "samples": int(c.speed_kph.size), "used": used,
+               "values": {k: float(v) for k, v in c.value.items()}, "ci95": dict(c.ci95),
+               "fitted": names, "unseen_rms_mm": dict(c.unseen), "autocorrelation": c.autocorrelation,
+               "correlation": {a: {b: float(c.correlation[i, j]) for j, b in enumerate(names)}
+                               for i, a in enumerate(names)},
+               "rms_before_mm": {a: before.rms_mm[a] for a in c.logged_mm},
+               "rms_after_mm": {a: after.rms_mm[a] for a in c.logged_mm}}
+    if c.porpoising:
+        summary["porpoising"] = c.porpoising
+    return Report(f"{c.base.name}: calibrated to {c.run.kind} log {c.run.file}",
+                  ["key", "before", "after", "ci95", "low", "high", "status"], rows, notes, summary,
+                  digits={u.key: SIGNIFICANT_4 for u in c.unknowns}, notes_first=first, note_width=118)
+
+
+def _calibration_findings(c, before, after) -> list[str]:
+    """What a calibration says first: the RMS before and after per ride height, then what the log
+    could not tell (correlated, unseen, undetermined keys, a key at its bound, a start moved into
+    its range) and whether what is left is noise."""
+    from ridecalc.analysis import calibration as cal
+
+    notes = []
     for a in c.logged_mm:
         m0, m1 = (round(x, 2) + 0.0 for x in (before.mean_mm[a], after.mean_mm[a]))  # no "-0.00"
         notes.append(f"{a.upper()}: model - log RMS {before.rms_mm[a]:.2f} mm before, {after.rms_mm[a]:.2f} mm after "
                      f"(mean {m0:+.2f} -> {m1:+.2f} mm)")
-    from ridecalc.analysis import calibration as cal
-
     for i in range(len(c.fitted)):
         for j in range(i + 1, len(c.fitted)):
             if c.fitted[i] in c.undetermined or c.fitted[j] in c.undetermined:
@@ -1090,40 +1146,7 @@ def calibration_report(c) -> Report:
         if c.fitted and after.rms_mm[a] > before.rms_mm[a] + 0.01:
             notes.append(f"warning: {a.upper()} fits worse after ({before.rms_mm[a]:.2f} -> {after.rms_mm[a]:.2f} mm "
                          "RMS): the keys fitted cannot explain this axle; fit its offset or another key")
-    first = len(notes)
-    notes.append(f"fitted to {used} of {c.speed_kph.size} samples: steady speed (within {cal.STEADY_ACCEL_M_S2:g} "
-                 f"m/s^2 over {cal.SMOOTH_S:g} s) at {cal.MIN_SPEED_KPH:g} kph or more, every ride height logged; "
-                 f"quasi-static model at each sample's speed; scipy's least_squares (trf, bounds): {c.message.rstrip('.')} "
-                 f"after {c.cost_evaluations} evaluations")
-    if c.fitted:
-        notes.append(f"95 % intervals from the Jacobian and the residual variance, widened by the residuals' lag-one "
-                     f"autocorrelation ({c.autocorrelation:.2f})")
-    lines = ["model - log RMS per 20 kph bin [mm]:", "    speed  samples" + "".join(
-        f"  {a.upper()} before  after" for a in c.logged_mm)]
-    width = cal.logs.BIN_KPH
-    for v in after.bins_kph:
-        lo = v - width / 2
-        sel = c.used & (c.speed_kph >= lo) & (c.speed_kph < lo + width)
-        parts = []
-        for a in c.logged_mm:
-            d0 = c.before_mm[a][sel] - c.logged_mm[a][sel]
-            d1 = c.after_mm[a][sel] - c.logged_mm[a][sel]
-            parts.append(f"  {np.sqrt(np.mean(d0 ** 2)):10.2f} {np.sqrt(np.mean(d1 ** 2)):6.2f}")
-        lines.append(f"  {lo:3.0f}-{lo + width:<3.0f} {int(sel.sum()):8d}" + "".join(parts))
-    notes.append("\n".join(lines))
-    names = list(c.fitted)
-    summary = {"setup": c.base.name, "log": c.run.file, "samples": int(c.speed_kph.size), "used": used,
-               "values": {k: float(v) for k, v in c.value.items()}, "ci95": dict(c.ci95),
-               "fitted": names, "unseen_rms_mm": dict(c.unseen), "autocorrelation": c.autocorrelation,
-               "correlation": {a: {b: float(c.correlation[i, j]) for j, b in enumerate(names)}
-                               for i, a in enumerate(names)},
-               "rms_before_mm": {a: before.rms_mm[a] for a in c.logged_mm},
-               "rms_after_mm": {a: after.rms_mm[a] for a in c.logged_mm}}
-    if c.porpoising:
-        summary["porpoising"] = c.porpoising
-    return Report(f"{c.base.name}: calibrated to {c.run.kind} log {c.run.file}",
-                  ["key", "before", "after", "ci95", "low", "high", "status"], rows, notes, summary,
-                  digits={u.key: SIGNIFICANT_4 for u in c.unknowns}, notes_first=first, note_width=118)
+    return notes
 
 
 def porpoising_calibration_report(base, run, p: dict) -> Report:

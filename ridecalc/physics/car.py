@@ -42,7 +42,6 @@ from ridecalc.physics.elements import (
     tyre_rate,
 )
 from ridecalc.errors import InputError
-from ridecalc.input.mapfile import MapData, read_floor_map, read_aer, read_map, read_run_list
 
 # --- parameter records ------------------------------------------------------------------------
 # Every compiled kernel reads a setup's parameters from named records (numpy structured dtypes,
@@ -82,10 +81,13 @@ CORNER = _record(("spring", SPRING), ("third", THIRD), ("damper", DAMPER), ("tyr
 # [m] (tau = length / V; both 0: no lag), the quarter car's upper-body CzS [m^2]; plank contact
 # stiffness [N/m] and damping [N s/m]; the maps' correlation: CzS and CdS factors, balance shift
 # (a fraction, added); a tuned mass damper: its mass [kg] (0: none; within m_sprung and i_pitch),
-# spring [N/m] and damping [N s/m], its place ahead of the CG [m]
+# spring [N/m] and damping [N s/m], its place ahead of the CG [m]; the wings' Eq. 3 deltas beyond
+# what the batch's maps carry (CzS, CdS [m^2], balance [fraction]: 0 where the setup's wings are
+# the maps' own), so that a wing's angle can differ from setup to setup in one batch
 BODY = _record("m_sprung", "a", "b", "wheelbase", "i_pitch", "h_cg", "m_total", "seat",
                "rho", "h_drag", "inv_decay", "lag_time", "lag_length", "upper_czs", "k_plank", "c_plank",
-               "czs_scale", "cds_scale", "bal_shift", "md_mass", "md_k", "md_c", "md_x")
+               "czs_scale", "cds_scale", "bal_shift", "md_mass", "md_k", "md_c", "md_x",
+               "czs_wing", "cds_wing", "bal_wing")
 AXLES = ("front", "rear")
 # Axle indices for the compiled kernels, typed int64: a literal 0 or 1 at a call site would make
 # numba compile a separate copy of every corner function for each axle.
@@ -199,28 +201,27 @@ class Maps:
     cds: aero.Surface
     balance: aero.Surface
     sources: dict = field(default_factory=dict)  # quantity -> MapData
+    wings: dict = field(default_factory=dict)    # quantity -> the wings' Eq. 3 delta the surfaces carry (absolute)
 
 
-def _wing_offset(deltas: list, quantity: str) -> float:
-    """The Eq. 3 deltas of the wings on one map quantity (m^2, or points of balance)."""
-    return sum(aero.wing_delta(w.b, w.c, w.angle_deg) for w in deltas if w.quantity == quantity)
-
-
-def _load_surface(ref, method: aero.FitChoice, quantity: str, deltas: list) -> tuple[aero.Surface, MapData]:
-    if ref.columns is not None:
-        frh, rrh, vals = read_run_list(ref.file, {"frh": ref.columns.frh, "rrh": ref.columns.rrh,
-                                                  "value": ref.columns.value}, ref.ride_height_unit)
-        data = MapData(str(ref.file), frh, rrh, vals["value"], quantity=quantity)
-    else:
-        data = read_map(ref.file, {"czs": "czs_m2", "cds": "cds_m2", "balance": "balance_front"}[quantity])
-    factor, offset = to_absolute(ref, quantity, deltas)
-    return aero.scaled(aero.fit(data, method), factor, offset), data
+def wing_offset(wings: list, quantity: str) -> float:
+    """The Eq. 3 deltas of the wings on one map quantity (m^2, or points of balance): a wing's term
+    for the quantity at its angle change, or a one-quantity entry's at its angle."""
+    total = 0.0
+    for w in wings:
+        if hasattr(w, "quantity"):
+            if w.quantity == quantity:
+                total += aero.wing_delta(w.b, w.c, w.angle_deg)
+        elif w.term(quantity) is not None:
+            t = w.term(quantity)
+            total += aero.wing_delta(t.b, t.c, w.alpha_deg)
+    return total
 
 
 def to_absolute(ref, quantity: str, deltas: list) -> tuple[float, float]:
     """Factor and offset that turn a map's values as given into the absolute ones the solver uses
     (m^2, or front fraction), the wings' Eq. 3 deltas included; ``ref`` None: already absolute."""
-    offset = _wing_offset(deltas, quantity)
+    offset = wing_offset(deltas, quantity)
     values = "absolute" if ref is None else ref.values
     if values == "coefficient":  # CzS or CdS = coefficient x reference area
         return ref.reference_area_m2, offset
@@ -237,48 +238,30 @@ def to_absolute(ref, quantity: str, deltas: list) -> tuple[float, float]:
     raise AssertionError(values)  # validated with the config
 
 
-def _axle_surfaces(a, method: aero.FitChoice) -> dict:
-    """CzS and balance from front and rear coefficients per run: CzS = (front + rear) x area,
-    balance = front / (front + rear), each fitted as a map of its own."""
-    ax = a.axles
-    c = ax.columns
-    frh, rrh, vals = read_run_list(ax.file, {"frh": c.frh, "rrh": c.rrh, "front": c.front, "rear": c.rear},
-                                   ax.ride_height_unit)
-    area = ax.reference_area_m2 if ax.values == "coefficient" else 1.0
-    total = (vals["front"] + vals["rear"]) * area
-    if (total <= 0).any():
-        k = int(np.flatnonzero(total <= 0)[0])
-        raise InputError(f"{ax.file}: run {k + 1}: front + rear downforce is not positive ({total[k]:g})")
-    return {q: _absolute_surface(MapData(str(ax.file), frh, rrh, v, quantity=q), a.wings, method)
-            for q, v in (("czs", total), ("balance", vals["front"] * area / total))}
-
-
-def _absolute_surface(data: MapData, wings: list, method: aero.FitChoice) -> tuple[aero.Surface, MapData]:
-    """A map already in absolute units (m^2, front fraction), fitted, with the wings' deltas."""
-    factor, offset = to_absolute(None, data.quantity, wings)
-    return aero.scaled(aero.fit(data, method), factor, offset), data
-
-
-def _aer_surfaces(a, method: aero.FitChoice) -> dict:
-    """CzS, CdS and balance from a .aer file's force tables at its reference speed and density."""
-    return {q: _absolute_surface(d, a.wings, method) for q, d in read_aer(a.aer.file).maps().items()}
-
-
 def fit_choice(a) -> aero.FitChoice:
     """The map fit of a half car's aero section."""
     return aero.FitChoice(a.fit, a.rbf.kernel, float(a.rbf.smoothing))
 
 
-def load_maps(setup: HalfCarSetup) -> Maps:
+def fit_maps(setup: HalfCarSetup, data: dict) -> Maps:
+    """The setup's three maps fitted (its ``aero.fit``) and in absolute units with its wings' Eq. 3
+    deltas, from their data (``ridecalc.input.aerodata.half_car``: quantity -> (MapData, its map
+    reference or None when absolute, the key that named it)); a map that cannot be the car's (a
+    unit slip) is refused naming its file and key."""
     a = setup.aero
     out, src = {}, {}
     choice = fit_choice(a)
-    given = _axle_surfaces(a, choice) if a.axles is not None else _aer_surfaces(a, choice) if a.aer is not None else {}
     for q in ("czs", "cds", "balance"):
-        out[q], src[q] = given[q] if q in given else _load_surface(getattr(a, q), choice, q, a.wings)
-        where = "aero.axles" if a.axles is not None and q != "cds" else "aero.aer" if a.aer is not None else f"aero.{q}"
-        check_domain(setup, out[q].domain, f"{src[q].file}: {where}")
-    return Maps(out["czs"], out["cds"], out["balance"], src)
+        d, ref, where = data[q]
+        factor, offset = to_absolute(ref, q, a.wings)
+        out[q], src[q] = aero.scaled(aero.fit(d, choice), factor, offset), d
+        check_domain(setup, out[q].domain, f"{d.file}: {where}")
+    return Maps(out["czs"], out["cds"], out["balance"], src, wings_absolute(a.wings))
+
+
+def wings_absolute(wings: list) -> dict:
+    """The wings' Eq. 3 deltas in the solver's units: CzS, CdS [m^2], the balance a fraction."""
+    return {q: wing_offset(wings, q) * (0.01 if q == "balance" else 1.0) for q in ("czs", "cds", "balance")}
 
 
 MIN_MAP_SPAN_MM = 1.0  # a map whose ride heights span less is in the wrong unit
@@ -497,9 +480,14 @@ def _layout(model: Layout, setups: list) -> Layout:
     return model.with_mass_damper() if any(s.mass_damper is not None for s in setups) else model
 
 
-def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
-    """Half cars (sharing the first one's aero maps) as one batch."""
-    maps = maps or load_maps(setups[0])
+def _wing_values(s: HalfCarSetup, maps: Maps) -> dict:
+    """The setup's wing deltas beyond the maps' (0 where its wings are the maps' own)."""
+    own = wings_absolute(s.aero.wings)
+    return {f"{'bal' if q == 'balance' else q}_wing": own[q] - maps.wings.get(q, 0.0) for q in own}
+
+
+def batch(setups: list[HalfCarSetup], maps: Maps) -> CarBatch:
+    """Half cars sharing one set of fitted aero maps (:func:`fit_maps`) as one batch."""
     corner = np.zeros((len(setups), 2), CORNER)
     body = np.zeros(len(setups), BODY)
     dtab = np.zeros((len(setups), 2, 2 * W_GRID_N))
@@ -530,7 +518,8 @@ def batch(setups: list[HalfCarSetup], maps: Maps | None = None) -> CarBatch:
                            k_plank=s.plank.contact_stiffness_n_per_mm * 1e3,
                            c_plank=s.plank.contact_damping_n_s_per_mm * 1e3,
                            czs_scale=s.aero.correlation.czs_scale, cds_scale=s.aero.correlation.cds_scale,
-                           bal_shift=s.aero.correlation.balance_shift_pct / 100.0, **_mass_damper_values(s)))
+                           bal_shift=s.aero.correlation.balance_shift_pct / 100.0, **_mass_damper_values(s),
+                           **_wing_values(s, maps)))
     return CarBatch(_layout(HALF, setups), corner, body, dtab, list(setups), maps=maps)
 
 
@@ -632,9 +621,10 @@ def with_static_heights(setup: HalfCarSetup, front_mm: float, rear_mm: float) ->
     return setup.model_copy(update={"static_ride_height_mm": rh})
 
 
-def quarter_batch(setups: list[QuarterCarSetup]) -> CarBatch:
-    """Quarter cars (sharing the first one's floor map) as one batch: one corner each."""
-    rh, cz = read_floor_map(setups[0].aero.floor.file)
+def quarter_batch(setups: list[QuarterCarSetup], floor_points: tuple) -> CarBatch:
+    """Quarter cars sharing one floor map (``floor_points``: its ride heights [mm] and CzS [m^2], as
+    ``ridecalc.input.aerodata.floor`` reads them) as one batch: one corner each."""
+    rh, cz = floor_points
     floor = aero.FloorCurve.from_points(rh, cz)
     corner = np.zeros((len(setups), 1), CORNER)
     body = np.zeros(len(setups), BODY)

@@ -54,9 +54,9 @@ def axle_loads(car, b, frh, rrh, v):
     q = 0.5 * body.rho * v * v
     x = frh / MM
     y = rrh / MM
-    cz = eval_surface_value(car.czs_x, car.czs_y, car.czs_c, x, y) * body.czs_scale
-    cd = eval_surface_value(car.cds_x, car.cds_y, car.cds_c, x, y) * body.cds_scale
-    ab = eval_surface_value(car.bal_x, car.bal_y, car.bal_c, x, y) + body.bal_shift
+    cz = (eval_surface_value(car.czs_x, car.czs_y, car.czs_c, x, y) + body.czs_wing) * body.czs_scale
+    cd = (eval_surface_value(car.cds_x, car.cds_y, car.cds_c, x, y) + body.cds_wing) * body.cds_scale
+    ab = eval_surface_value(car.bal_x, car.bal_y, car.bal_c, x, y) + body.bal_wing + body.bal_shift
     inv_a = body.inv_decay
     dfac, _ = decay_factor(frh, car.corner[b, 0].rh_ref, inv_a)
     dfac_r, _ = decay_factor(rrh, car.corner[b, 1].rh_ref, inv_a)
@@ -78,7 +78,11 @@ def axle_aero(car, b, frh, rrh, v, out):
     cz, czx, czy = eval_surface(car.czs_x, car.czs_y, car.czs_c, x, y)
     cd, cdx, cdy = eval_surface(car.cds_x, car.cds_y, car.cds_c, x, y)
     ab, abx, aby = eval_surface(car.bal_x, car.bal_y, car.bal_c, x, y)
-    # the correlation to the track (aero.correlation), after every other map transform
+    # a setup's own wing angles (Eq. 3) beyond the maps', then the correlation to the track
+    # (aero.correlation), after every other map transform
+    cz += body.czs_wing
+    cd += body.cds_wing
+    ab += body.bal_wing
     kz, kd = body.czs_scale, body.cds_scale
     cz, czx, czy = cz * kz, czx * kz, czy * kz
     cd, cdx, cdy = cd * kd, cdx * kd, cdy * kd
