@@ -1084,7 +1084,7 @@ def serve(idle_minutes: float = typer.Option(60.0, "--idle-minutes", min=0.1,
         else:
             typer.echo(f"a ridecalc server runs for this installation: pid {pid}, {server.address()}")
         return 0
-    return server.serve(idle_minutes, log=info, log_requests=verbose)
+    return server.serve(idle_minutes, log=info, log_requests=verbose, run=main)
 
 
 GLOBAL_FLAGS = ("--quiet", "-q", "--debug")

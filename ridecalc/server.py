@@ -33,7 +33,6 @@ import os
 import re
 import signal
 import socket
-import stat
 import struct
 import sys
 import tempfile
@@ -287,7 +286,7 @@ def warm() -> None:
     import rich.progress  # noqa: F401
     import rich.table  # noqa: F401
 
-    from ridecalc import api, cli, examples  # noqa: F401
+    from ridecalc import api, examples  # noqa: F401 - the CLI is loaded already: it started the server
     from ridecalc.analysis import (  # noqa: F401
         comparison, lap_time, porpoising, ride_height_sweep, runs, simulation, stability_analysis, study)
     from ridecalc.input.config import load_setup
@@ -300,9 +299,17 @@ def warm() -> None:
     assert not parallel._is_initialized, "the server started numba's thread pool"
 
 
-def serve(idle_minutes: float = 60.0, log=None, log_requests: bool = False) -> int:
+_RUN: list = [None]  # the command line's entry point (argv -> exit code), given by whoever serves
+
+
+def serve(idle_minutes: float = 60.0, log=None, log_requests: bool = False, run=None) -> int:
     """Serve this user's ridecalc commands until stopped (Ctrl-C, SIGTERM) or idle that long;
-    ``log`` tells when it is ready and when it stops (and, with ``log_requests``, each command)."""
+    ``log`` tells when it is ready and when it stops (and, with ``log_requests``, each command).
+    ``run`` is what runs a command in a worker (``ridecalc.cli.main``: the CLI hands itself over,
+    so that this module does not import the layer above it)."""
+    if run is None:
+        raise ValueError("serve: give run, the command line's entry point (argv -> exit code)")
+    _RUN[0] = run
     log = log or (lambda msg: sys.stderr.write(msg + "\n"))
     log_one = log if log_requests else (lambda msg: None)
     folder, name = _where()
@@ -631,9 +638,7 @@ def _work(conn: socket.socket, listener: socket.socket, fds: list[int], request:
     conn.settimeout(None)
     threading.Thread(target=watch, daemon=True).start()
     try:
-        from ridecalc.cli import main as cli_main
-
-        code = cli_main(request["argv"])
+        code = _RUN[0](request["argv"])
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         code = 130

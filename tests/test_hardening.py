@@ -225,7 +225,7 @@ OPTION_CASES = [
     (["sweep", SETUP2, "--top-speed", "inf"], "--top-speed"), (["sweep", SETUP2, "--top-speed", "-1"], "--top-speed"),
     (["sweep", SETUP2, "--at", "nan"], "--at"), (["sweep", SETUP2, "--balance-tolerance", "nan"], "--balance-tolerance"),
     (["sweep", SETUP2, "--roughness", "nan"], "--roughness"), (["sweep", SETUP2, "--roughness", "-1"], "--roughness"),
-    (["sweep", SETUP2, "--seed", "-1"], "--seed"), (["sweep", SETUP2, "--ref-speeds", ","], "--ref-speeds"),
+    (["sweep", SETUP2, "--road-seed", "-1"], "--road-seed"), (["sweep", SETUP2, "--ref-speeds", ","], "--ref-speeds"),
     (["sweep", SETUP2, "--ref-speeds", "0,250"], "--ref-speeds"), (["sweep", SETUP2, "--front", "0:nan:1"], "--front"),
     (["sweep", SETUP2, "--rear", "0:10"], "--rear"), (["sweep", SETUP2, "--front", "10:0:2"], "--front"),
     (["simulate", SETUP2, "--duration", "inf"], "--duration"), (["simulate", SETUP2, "--duration", "0"], "--duration"),

@@ -156,7 +156,7 @@ def test_a_worker_whose_client_is_gone_does_not_live_on_even_deaf_to_ctrl_c():
             "    time.sleep(60)\n"
             "    return 0\n"
             "ridecalc.cli.main = main\n"
-            "server.serve(idle_minutes=2, log_requests=True)\n")
+            "server.serve(idle_minutes=2, log_requests=True, run=main)\n")
     log = runtime / "server.log"
     with open(log, "w") as fh:
         proc = subprocess.Popen([sys.executable, "-c", deaf], env=env, cwd=runtime, stdout=fh, stderr=fh)

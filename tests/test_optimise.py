@@ -165,7 +165,8 @@ def test_the_convergence_picture_has_its_elements(two_keys, tmp_path, monkeypatc
     (["--vary", "aero.czs.file=1:2"], "maps cannot vary"),
     (["--vary", "static_ride_height_mm.front=12:26:1", "--objective", "speed"], "objective"),
     (["--vary", "static_ride_height_mm.front=12:26:1", "-o", str(SETUP2)], "input"),
-    (["--vary", "static_ride_height_mm.front=12:26:1", "-o", "best.csv"], ".yaml"),
+    (["--vary", "static_ride_height_mm.front=12:26:1", "-o", "best.png"], "not .png"),
+    (["--vary", "static_ride_height_mm.front=12:26:1", "-o", "a.yaml", "-o", "b.yml"], "one setup file at a time"),
 ])
 def test_bad_options_are_one_line_and_exit_2(args, said):
     res = runner.invoke(app, ["optimise", str(SETUP2), *args])

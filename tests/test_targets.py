@@ -89,7 +89,8 @@ def test_adjusters_give_the_crew_units(tmp_path, capsys):
     (["--at", "250"], "give what to reach"),
     (["--at", "250", "--frh", "8", "--by", "mass.nothing"], "no such key"),
     (["--at", "250", "--frh", "8", "--by", "aero.fit"], "not a number"),
-    (["--at", "250", "--frh", "8", "-o", "new.csv"], ".yaml"),
+    (["--at", "250", "--frh", "8", "-o", "new.png"], "not .png"),
+    (["--at", "250", "--frh", "8", "-o", "a.json", "-o", "b.csv"], "one results file at a time"),
 ])
 def test_unreachable_or_malformed_targets_say_why(args, says, capsys):
     code = cli.main(["target", str(S2), *args])

@@ -149,6 +149,11 @@ def _shown(v) -> str:
     return repr(v) if isinstance(v, str) else str(v)
 
 
+def _number(x) -> str:
+    """A bound as written: a whole number whole (4294967295, not 4.29497e+09)."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e16 else f"{x:g}"
+
+
 def _bounds(cls, key: str) -> dict:
     """The bounds declared on a field ({"gt"|"ge": lo, "lt"|"le": hi}), read from its annotation."""
     out: dict = {}
@@ -175,8 +180,8 @@ def _expected(e: dict, bounds: dict) -> str:
     if lo is not None or hi is not None:
         bits = []
         if lo is not None:
-            bits.append(f"{'>' if 'gt' in ctx else '>='} {lo:g}")
+            bits.append(f"{'>' if 'gt' in ctx else '>='} {_number(lo)}")
         if hi is not None:
-            bits.append(f"{'<' if 'lt' in ctx else '<='} {hi:g}")
+            bits.append(f"{'<' if 'lt' in ctx else '<='} {_number(hi)}")
         return "expected a number " + " and ".join(bits)
     return e["msg"][0].lower() + e["msg"][1:]

@@ -525,11 +525,9 @@ def study_plot(res, path: Path) -> None:
         if len(keys) > 1:
             other = (j + 1) % len(keys)
             c = x[:, other]
-            for sel, face in ((~none, None), (none, "none")):
-                sc = a.scatter(x[sel, j], y[sel], c=c[sel], cmap="viridis", vmin=c.min(), vmax=c.max(), s=22,
-                               **({"facecolors": "none"} if face else {}))
-                if face:  # hollow: the colour on the edge
-                    sc.set_edgecolors(plt.get_cmap("viridis")((c[sel] - c.min()) / max(np.ptp(c), 1e-12)))
+            colours = plt.get_cmap("viridis")((c - c.min()) / max(float(np.ptp(c)), 1e-12))
+            a.scatter(x[~none, j], y[~none], color=colours[~none], s=22)
+            a.scatter(x[none, j], y[none], facecolors="none", edgecolors=colours[none], s=22)  # hollow: no onset
             a.scatter(x[ok, j], y[ok], s=60, facecolors="none", edgecolors="k", linewidths=1.0)
             bar = fig.colorbar(plt.cm.ScalarMappable(norm=plt.Normalize(c.min(), c.max()), cmap="viridis"), ax=a,
                                pad=0.02)

@@ -619,6 +619,35 @@ RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (o
                     "reached (column eligible: passes the grid's figures, before the candidates' checks)")
 
 
+def _sweep_summary(res) -> dict:
+    """A sweep's or a study's figures by name (what its JSON carries beside the rows)."""
+    keys = list(res.varied_keys)
+    d = res.decision_kph
+    summary = {"setup": res.base.name, "points": int(res.frh_mm.size), "recommended_point": res.best if res.best >= 0 else None,
+               "base_point": res.base_index if res.base_exact else None, "nearest_base_point": res.base_index,
+               "decision_kph": d, "top_kph": res.top_kph,
+               "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
+               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective,
+               "rule": res.rule.describe() if res.rule is not None else None}
+    if res.best >= 0:
+        summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
+        summary |= {f"recommended_{k}": float(v) for k, v in zip(keys, res.varied[res.best])} if keys else {}
+        if res.laps_s is not None:
+            summary |= {"base_lap_time_s": res.laps_s[0], "recommended_lap_time_s": res.laps_s[1]}
+    if res.shape and not keys:
+        nf, nr, frh, rrh = _grid_axes(res)
+        summary["grid"] = {"frh_static_mm": [float(v) for v in frh], "rrh_static_mm": [float(v) for v in rrh],
+                           "onset_kph": [[_clean(v) for v in row] for row in res.onset_kph.reshape(nf, nr)],
+                           "ruled_out": [list(res.ruled_out[a * nr:(a + 1) * nr]) for a in range(nf)]}
+    if res.scenario_onsets:  # each checked candidate's onset in each scenario (None: none found)
+        summary["scenario_onsets_kph"] = {str(c): {n: _clean(o) for n, o in on.items()}
+                                          for c, on in res.scenario_onsets.items() if on}
+    if res.sensitivity:
+        summary["sensitivity"] = {f"{c.figure}:{c.key}": {"spread": c.spread, "highest_at": c.highest_at,
+                                                          "end_to_end": c.end_to_end} for c in res.sensitivity}
+    return summary
+
+
 def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
     """The recommendation first (before the table), the onset grid, then one row per point (a
     compact set of columns; ``wide``: the former full set); the base and the pick marked.
@@ -668,28 +697,7 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
                 notes.append(f"sensitivity of {figure} (its mean over each key's values, highest minus lowest): "
                              + ", ".join(f"{c.key} {c.spread:.0f} {unit} (highest at {c.highest_at:g})"
                                          for c in part))
-    summary = {"setup": res.base.name, "points": int(res.frh_mm.size), "recommended_point": res.best if res.best >= 0 else None,
-               "base_point": res.base_index if res.base_exact else None, "nearest_base_point": res.base_index,
-               "decision_kph": d, "top_kph": res.top_kph,
-               "balance_tolerance_pct": res.tolerance_pct, "margin_kph": res.margin_kph,
-               "rh_tolerance_mm": res.rh_tolerance_mm, "seeds": res.seeds, "objective": res.objective,
-               "rule": res.rule.describe() if res.rule is not None else None}
-    if res.best >= 0:
-        summary |= {"recommended_frh_mm": float(res.frh_mm[res.best]), "recommended_rrh_mm": float(res.rrh_mm[res.best])}
-        summary |= {f"recommended_{k}": float(v) for k, v in zip(keys, res.varied[res.best])} if keys else {}
-        if res.laps_s is not None:
-            summary |= {"base_lap_time_s": res.laps_s[0], "recommended_lap_time_s": res.laps_s[1]}
-    if res.shape and not keys:
-        nf, nr, frh, rrh = _grid_axes(res)
-        summary["grid"] = {"frh_static_mm": [float(v) for v in frh], "rrh_static_mm": [float(v) for v in rrh],
-                           "onset_kph": [[_clean(v) for v in row] for row in res.onset_kph.reshape(nf, nr)],
-                           "ruled_out": [list(res.ruled_out[a * nr:(a + 1) * nr]) for a in range(nf)]}
-    if res.scenario_onsets:  # each checked candidate's onset in each scenario (None: none found)
-        summary["scenario_onsets_kph"] = {str(c): {n: _clean(o) for n, o in on.items()}
-                                          for c, on in res.scenario_onsets.items() if on}
-    if res.sensitivity:
-        summary["sensitivity"] = {f"{c.figure}:{c.key}": {"spread": c.spread, "highest_at": c.highest_at,
-                                                          "end_to_end": c.end_to_end} for c in res.sensitivity}
+    summary = _sweep_summary(res)
     if wide:
         table = ["point"] + keys + ([] if keys else ["d_front_mm", "d_rear_mm"]) + ["frh_static_mm", "rrh_static_mm"] + \
                 [f"downforce_{v:g}kph_n" for v in res.ref_kph] + \
