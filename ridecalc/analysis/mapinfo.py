@@ -9,6 +9,7 @@ import numpy as np
 from ridecalc.analysis import aeromaps
 from ridecalc.errors import InputError
 from ridecalc.input.config import Setup
+from ridecalc.input import uncertainty
 from ridecalc.input.mapfile import read_map
 from ridecalc.physics import aero
 from ridecalc.physics import car as carmod
@@ -268,11 +269,32 @@ def grid(setup: Setup) -> dict:
             "balance_front": maps.balance(gx, gy)}
 
 
+def _uncertainty_rows(setup: Setup) -> list[list]:
+    """One row per uncertain key: its distribution about the setup's value, in the key's unit
+    (``uniform 14 +- 0.5``, ``normal 700, sd 21 (3 %)``); a correlated group's keys say so."""
+    if setup.uncertainty is None:
+        return []
+    found, _ = uncertainty.inputs(setup)
+    spreads = setup.uncertainty.spreads
+    rows = []
+    for u in found:
+        text = u.describe()
+        if u.group is not None:
+            text += f" (correlated: uncertainty.groups.{u.group})"
+        elif spreads[u.key].sd_pct is not None:
+            text += f" ({spreads[u.key].sd_pct:g} %)"
+        rows.append([f"uncertainty.{u.key}", text])
+    for g, group in enumerate(setup.uncertainty.groups):
+        rows.append([f"uncertainty.groups.{g}.covariance", str(group.covariance)])
+    return rows
+
+
 def resolved(setup: Setup) -> tuple[list[list], list[str]]:
     """The resolved configuration the run will use, key by key, plus what follows from it at rest
     (``derived.*``), and the maps' warnings (missing cells)."""
     rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))
-            if applies(setup, k)]
+            if applies(setup, k) and not k.startswith("uncertainty.")]
+    rows += _uncertainty_rows(setup)
     warnings: list[str] = []
     if isinstance(setup, carmod.HalfCarSetup):
         b = aeromaps.batch([setup])

@@ -15,7 +15,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ridecalc.errors import InputError
-from ridecalc.input import config, keys
+from ridecalc.input import config, keys, uncertainty
 from ridecalc.physics.car import static_problems
 
 
@@ -26,6 +26,7 @@ def load_setup(path: str | Path):
     s, locs, file = loaded.setup, loaded.locations, loaded.file
     problems = [f"{config.where(locs, key, file)}: {'.'.join(key)}: {msg}" for key, msg in static_problems(s)]
     problems += loaded.scenario_problems
+    problems += [f"{config.where(locs, loc, file)}: {msg}" for loc, msg in uncertainty.problems(s)]
     if not problems:  # each scenario's car, as the element laws see it (a negative inerter, a soft tyre)
         for name in s.scenarios:
             try:

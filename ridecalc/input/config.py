@@ -454,6 +454,77 @@ class MassDamperCfg(_Model):
     x_from_cg_m: num(ge=-10, le=10) = 0.0
 
 
+class Spread(_Model):
+    """One key's uncertainty: a normal of standard deviation ``sd`` (in the key's unit) or ``sd_pct``
+    (% of the key's value), or a uniform of half-width ``tolerance`` (the key's unit); exactly one."""
+
+    sd: num(gt=0, le=BIG) | None = None
+    sd_pct: num(gt=0, le=100) | None = None
+    tolerance: num(gt=0, le=BIG) | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("sd", "sd_pct", "tolerance") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("expected exactly one of sd, sd_pct, tolerance" + (f" (found {', '.join(given)})" if given else ""))
+        return self
+
+
+MAX_UNCERTAIN_KEYS = 50
+
+
+class CorrelatedGroup(_Model):
+    """Keys whose normal errors are correlated: their ``covariance`` (in the keys' units, squared),
+    symmetric positive definite, one row per key in the order of ``keys`` (as ``calibrate`` fits them)."""
+
+    keys: Annotated[list[Annotated[str, Field(min_length=1, max_length=200)]], Field(min_length=1, max_length=MAX_UNCERTAIN_KEYS)]
+    covariance: list[list[Real]]
+
+    @model_validator(mode="after")
+    def _spd(self):
+        import numpy as np
+
+        n = len(self.keys)
+        twice = sorted({k for k in self.keys if self.keys.count(k) > 1})
+        if twice:
+            raise ValueError(f"keys named twice: {', '.join(twice)}")
+        c = self.covariance
+        if len(c) != n or any(len(row) != n for row in c):
+            raise ValueError(f"covariance: expected {n} rows of {n} numbers (one per key)")
+        a = np.asarray(c, float)
+        if not np.allclose(a, a.T, rtol=1e-9, atol=0.0):
+            raise ValueError("covariance: not symmetric")
+        if np.linalg.eigvalsh(a).min() <= 0:
+            raise ValueError("covariance: not positive definite")
+        return self
+
+
+class Uncertainty(_Model):
+    """``uncertainty:`` in a setup or car: dotted setup keys, each with its :class:`Spread`
+    (``static_ride_height_mm.front: {tolerance: 0.5}``), and correlated ``groups`` of normals."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    __pydantic_extra__: dict[Annotated[str, Field(min_length=1, max_length=200)], Spread]
+    groups: Annotated[list[CorrelatedGroup], Field(max_length=MAX_UNCERTAIN_KEYS)] = []
+
+    @property
+    def spreads(self) -> dict:
+        """The keys of single distributions: {dotted key: Spread}."""
+        return dict(self.__pydantic_extra__ or {})
+
+    @model_validator(mode="after")
+    def _once(self):
+        named = list(self.spreads) + [k for g in self.groups for k in g.keys]
+        twice = sorted({k for k in named if named.count(k) > 1})
+        if twice:
+            raise ValueError(f"a key has one distribution (named more than once: {', '.join(twice)})")
+        if not named:
+            raise ValueError("expected at least one key")
+        if len(named) > MAX_UNCERTAIN_KEYS:
+            raise ValueError(f"at most {MAX_UNCERTAIN_KEYS} keys (found {len(named)})")
+        return self
+
+
 class _Common(_Model):
     name: str = "unnamed"
     car: str | None = None
@@ -469,6 +540,7 @@ class _Common(_Model):
     # named sets of key overrides (fuel loads, plank wear): see ridecalc.analysis.scenarios
     scenarios: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]{0,39}$")], dict[str, Any]] = {}
     mass_damper: MassDamperCfg | None = None  # a tuned mass damper on the body (within the sprung mass)
+    uncertainty: Uncertainty | None = None  # what is known of the keys only roughly: ridecalc risk
 
     @model_validator(mode="after")
     def _reach(self):
