@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import CONFIGS
 from typer.testing import CliRunner
@@ -42,3 +43,93 @@ def test_check_shows_the_distributions(tmp_path):
     r = runner.invoke(app, ["check", str(p)])
     assert r.exit_code == 0, r.output
     assert "uniform 14 +- 0.5" in r.stdout and "normal 500, sd 15 (3 %)" in r.stdout
+
+
+# --- the analysis ---------------------------------------------------------------------------------
+FRONT = "static_ride_height_mm.front"
+
+
+@pytest.fixture(scope="module")
+def uncertain(tmp_path_factory):
+    """#2 with the crew's +-0.5 mm on both static heights and a 3 % front spring."""
+    from ridecalc.analysis import setups
+
+    p = _setup(tmp_path_factory.mktemp("risk"), f"  {FRONT}: {{tolerance: 0.5}}\n"
+               "  static_ride_height_mm.rear: {tolerance: 0.5}\n  suspension.front.spring_n_per_mm: {sd_pct: 3}")
+    return setups.load_setup(p)
+
+
+@pytest.fixture(scope="module")
+def one_normal(tmp_path_factory):
+    from ridecalc.analysis import setups
+
+    return setups.load_setup(_setup(tmp_path_factory.mktemp("risk1"), f"  {FRONT}: {{sd: 0.3}}"))
+
+
+def test_deterministic_per_seed(uncertain):
+    from ridecalc.analysis import risk
+    from ridecalc.input.rule import Rule
+
+    rule = Rule().of(uncertain)
+    a = risk.analyse(uncertain, rule, samples=32, seed=3)
+    b = risk.analyse(uncertain, rule, samples=32, seed=3)
+    c = risk.analyse(uncertain, rule, samples=32, seed=4, indices=False)
+    assert np.array_equal(a.values, b.values) and np.array_equal(a.onset_kph, b.onset_kph)
+    assert np.array_equal(a.sobol_first, b.sobol_first) and a.probability == b.probability
+    assert not np.array_equal(a.values, c.values)
+    # within the spread: heights within +-0.5 mm, the spring about its 700 N/mm
+    assert np.abs(a.values[:, 0] - 14.0).max() <= 0.5 and np.abs(a.values[:, 1] - 35.0).max() <= 0.5
+    assert 600 < a.values[:, 2].min() and a.values[:, 2].max() < 800
+    # #2 porpoises at 249 kph whatever the crew does: certain to fail 300 kph
+    assert a.probability == 1.0 and a.ci95[1] == 1.0 and a.ci95[0] > 0.85
+    assert 240 < a.quantiles_kph[5] < a.quantiles_kph[50] < a.quantiles_kph[95] < 260
+    # the front height drives the onset (both orders), the spring least
+    assert a.sobol_total.argmax() == 0 and a.sobol_first[0] > 0.5
+
+
+def test_against_the_delta_method(one_normal):
+    """One normal input on which the onset is close to linear: P = Phi((clear - onset0) / (|slope| sd))."""
+    from scipy.stats import norm
+
+    from ridecalc.analysis import risk
+    from ridecalc.input.rule import Rule
+
+    rule = Rule(top_speed_kph=240, margin_kph=10).of(one_normal)
+    design = risk.Design(one_normal)
+    h = 0.1
+    o = risk.Onsets(one_normal, design, rule)(np.array([[14.0 - h], [14.0], [14.0 + h]]))
+    slope = (o[2] - o[0]) / (2 * h)
+    expected = norm.cdf((rule.clear_kph - o[1]) / (abs(slope) * 0.3))
+    r = risk.analyse(one_normal, rule, samples=256, seed=0, indices=False)
+    mc_error = np.sqrt(expected * (1 - expected) / r.samples)
+    assert 0.2 < expected < 0.95
+    assert abs(r.probability - expected) < 3 * mc_error, (r.probability, expected)
+    assert r.ci95[0] < expected < r.ci95[1]
+    assert abs(r.quantiles_kph[50] - o[1]) < 0.5
+
+
+def test_against_plain_monte_carlo(one_normal):
+    """The QMC estimate within the error of plain Monte Carlo with 10x the samples."""
+    from ridecalc.analysis import risk
+    from ridecalc.input.rule import Rule
+
+    rule = Rule(top_speed_kph=240, margin_kph=10).of(one_normal)
+    r = risk.analyse(one_normal, rule, samples=64, seed=1, indices=False)
+    draws = np.random.default_rng(7).normal(14.0, 0.3, size=(640, 1))
+    onset = risk.Onsets(one_normal, risk.Design(one_normal), rule)(draws)
+    p_mc = float((np.nan_to_num(onset, nan=np.inf) < rule.clear_kph).mean())
+    err = np.sqrt(p_mc * (1 - p_mc) * (1 / 64 + 1 / 640))
+    assert abs(r.probability - p_mc) < 3 * err, (r.probability, p_mc)
+    assert abs(np.median(onset) - r.quantiles_kph[50]) < 0.5
+
+
+def test_a_spread_the_car_cannot_take_names_the_key(tmp_path):
+    from ridecalc.analysis import risk, setups
+    from ridecalc.errors import InputError
+    from ridecalc.input.rule import Rule
+
+    s = setups.load_setup(_setup(tmp_path, f"  {FRONT}: {{sd: 30}}"))
+    with pytest.raises(InputError, match=f"uncertainty.{FRONT}: a sample reaches"):
+        risk.analyse(s, Rule().of(s), samples=16)
+    with pytest.raises(InputError, match="--samples 0: expected a whole number >= 1 and <= 100000"):
+        risk.analyse(s, Rule().of(s), samples=0)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 import os
 import unicodedata
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -515,7 +516,7 @@ class Uncertainty(_Model):
     @model_validator(mode="after")
     def _once(self):
         named = list(self.spreads) + [k for g in self.groups for k in g.keys]
-        twice = sorted({k for k in named if named.count(k) > 1})
+        twice = sorted(k for k, n in Counter(named).items() if n > 1)
         if twice:
             raise ValueError(f"a key has one distribution (named more than once: {', '.join(twice)})")
         if not named:
