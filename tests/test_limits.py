@@ -102,6 +102,15 @@ def test_a_worker_does_not_take_a_limit_below_what_it_holds():
 
 
 @pytest.mark.skipif(not server.SUPPORTED, reason="needs Unix sockets passing descriptors")
+def _wait_for_socket(runtime: Path, proc, log: Path) -> None:
+    """Until the server under ``runtime`` listens (up to a minute: it warms its kernels first)."""
+    for _ in range(600):
+        if list(runtime.glob("ridecalc-*/server-*.sock")):
+            return
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.1)
+
+
 def test_a_server_runs_alone_what_its_worker_cannot_honour(tmp_path):
     runtime = Path(tempfile.mkdtemp(prefix="rc-"))  # short: a socket's path has at most ~100 characters
     env = {k: v for k, v in os.environ.items() if k != "RIDECALC_NO_SERVER"}
@@ -111,11 +120,7 @@ def test_a_server_runs_alone_what_its_worker_cannot_honour(tmp_path):
         proc = subprocess.Popen([sys.executable, "-m", "ridecalc", "serve", "--idle-minutes", "2", "--verbose"],
                                 env=env, cwd=runtime, stdout=fh, stderr=fh)
     try:
-        for _ in range(600):
-            if list(runtime.glob("ridecalc-*/server-*.sock")):
-                break
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.1)
+        _wait_for_socket(runtime, proc, log)
         # --version: what hung for ever through the server; it is run by the client itself
         version = _run(["--debug", "--version"], env=env)
         assert version.returncode == 0 and "ridecalc" in version.stdout, version
@@ -161,11 +166,7 @@ def test_a_worker_whose_client_is_gone_does_not_live_on_even_deaf_to_ctrl_c():
     with open(log, "w") as fh:
         proc = subprocess.Popen([sys.executable, "-c", deaf], env=env, cwd=runtime, stdout=fh, stderr=fh)
     try:
-        for _ in range(600):
-            if list(runtime.glob("ridecalc-*/server-*.sock")):
-                break
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.1)
+        _wait_for_socket(runtime, proc, log)
         client = subprocess.Popen([sys.executable, "-m", "ridecalc", "check", "x.yaml"], env=env, cwd=ROOT,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         for _ in range(200):

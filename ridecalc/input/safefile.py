@@ -59,10 +59,9 @@ def _descriptor_problem(st: os.stat_result, cap: int) -> str | None:
     return None
 
 
-def read_bytes(path: str | Path, what: str, cap: int | None = None) -> bytes:
-    """The bytes of the regular file ``path`` (at most ``cap``), or an InputError naming it and ``what``
-    it was read as (default cap: MAX_DATA_BYTES; FileNotFoundError and IsADirectoryError pass through for the caller's message)."""
-    cap = MAX_DATA_BYTES if cap is None else cap
+def _opened(path: str | Path, what: str, cap: int) -> tuple[int, os.stat_result]:
+    """``path`` opened without blocking and checked on its descriptor (a regular file of at most
+    ``cap`` bytes): the descriptor and its stat, or an InputError naming it and ``what`` it is."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
     except (ValueError, UnicodeError):  # a NUL byte or a lone surrogate in the name
@@ -72,6 +71,18 @@ def read_bytes(path: str | Path, what: str, cap: int | None = None) -> bytes:
         why = _descriptor_problem(st, cap)
         if why is not None:
             raise InputError(f"{path}: the {what} {why}")
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd, st
+
+
+def read_bytes(path: str | Path, what: str, cap: int | None = None) -> bytes:
+    """The bytes of the regular file ``path`` (at most ``cap``), or an InputError naming it and ``what``
+    it was read as (default cap: MAX_DATA_BYTES; FileNotFoundError and IsADirectoryError pass through for the caller's message)."""
+    cap = MAX_DATA_BYTES if cap is None else cap
+    fd, st = _opened(path, what, cap)
+    try:
         chunks, size = [], 0
         while True:
             part = os.read(fd, 1 << 20)
@@ -110,15 +121,8 @@ def open_text(path: str | Path, what: str, cap: int | None = None, encoding: str
     of :func:`read_bytes` on the open descriptor, the same errors. Lines end as in the file
     (``newline=""``, as the csv module wants)."""
     cap = MAX_DATA_BYTES if cap is None else cap
+    fd, st = _opened(path, what, cap)
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
-    except (ValueError, UnicodeError):  # a NUL byte or a lone surrogate in the name
-        raise InputError(f"{path!r}: the {what}'s name is not one this system can open") from None
-    try:
-        st = os.fstat(fd)
-        why = _descriptor_problem(st, cap)
-        if why is not None:
-            raise InputError(f"{path}: the {what} {why}")
         raw = _Capped(fd, path, what, cap)
     except BaseException:
         os.close(fd)
