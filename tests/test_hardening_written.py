@@ -194,3 +194,14 @@ def test_a_process_substitution_as_an_input_is_refused_and_the_readme_says_so(ca
     readme = (ROOT / "README.md").read_text()
     at = readme.index("`check <(...)`")
     assert "FIFO" in readme[at:at + 300] and "regular file" in readme[at:at + 300]
+
+
+def test_the_report_goes_to_stdout_with_o_dash(capfd):
+    """#39 item 8: `report -o -` is stdout, as its help and the README say (it was refused for its
+    extension)."""
+    from ridecalc import cli
+
+    code = cli.main(["report", str(CONFIGS / "setup1_baseline.yaml"), "--no-time-domain", "-o", "-"])
+    out, err = capfd.readouterr()
+    assert code == 0, err
+    assert out.startswith("<!DOCTYPE html>") and out.rstrip().endswith("</html>")

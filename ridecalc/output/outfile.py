@@ -146,7 +146,8 @@ def _check_place(place: Walk, path: Path, what: str) -> bool:
 def check_target(path: str | Path, suffixes: tuple[str, ...] | None = None, what: str = "output") -> Path:
     """Refuse, before any work, an output path that cannot be written (or has the wrong ending)."""
     path = Path(path)
-    if suffixes is not None and path.suffix.lower() not in suffixes:
+    if suffixes is not None and path.suffix.lower() not in suffixes and not _DESCRIPTOR.fullmatch(
+            os.path.normpath(os.path.abspath(str(path)))):  # a stream (-o -, /dev/stdout) has no extension to check
         kinds = ", ".join(suffixes[:-1]) + f" or {suffixes[-1]}" if len(suffixes) > 1 else suffixes[0]
         raise InputError(f"{path}: {what} is written as {kinds} (found {path.suffix or 'no extension'})")
     if _DESCRIPTOR.fullmatch(os.path.normpath(os.path.abspath(str(path)))):
