@@ -24,7 +24,7 @@ except KeyboardInterrupt:
     raise
 
 _API = ("load_setup", "set_values", "solve", "stability", "simulate", "sweep", "lap", "compare", "target", "optimise", "calibrate", "report", "scenario",
-        "check", "map_info", "Result", "Rule", "Verdict", "judge")
+        "check", "map_info", "Result", "Rule", "Verdict", "judge", "risk")
 __all__ = ["__version__", *_API]
 
 

@@ -357,6 +357,29 @@ def judge(setup, rule=None, base=None, **rule_fields):
     return verdict.judge(s, r, base=None if base is None else _setup(base))
 
 
+def risk(setup, samples: int = 1024, seed: int = 0, rule=None, **rule_fields) -> Result:
+    """The probability that the car porpoises below its top speed + margin over its ``uncertainty:``
+    section (``ridecalc risk``): ``samples`` scrambled Sobol points (seeded by ``seed``) through the
+    batched linear stability; ``rule`` and its fields as keywords (``margin_kph=15``) say the speeds.
+    Rows: every sample's key values and onset; summary: ``probability``, ``ci95``, ``quantiles_kph``
+    and ``sobol`` ({key: {first, total}}); ``data``: the :class:`ridecalc.analysis.risk.RiskResult`.
+
+        r = ridecalc.risk("configs/setup2_uncertain.yaml", samples=1024)
+        r.summary["probability"], r.summary["ci95"], r.onset_kph
+    """
+    from ridecalc.analysis import risk as riskmod
+    from ridecalc.errors import InputError
+    from ridecalc.input.rule import MAX_SEED
+    from ridecalc.output import report
+
+    riskmod.check_samples(samples)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= MAX_SEED:
+        raise InputError(f"--seed {seed}: expected a whole number >= 0 and <= {MAX_SEED}")
+    s, r = rule_of(setup, rule, **rule_fields)
+    res = riskmod.analyse(s, r, samples=int(samples), seed=int(seed))
+    return _result(report.risk_report(res), "risk", ("risk_plot", (res,), {}), data=res)
+
+
 def sweep(setup, front_mm=None, rear_mm=None, absolute: bool | None = None, time_domain: bool | None = None,
           ref_speeds_kph=None, top_speed_kph: float | None = None, decision_kph: float | None = None,
           balance_tolerance_pct: float | None = None, margin_kph: float | None = None,

@@ -874,6 +874,29 @@ class _progress:
         return False
 
 
+@app.command(short_help="The probability of porpoising over the setup's uncertainty: section.")
+@guarded
+def risk(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML with an uncertainty: section (or its car)."),
+         samples: int = typer.Option(1024, "--samples", metavar="N", help="Quasi-Monte Carlo samples (Sobol, "
+                                     "1 to 100000; a power of two keeps its balance)."),
+         seed: int = typer.Option(0, "--seed", metavar="S", help="The samples' seed (0 to 4294967295)."),
+         top: Optional[float] = TopOpt, margin: Optional[float] = MarginOpt,
+         fmt: Optional[Format] = FormatOpt, output: Optional[Path] = OutOpt, plot: Optional[Path] = PlotOpt):
+    """P(linear onset < top speed + margin) with its 95 % interval, the onset's quantiles and what
+    drives it (Sobol indices); CSV and JSON carry every sample."""
+    from ridecalc import api
+    from ridecalc.analysis.risk import check_samples
+
+    outputs(fmt, output, plot)
+    check_samples(samples)  # before any work
+    rule = _rule(top=top, margin=margin)
+    s = _load(setup, output, plot)
+    r = api.risk(s, samples=samples, seed=seed, rule=rule)
+    emit(r.report, fmt, output)
+    if plot is not None:
+        draw_result(r, plot)
+
+
 @app.command(short_help="Setups side by side against the first; --fail-if for CI.")
 @guarded
 def compare(a: Path = typer.Argument(..., metavar="A", help="Setup A (the reference)."),

@@ -133,3 +133,57 @@ def test_a_spread_the_car_cannot_take_names_the_key(tmp_path):
         risk.analyse(s, Rule().of(s), samples=16)
     with pytest.raises(InputError, match="--samples 0: expected a whole number >= 1 and <= 100000"):
         risk.analyse(s, Rule().of(s), samples=0)
+
+
+# --- the command and the API ----------------------------------------------------------------------
+UNCERTAIN = str(CONFIGS / "setup2_uncertain.yaml")
+
+
+@pytest.mark.parametrize("args, said", [
+    ([str(S2)], "no uncertainty: section"),
+    ([UNCERTAIN, "--samples", "0"], "--samples 0: expected a whole number >= 1 and <= 100000"),
+    ([UNCERTAIN, "--samples", "100001"], "--samples 100001: expected a whole number >= 1 and <= 100000"),
+    ([UNCERTAIN, "--seed", "-1"], "--seed -1: expected a whole number >= 0"),
+    ([UNCERTAIN, "--margin-kph", "900"], "--margin-kph 900"),
+])
+def test_risk_bad_input_is_one_line_exit_2(args, said):
+    r = runner.invoke(app, ["risk", *args])
+    assert r.exit_code == 2, r.output
+    assert said in r.stderr and r.stderr.count("\n") == 1 and r.stdout == ""
+
+
+def test_risk_bad_key_names_it(tmp_path):
+    r = runner.invoke(app, ["risk", str(_setup(tmp_path, "  suspension.rear.spring_n_per_m: {sd_pct: 3}"))])
+    assert r.exit_code == 2 and "uncertainty.suspension.rear.spring_n_per_m: no such key" in r.stderr
+
+
+def test_risk_json_carries_every_sample_and_the_answer_comes_first(tmp_path):
+    import json
+
+    out = tmp_path / "risk.json"
+    r = runner.invoke(app, ["risk", UNCERTAIN, "--samples", "24", "--seed", "2", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(out.read_text())
+    assert len(doc["rows"]) == 24 and [row["sample"] for row in doc["rows"]] == list(range(24))
+    keys = ["static_ride_height_mm.front", "static_ride_height_mm.rear", "suspension.front.spring_n_per_mm",
+            "suspension.rear.spring_n_per_mm"]
+    assert all(k in doc["rows"][0] for k in [*keys, "onset_kph", "below_clear"])
+    sm = doc["summary"]
+    assert sm["probability"] == 1.0 and sm["samples"] == 24 and sm["seed"] == 2 and sm["clear_kph"] == 300
+    assert set(sm["sobol"]) == set(keys) and set(sm["quantiles_kph"]) == {"q05", "q50", "q95"}
+    t = runner.invoke(app, ["risk", UNCERTAIN, "--samples", "24", "--seed", "2"])
+    assert t.exit_code == 0
+    first = t.stdout.splitlines()[1]
+    assert first.startswith("probability of a porpoising onset below 300 kph") and "95 % interval" in first
+    assert "(10 of 24 rows shown" in t.stdout
+
+
+def test_risk_api_matches_the_command(tmp_path):
+    import ridecalc
+
+    r = ridecalc.risk(UNCERTAIN, samples=16, seed=2, margin_kph=-40)
+    assert r.summary["clear_kph"] == 250 and len(r.onset_kph) == 16 and r.kind == "risk"
+    assert 0 < r.summary["probability"] < 1  # #2's onset straddles 250 kph
+    assert r.data.samples == 16 and r.column("below_clear").dtype == bool
+    png = r.plot(tmp_path / "risk.png")
+    assert png.stat().st_size > 10_000

@@ -678,3 +678,44 @@ def quarter_sweep_plot(res, path: Path) -> None:
     fig.suptitle(f"{res.base.name}: quarter-car sweep")
     fig.tight_layout()
     _save(fig, path)
+
+
+def risk_plot(r, path: Path) -> None:
+    """The onset's distribution over the samples (top speed and top speed + margin marked; the
+    samples with no onset up to the analysed reach as a bar past it), then each key's first-order
+    and total Sobol index."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(12.5, 4.8), gridspec_kw={"width_ratios": [3, 2]})
+    found = r.onset_kph[np.isfinite(r.onset_kph)]
+    none = r.samples - len(found)
+    if len(found):
+        ax[0].hist(found, bins=min(40, max(10, int(np.sqrt(len(found))))), color="tab:blue", alpha=0.8,
+                   label=f"onset ({len(found)} of {r.samples} samples)")
+    if none:
+        ax[0].bar([r.reach_kph + 2.5], [none], width=5, color="tab:gray",
+                  label=f"no onset up to {r.reach_kph:g} kph ({none})")
+    ax[0].axvline(r.top_speed_kph, color="k", ls="--", label=f"top speed {r.top_speed_kph:g} kph")
+    ax[0].axvline(r.clear_kph, color="tab:red", label=f"top speed + margin {r.clear_kph:g} kph")
+    lo, hi = r.ci95
+    ax[0].set_title(f"P(onset < {r.clear_kph:g} kph) = {100 * r.probability:.1f} % "
+                    f"(95 %: {100 * lo:.1f} to {100 * hi:.1f} %)", fontsize=10)
+    ax[0].set_xlabel("linear onset [kph]")
+    ax[0].set_ylabel("samples")
+    ax[0].legend(fontsize=8, loc="upper left")
+    names = short_names(r.keys)
+    y = np.arange(len(names))
+    if r.sobol_base and np.isfinite(r.sobol_total).all():
+        ax[1].barh(y - 0.2, r.sobol_first, height=0.4, color="tab:blue", label="first order")
+        ax[1].barh(y + 0.2, r.sobol_total, height=0.4, color="tab:orange", label="total")
+        ax[1].legend(fontsize=8, loc="lower right")
+    else:
+        ax[1].text(0.5, 0.5, "no contributions (the onset does not vary)" if r.sobol_base else "indices not computed",
+                   ha="center", va="center", transform=ax[1].transAxes)
+    ax[1].set_yticks(y, names, fontsize=8)
+    ax[1].invert_yaxis()
+    ax[1].set_xlim(0, 1.05)
+    ax[1].set_xlabel("share of the onset's variance (Sobol index)")
+    ax[1].set_title("what drives the onset", fontsize=10)
+    fig.suptitle(r.name, fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)

@@ -37,6 +37,7 @@ class Report:
     wide_csv: bool = False   # a key/value table written to CSV as one row, a column per quantity
     notes_first: int = 0     # how many of the notes a table shows before itself (an answer first)
     note_width: int | None = None  # a table wraps its one-line notes to this width (never a grid's lines)
+    table_rows: int | None = None  # the table's first rows only (CSV and JSON carry every row)
 
 
 def counted(n: int, noun: str) -> str:
@@ -151,7 +152,7 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     for i, c in enumerate(shown):
         right = cells and (_numeric(cells, i) or (by_row and i > name_col and c != "note"))
         t.add_column(c, justify="right" if right else "left", no_wrap=True, min_width=len(c))
-    for k, row in enumerate(cells):
+    for k, row in enumerate(cells[:rep.table_rows]):
         style = "bold" if k in rep.marks else None
         t.add_row(*(([rep.marks.get(k, "")] if mark_col else []) + row), style=style)
     buf = io.StringIO()
@@ -173,6 +174,9 @@ def to_table(rep: Report, color: bool, width: int | None = None) -> str:
     for line in rep.notes[:rep.notes_first]:
         note(line)
     console.print(t)
+    if rep.table_rows is not None and len(cells) > rep.table_rows:
+        console.print(f"({rep.table_rows} of {len(cells)} rows shown; --format csv or json give every one)",
+                      markup=False)
     if rep.table_columns and len(rep.table_columns) < len(rep.columns):
         console.print(f"({len(shown)} of {len(rep.columns)} columns shown; --wide, --format csv or json give more)",
                       markup=False)
@@ -1243,3 +1247,60 @@ def quarter_sweep_report(res) -> Report:
                                                        "td_onset_kph": 0, "onset_kph": 0,
                                                        f"downforce_{res.decision_kph:g}kph_n": 0},
                   warnings=[res.coverage_warning] if res.coverage_warning else [], notes_first=first, note_width=118)
+
+
+RISK_TABLE_ROWS = 10  # samples a risk table shows (CSV and JSON: every one)
+
+
+def _kph_or_above(v: float, reach_kph: float) -> str:
+    return f"{v:.1f}" if np.isfinite(v) else f"above {reach_kph:g}"
+
+
+def _risk_lines(r) -> list[str]:
+    """The answer first: the probability with its interval, the onset's quantiles, what drives it."""
+    lo, hi = r.ci95
+    q = r.quantiles_kph
+    own = _kph_or_above(r.nominal_onset_kph, r.reach_kph)
+    lines = [f"probability of a porpoising onset below {r.clear_kph:g} kph (top speed {r.top_speed_kph:g} + margin "
+             f"{r.margin_kph:g}): {100 * r.probability:.1f} % (95 % interval {100 * lo:.1f} to {100 * hi:.1f} %, "
+             f"{r.ci_method}; {r.samples} samples, seed {r.seed})",
+             f"onset (linear, flutter or divergence): 5 % {_kph_or_above(q[5], r.reach_kph)}, median "
+             f"{_kph_or_above(q[50], r.reach_kph)}, 95 % {_kph_or_above(q[95], r.reach_kph)} kph; the setup's own "
+             f"{own} kph (analysed to {r.reach_kph:g} kph)"]
+    if not r.sobol_base:
+        return lines
+    if not np.isfinite(r.sobol_total).all():
+        return lines + ["what drives it: nothing (the onset, capped at the analysed reach, does not vary)"]
+    width = max(len(k) for k in r.keys)
+    dist = [u.describe() for u in r.inputs]
+    dw = max(len(d) for d in dist)
+    lines.append(f"what drives the onset's variance (Sobol indices of the onset capped at {r.reach_kph:g} kph; "
+                 f"scipy.stats.sobol_indices, {r.sobol_base} x {len(r.keys) + 2} setups):")
+    lines.append(f"  {'key':<{width}}  {'distribution':<{dw}}  first  total")
+    order = np.argsort(-r.sobol_total)
+    for i in order:
+        lines.append(f"  {r.keys[i]:<{width}}  {dist[i]:<{dw}}  {r.sobol_first[i]:5.2f}  {r.sobol_total[i]:5.2f}")
+    return lines
+
+
+def risk_summary(r) -> dict:
+    """The risk's figures by name (what JSON's summary carries; None: above the analysed reach)."""
+    return {"setup": r.name, "probability": r.probability, "ci95": list(r.ci95), "ci_method": r.ci_method,
+            "samples": r.samples, "seed": r.seed, "clear_kph": r.clear_kph, "top_speed_kph": r.top_speed_kph,
+            "margin_kph": r.margin_kph, "reach_kph": r.reach_kph, "nominal_onset_kph": r.nominal_onset_kph,
+            "quantiles_kph": {f"q{k:02d}": _clean(v) for k, v in r.quantiles_kph.items()},
+            "sobol": {k: {"first": _clean(f), "total": _clean(t)}
+                      for k, f, t in zip(r.keys, r.sobol_first, r.sobol_total)},
+            "sobol_base": r.sobol_base}
+
+
+def risk_report(r) -> Report:
+    """``ridecalc risk``: the probability, the quantiles and the contributions, then every sample
+    (its keys' values, its onset, whether it comes below the top speed + margin)."""
+    cols = ["sample", *r.keys, "onset_kph", "below_clear"]
+    rows = [[i, *map(float, r.values[i]), float(r.onset_kph[i]), bool(r.below[i])] for i in range(r.samples)]
+    lines = _risk_lines(r)
+    notes = lines + ["onset_kph: none (-) where no onset was found up to the analysed reach; below_clear: the onset "
+                     f"comes before {r.clear_kph:g} kph"]
+    return Report(f"{r.name}: the probability of porpoising over its uncertainty", cols, rows, notes,
+                  risk_summary(r), notes_first=len(lines), table_rows=RISK_TABLE_ROWS)
