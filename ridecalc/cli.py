@@ -339,6 +339,9 @@ ClearanceOpt = typer.Option(None, "--min-clearance-mm",
     "mm (default: sweep.min_clearance_mm, 0: no plank contact).")
 ObjectiveOpt = typer.Option(None, "--objective",
     help="Best point: most downforce at --at (default), or shortest lap (lap.track).")
+MaxRiskOpt = typer.Option(None, "--max-risk", metavar="P",
+                          help="With an uncertainty: section, the pick's probability of an onset below top speed + "
+                               "margin at most P (0 to 1; default: the sweep: section's max_risk, else off).")
 WorkersOpt = typer.Option(None, "--workers", metavar="N",
                           help="Run the points on a local Dask cluster of N worker processes (the cluster "
                                "extra: dask.distributed).")
@@ -568,6 +571,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
           margin: Optional[float] = MarginOpt,
           rh_tolerance: Optional[float] = RhToleranceOpt,
           clearance: Optional[float] = ClearanceOpt,
+          max_risk: Optional[float] = MaxRiskOpt,
           vary: Optional[list[str]] = typer.Option(None, "--vary", metavar="KEY=A:B:S|KEY=a,b,c",
                                                    help="Vary any numeric key instead of the static heights "
                                                         "(repeatable; dotted as in the YAML)."),
@@ -594,7 +598,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
     seed = _renamed(seed, old_seed, "--seed", "--road-seed")
     rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
                  ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=seed, seeds=seeds,
-                 roughness=roughness)
+                 roughness=roughness, max_risk=max_risk)
     if not 1 <= chunk_size <= 100_000:
         raise InputError(f"--chunk-size {chunk_size}: expected 1 to 100000")
     s = _load(setup, output, plot, in_scenario=False)
@@ -635,7 +639,8 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
 
 
 def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, clearance=None, ref=None,
-          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, seed_flag="--road-seed"):
+          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, seed_flag="--road-seed",
+          max_risk=None):
     """The rule's options as one Rule, checked before any work (its bounds are the Rule's)."""
     from ridecalc.input.rule import Rule
 
@@ -643,7 +648,8 @@ def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, 
                       rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance,
                       ref_speeds_kph=None if ref is None else _floats(ref, "--ref-speeds"),
                       objective=None if objective is None else objective.value, time_domain=time_domain,
-                      road_seed=road_seed, seeds=seeds, roughness=roughness, flags={"road_seed": seed_flag})
+                      road_seed=road_seed, seeds=seeds, roughness=roughness, max_risk=max_risk,
+                      flags={"road_seed": seed_flag})
 
 
 def _cluster_note(workers, scheduler) -> None:
@@ -671,6 +677,7 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
              ref: Optional[str] = RefOpt, top: Optional[float] = TopOpt, tolerance: Optional[float] = ToleranceOpt,
              no_time_domain: bool = NoTimeDomainOpt, margin: Optional[float] = MarginOpt,
              rh_tolerance: Optional[float] = RhToleranceOpt, clearance: Optional[float] = ClearanceOpt,
+             max_risk: Optional[float] = MaxRiskOpt,
              workers: Optional[int] = WorkersOpt, scheduler: Optional[str] = SchedulerOpt,
              road_seed: Optional[int] = typer.Option(None, "--road-seed", help="Road roughness seed (default: the "
                                                                               "setup's)."),
@@ -693,7 +700,7 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     search_seed = 0 if search_seed is None else search_seed
     rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
                  ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=road_seed, seeds=seeds,
-                 roughness=roughness, seed_flag="--road-seed")
+                 roughness=roughness, seed_flag="--road-seed", max_risk=max_risk)
     api.optimise_budget(budget)
     if not 0 <= search_seed <= 2**32 - 1:
         raise InputError(f"--search-seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")

@@ -187,3 +187,25 @@ def test_risk_api_matches_the_command(tmp_path):
     assert r.data.samples == 16 and r.column("below_clear").dtype == bool
     png = r.plot(tmp_path / "risk.png")
     assert png.stat().st_size > 10_000
+
+
+# --- the rule's max_risk ----------------------------------------------------------------------------
+# #2's own onset (249 kph) clears 248 kph, but over the crew's and the springs' spread it does not, 30 % of the time
+NEAR = dict(top_speed_kph=240, margin_kph=8, rh_tolerance_mm=0, scenarios=False, time_domain=False)
+
+
+def test_max_risk_bounds_the_verdict():
+    import ridecalc
+
+    v = ridecalc.judge(UNCERTAIN, max_risk=0.05, **NEAR)
+    assert not v.holds and v.why.startswith("risk 30.1 % (95 % interval") and "more than the max risk 5 %" in v.why
+    assert ridecalc.judge(UNCERTAIN, max_risk=0.9, **NEAR).holds
+    assert ridecalc.judge(UNCERTAIN, **NEAR).holds                     # off: the rule as it always was
+    assert ridecalc.judge(str(S2), max_risk=0.05, **NEAR).holds        # no uncertainty: section: the same
+
+
+def test_max_risk_option_is_bounded():
+    r = runner.invoke(app, ["sweep", UNCERTAIN, "--max-risk", "1.5", "--no-time-domain"])
+    assert r.exit_code == 2 and "--max-risk 1.5: expected a number >= 0 and <= 1" in r.stderr
+    r = runner.invoke(app, ["optimise", UNCERTAIN, "--vary", "static_ride_height_mm.front=12:16", "--max-risk", "-0.1"])
+    assert r.exit_code == 2 and "--max-risk -0.1: expected a number >= 0 and <= 1" in r.stderr

@@ -20,7 +20,7 @@ from typing import Callable
 
 import numpy as np
 
-from ridecalc.analysis import aeromaps, runs
+from ridecalc.analysis import aeromaps, risk, runs
 from ridecalc.analysis.engines import InProcess, run_chunks
 from ridecalc.analysis.wording import sides
 from ridecalc.errors import InputError
@@ -28,7 +28,7 @@ from ridecalc.input.config import HalfCarSetup
 from ridecalc.input.rule import Rule
 from ridecalc.physics import car as carmod
 
-STABILITY_STEP_KPH = 5.0
+from ridecalc.analysis.runs import STABILITY_STEP_KPH, stability_speeds  # noqa: F401 - their old home
 
 
 @dataclass(frozen=True)
@@ -288,7 +288,7 @@ def _laps_and_words(res: SweepResult, setups, maps) -> None:
                                        f"eligible, not checked (the best {MAX_CANDIDATES} candidates were)")
 
 
-RULED_OUT = ("onset", "margin", "coverage", "clearance", "balance", "tolerance", "seeds")  # and "" (not ruled out)
+RULED_OUT = ("onset", "margin", "coverage", "clearance", "balance", "tolerance", "seeds", "risk")  # and "" (not ruled out)
 
 
 def _why_not(res: SweepResult, score: np.ndarray) -> tuple[list[str], list[str]]:
@@ -346,13 +346,6 @@ def _lap_times(setups, maps) -> np.ndarray:
         if car is not None:
             out[i] = lapmod.lap(track, car).lap_time_s
     return out
-
-
-def stability_speeds(top_kph: float, margin_kph: float) -> np.ndarray:
-    """0 kph to the top speed plus the margin (and a little past it, so that a margin is a number)."""
-    hi = top_kph + max(margin_kph, 0.0) + STABILITY_STEP_KPH * 4
-    speeds = np.arange(0.0, hi + 1e-9, STABILITY_STEP_KPH)
-    return np.unique(np.concatenate([speeds, [top_kph, top_kph + margin_kph]]))
 
 
 class _AsSet(list):
@@ -525,19 +518,37 @@ def linear_holds(cands: list, rule: Rule, speeds, maps, base_bal, *, strict: boo
     return out
 
 
+def risk_over(cand, rule: Rule, maps) -> str:
+    """Why ``cand``'s risk of an onset below top speed + margin exceeds ``rule.max_risk`` over its
+    ``uncertainty:`` section (:data:`ridecalc.analysis.risk.RULE_SAMPLES` samples, seed 0), or "" when
+    it does not (or the rule or the setup sets no bound)."""
+    if rule.max_risk is None or getattr(cand, "uncertainty", None) is None:
+        return ""
+    r = risk.analyse(cand, rule, samples=risk.RULE_SAMPLES, seed=0, indices=False, maps=maps)
+    if r.probability <= rule.max_risk + 1e-12:
+        return ""
+    lo, hi = r.ci95
+    return (f"risk {100 * r.probability:.1f} % (95 % interval {100 * lo:.1f} to {100 * hi:.1f} %) of an onset below "
+            f"{r.clear_kph:g} kph over its uncertainty, more than the max risk {100 * rule.max_risk:g} %")
+
+
 def _holds(base, cand, rule: Rule, speeds, maps, base_bal, onsets: dict | None = None):
     """Does a candidate still qualify with both static heights moved by ``tol_mm`` either way, in
     each of the setup's scenarios (fuel loads, plank wear) and on every road of the seed ensemble?
     Returns (passed, why not, runs spent, roads, code); ``onsets`` gets each scenario's onset.
 
     Cheapest first: the neighbours' and scenarios' balance and clearance (quasi-static), then their
-    linear stability (:func:`linear_holds`), and only when those hold the time domain of all of them
+    linear stability (:func:`linear_holds`), then (``rule.max_risk``, with an ``uncertainty:``
+    section) its risk (:func:`risk_over`), and only when those hold the time domain of all of them
     on every road."""
     check = linear_holds([cand], rule, speeds, maps, base_bal)[0]
     if onsets is not None:
         onsets.update(check.onsets)
     if not check.passed:
         return False, check.why, 0, 1, check.code
+    too_risky = risk_over(cand, rule, maps)
+    if too_risky:
+        return False, too_risky, 0, 1, "risk"
     group, names, hood, where, code = check.group, check.names, check.hood, check.where, check.code_of
     clear_kph, clearance_mm = rule.clear_kph, rule.min_clearance_mm
     if not rule.time_domain:

@@ -28,7 +28,7 @@ from scipy import stats
 from scipy.stats import qmc
 
 from ridecalc.analysis import aeromaps, runs, setups
-from ridecalc.analysis.ride_height_sweep import stability_speeds
+from ridecalc.analysis.runs import stability_speeds
 from ridecalc.errors import InputError
 from ridecalc.input import uncertainty
 from ridecalc.input.rule import Rule
@@ -36,6 +36,7 @@ from ridecalc.input.rule import Rule
 MAX_SAMPLES = 100_000  # samples of one risk analysis (a 2-core machine: about a minute per 25,000)
 MIN_SOBOL_BASE = 16    # the Sobol indices' base points, however few samples
 QUANTILES = (5, 50, 95)
+RULE_SAMPLES = 256     # the samples of a rule's max_risk check, per candidate (seed 0)
 
 
 @dataclass

@@ -21,6 +21,7 @@ from ridecalc.physics import car as carmod
 from ridecalc.physics import inputs
 
 MM = 1e-3
+STABILITY_STEP_KPH = 5.0  # the linear stability's speed step of a verdict (sweep, risk) [kph]
 
 
 def is_quarter(setup: Setup) -> bool:
@@ -110,6 +111,13 @@ def stability_of(setups: list[Setup], speed_kph, maps=None, bottoming_ends: bool
             if not np.isfinite(st.divergence_kph[i]) or sp[k] < st.divergence_kph[i]:
                 st.divergence_kph[i] = sp[k]
     return st, res
+
+
+def stability_speeds(top_kph: float, margin_kph: float) -> np.ndarray:
+    """0 kph to the top speed plus the margin (and a little past it, so that a margin is a number)."""
+    hi = top_kph + max(margin_kph, 0.0) + STABILITY_STEP_KPH * 4
+    speeds = np.arange(0.0, hi + 1e-9, STABILITY_STEP_KPH)
+    return np.unique(np.concatenate([speeds, [top_kph, top_kph + margin_kph]]))
 
 
 # --- time domain ------------------------------------------------------------------------------

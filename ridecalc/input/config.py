@@ -62,6 +62,7 @@ MarginKph = num(ge=-MAX_KPH, le=MAX_KPH)
 RhToleranceMm = num(ge=0, le=50)
 BalanceTolerancePct = num(ge=0, le=100)
 ClearanceMm = num(ge=-50, le=100)
+MaxRisk = num(ge=0, le=1)  # a probability of porpoising below top speed + margin
 
 
 class _Model(BaseModel):
@@ -431,6 +432,7 @@ class SweepCfg(_Model):
     margin_kph: MarginKph = DEFAULT_MARGIN_KPH  # an onset must clear the top speed by this
     rh_tolerance_mm: RhToleranceMm = 1.0  # ... with both static heights this far either way
     min_clearance_mm: ClearanceMm = 0.0   # the floor above this (0: no plank contact)
+    max_risk: MaxRisk | None = None  # with an uncertainty: section, the pick's risk at most this (None: off)
 
 
 class Integration(_Model):

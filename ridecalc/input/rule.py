@@ -22,6 +22,7 @@ from ridecalc.input.config import (
     BalanceTolerancePct,
     ClearanceMm,
     MarginKph,
+    MaxRisk,
     PosKph,
     RhToleranceMm,
     whole,
@@ -32,7 +33,7 @@ from ridecalc.input.config import (
 FLAGS = {"top_speed_kph": "--top-speed", "margin_kph": "--margin-kph", "rh_tolerance_mm": "--rh-tolerance-mm",
          "balance_tolerance_pct": "--balance-tolerance", "min_clearance_mm": "--min-clearance-mm",
          "decision_kph": "--at", "ref_speeds_kph": "--ref-speeds", "objective": "--objective",
-         "road_seed": "--road-seed", "seeds": "--seeds", "roughness": "--roughness"}
+         "road_seed": "--road-seed", "seeds": "--seeds", "roughness": "--roughness", "max_risk": "--max-risk"}
 MAX_SEED = 2**32 - 1
 
 
@@ -42,7 +43,9 @@ class Rule(BaseModel):
     front balance within ``balance_tolerance_pct`` %-points of the base's at every reference speed;
     its floor above ``min_clearance_mm``; all still so with both static heights ``rh_tolerance_mm``
     either way, in every scenario of the setup (``scenarios``) and on every road of its seed
-    ensemble (``road_seed``, ``seeds``, ``roughness`` replace the setup's road). ``objective``
+    ensemble (``road_seed``, ``seeds``, ``roughness`` replace the setup's road); with ``max_risk``
+    and an ``uncertainty:`` section, its probability of an onset below top speed + margin at most
+    that (:mod:`ridecalc.analysis.risk`). ``objective``
     and ``decision_kph`` say what "best" is among the setups that hold."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -60,6 +63,7 @@ class Rule(BaseModel):
     road_seed: whole(ge=0, le=MAX_SEED) | None = None
     seeds: whole(ge=1, le=100) | None = None
     roughness: num(ge=0, le=1000) | None = None
+    max_risk: MaxRisk | None = None  # P(onset < top + margin) over the setup's uncertainty: at most this
 
     @classmethod
     def build(cls, rule: "Rule | None" = None, *, flags: bool | dict = False, **given) -> "Rule":
@@ -73,7 +77,7 @@ class Rule(BaseModel):
             except TypeError:
                 pass
         for k in ("top_speed_kph", "margin_kph", "rh_tolerance_mm", "balance_tolerance_pct", "min_clearance_mm",
-                  "decision_kph", "roughness"):  # numpy's and Python's whole numbers are numbers here
+                  "decision_kph", "roughness", "max_risk"):  # numpy's and Python's whole numbers are numbers here
             v = given.get(k)
             if v is not None and not isinstance(v, bool) and hasattr(v, "__float__") and not isinstance(v, str):
                 given[k] = float(v)
@@ -109,6 +113,7 @@ class Rule(BaseModel):
             "balance_tolerance_pct": (cfg.balance_tolerance_pct if self.balance_tolerance_pct is None
                                       else self.balance_tolerance_pct),
             "min_clearance_mm": cfg.min_clearance_mm if self.min_clearance_mm is None else self.min_clearance_mm,
+            "max_risk": cfg.max_risk if self.max_risk is None else self.max_risk,
             "ref_speeds_kph": (tuple(float(v) for v in cfg.reference_speeds_kph) if self.ref_speeds_kph is None
                                else self.ref_speeds_kph)})
         if out.decision_kph is None:

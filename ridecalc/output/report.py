@@ -619,7 +619,8 @@ RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (o
                     "coverage (not analysed far enough), clearance (the floor comes down to --min-clearance-mm "
                     "or touches), balance (shifts more than the tolerance), tolerance (fails "
                     "with a static height moved by the height tolerance), scenario:NAME (fails in that scenario), "
-                    "seeds (fails on another road); empty: the pick, or a point the rule lets through that was not "
+                    "seeds (fails on another road), risk (its probability of porpoising over its uncertainty: "
+                    "more than --max-risk); empty: the pick, or a point the rule lets through that was not "
                     "reached (column eligible: passes the grid's figures, before the candidates' checks)")
 
 
