@@ -209,3 +209,12 @@ def test_max_risk_option_is_bounded():
     assert r.exit_code == 2 and "--max-risk 1.5: expected a number >= 0 and <= 1" in r.stderr
     r = runner.invoke(app, ["optimise", UNCERTAIN, "--vary", "static_ride_height_mm.front=12:16", "--max-risk", "-0.1"])
     assert r.exit_code == 2 and "--max-risk -0.1: expected a number >= 0 and <= 1" in r.stderr
+
+
+def test_sweep_says_its_max_risk():
+    r = runner.invoke(app, ["sweep", UNCERTAIN, "--no-time-domain", "--max-risk", "0.05", "--front", "8:8:2",
+                            "--rear", "12:12:4"])
+    assert r.exit_code == 0, r.output
+    text = " ".join(r.stdout.split())
+    assert "recommended: point 0: static FRH 22 mm, RRH 47 mm" in text
+    assert "a risk of an onset below 300 kph over it of at most 5 %" in text

@@ -615,6 +615,15 @@ def _nearest_miss(res) -> list[str]:
     return out
 
 
+def _risk_clause(res) -> str:
+    """The rule's ``max_risk``, when it bounds the pick, in the words of the rule's line."""
+    rule = getattr(res, "rule", None)
+    if rule is None or rule.max_risk is None:
+        return ""
+    return (f", and (with an uncertainty: section) a risk of an onset below {rule.clear_kph:g} kph over it of at most "
+            f"{100 * rule.max_risk:g} %")
+
+
 RULED_OUT_LEGEND = ("ruled_out: onset (porpoises below the top speed), margin (onset within the margin above it), "
                     "coverage (not analysed far enough), clearance (the floor comes down to --min-clearance-mm "
                     "or touches), balance (shifts more than the tolerance), tolerance (fails "
@@ -687,7 +696,7 @@ def sweep_report(res, rows: bool = True, wide: bool = False) -> Report:
                  f"{res.tolerance_pct:g} %-points of the base at {', '.join(f'{v:g}' for v in res.ref_kph)} kph, "
                  f"the floor above {res.min_clearance_mm:g} mm (--min-clearance-mm), "
                  f"still so with both static heights {res.rh_tolerance_mm:g} mm either way"
-                 + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "")
+                 + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "") + _risk_clause(res)
                  + f"; {int(res.eligible.sum())} of {res.frh_mm.size} qualify on the grid, {len(res.checked)} checked"
                  + (f" ({res.extra_runs} extra time-domain runs)" if res.extra_runs else ""))
     notes.append(RULED_OUT_LEGEND)
@@ -1027,7 +1036,7 @@ def optimise_report(o) -> Report:
                  f"balance within {res.tolerance_pct:g} %-points of the base at {', '.join(f'{v:g}' for v in res.ref_kph)} kph, "
                  f"the floor above {res.min_clearance_mm:g} mm, all still so with both static heights "
                  f"{res.rh_tolerance_mm:g} mm either way, in every scenario"
-                 + (f" and on {res.seeds} road seeds" if res.seeds > 1 else ""))
+                 + (f" and on {res.seeds} road seeds" if res.seeds > 1 else "") + _risk_clause(res))
     k = res.ref_kph.index(res.decision_kph)
     summary = {"setup": o.base.name, "objective": o.objective, "seed": o.seed, "budget": o.budget,
                "evaluations": o.evaluations, "proposed": o.proposed, "generations": gens, "message": o.message,
