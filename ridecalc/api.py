@@ -912,9 +912,18 @@ def target(setup, at_kph: float, frh_mm: float | None = None, rrh_mm: float | No
     _, r = rule_of(s, rule, "target")
     t = targets.solve_target(s, float(at_kph), frh_mm, rrh_mm, balance_pct, list(by), scenario=scenario)
     new, steps = adjust.rounded(t.setup, t.keys)
-    v = verdict.judge(new, r)
+    # its balance against the setup's, unless the target moves the balance on purpose (then its own)
+    v = verdict.judge(new, r, base=None if balance_pct is not None else s)
     rep = report.with_verdict(report.target_report(t, steps), v)
+    for w in new.aero.wings:
+        moved = getattr(w, "alpha_deg", None)
+        if moved is not None and abs(moved) > WING_REACH_DEG:
+            rep.warnings.append(f"{w.name}: {moved:+.1f} deg from the maps' angle: Eq. 3 is a fit near it and knows "
+                                f"no stall; beyond +-{WING_REACH_DEG:g} deg check the wing's own data")
     return _result(rep, "target", data=t, setup=new, verdict=v)
+
+
+WING_REACH_DEG = 10.0  # a wing's angle change beyond which a target warns that Eq. 3 is stretched
 
 
 def scenario(setup, name: str) -> Setup:

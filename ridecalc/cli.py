@@ -371,9 +371,9 @@ def WrittenOpt(what: str):
                              "rule) and/or the results (.csv, .json, .txt) by extension; repeatable.")
 
 
-def split_outputs(paths, what: str) -> tuple[Optional[Path], Optional[Path]]:
+def split_outputs(paths, what: str, write_failing: bool = False) -> tuple[Optional[Path], Optional[Path]]:
     """A writing command's -o files by extension: the new setup (.yaml) and the results (.csv, .json,
-    .txt or none), at most one of each, checked before any work."""
+    .txt or none), at most one of each, checked before any work (--write-failing needs the setup's)."""
     from ridecalc.output import outfile
 
     setup_out = results_out = None
@@ -387,11 +387,24 @@ def split_outputs(paths, what: str) -> tuple[Optional[Path], Optional[Path]]:
             if results_out is not None:
                 raise InputError(f"-o {p}: one results file at a time ({results_out} is one already)")
             results_out = p
+    if write_failing and setup_out is None:
+        raise InputError(f"--write-failing writes {what}: it needs -o NEW.yaml")
     return setup_out, results_out
 
 
 WriteFailingOpt = typer.Option(False, "--write-failing",
                                help="Write the setup (-o) even when it fails the rule; the exit code is 1 all the same.")
+
+
+def shown_after(write, show) -> None:
+    """Files first, then what goes to stdout: a file that cannot be written (a full disk) is an error
+    with no results printed as if all went well; a check that fails (exit 1) still shows them."""
+    try:
+        write()
+    except CheckFailed:
+        show()
+        raise
+    show()
 
 
 def write_judged(output: Path, original: Path, new, keys: list[str], command: str, verdict, write_failing: bool,
@@ -491,12 +504,12 @@ def simulate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     kind = fmt.value if fmt else "table"
     for w in r.report.warnings:
         info(f"warning: {w}")
-    sys.stdout.write(report.render(r.report, kind, color=_color()))
-    _log_table(r.extra.get("vs_log"), kind, None)
     if plot is not None:
         draw_result(r, plot)
-    if output is not None:
+    if output is not None:  # the file first: a failed write prints no verdict as if all went well
         _write_trace(output, r, "samples")
+    sys.stdout.write(report.render(r.report, kind, color=_color()))
+    _log_table(r.extra.get("vs_log"), kind, None)
     if fail_on_porpoising and r.data.verdicts[0].porpoising:
         raise CheckFailed("porpoising detected")
 
@@ -692,9 +705,8 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     catalogues) for the most downforce or the shortest lap under the sweep's rule; the time
     domain, the height tolerance, the scenarios and the road seeds on the finalists."""
     from ridecalc import api
-    from ridecalc.input.rule import FLAGS
 
-    output, results = split_outputs(output, "the best setup")
+    output, results = split_outputs(output, "the best setup", write_failing)
     outputs(fmt, results, plot)
     search_seed = _renamed(search_seed, old_seed, "--seed", "--search-seed")
     search_seed = 0 if search_seed is None else search_seed
@@ -713,10 +725,17 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     with _progress(f"optimising {len(vary)} keys") as tick:
         r = api.optimise(s, vary, rule=rule, budget=budget, seed=search_seed, workers=workers, scheduler=scheduler,
                          progress=tick)
-    emit(r.report, fmt, results)
     o = r.data
     if plot is not None:
         draw_result(r, plot)
+    shown_after(lambda: _write_optimised(output, setup, s, o, r, rule, vary, budget, search_seed, no_time_domain,
+                                         write_failing), lambda: emit(r.report, fmt, results))
+
+
+def _write_optimised(output, setup, s, o, r, rule, vary, budget, search_seed, no_time_domain, write_failing):
+    """optimise -o NEW.yaml: the pick (or with --write-failing the best finalist) with its verdict."""
+    from ridecalc.input.rule import FLAGS
+
     if output is not None:
         v = o.verdict
         if v is None:
@@ -784,11 +803,9 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
               plot: Optional[Path] = PlotOpt):
     """Make the model agree with a logged run: bounded least squares of the chosen keys and the
     logger's offsets to the logged ride heights at steady speed, each with a 95 % interval."""
-    import os
-
     from ridecalc import api
 
-    output, results = split_outputs(output, "the calibrated setup")
+    output, results = split_outputs(output, "the calibrated setup", write_failing)
     if porpoising and plot is not None:
         raise InputError("--plot draws the quasi-static calibration; with --porpoising, simulate --plot the "
                          "calibrated setup (-o) instead")
@@ -798,20 +815,31 @@ def calibrate(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAM
                                                                                       ("rrh", rrh)) if v)
     with _progress("calibrating") as tick:
         r = api.calibrate(s, fit or [], log=log, speed=speed, frh=frh, rrh=rrh, porpoising=porpoising, progress=tick)
-    emit(r.report, fmt, results)
-    if _fmt(fmt, results) != "table" or results is not None:  # the table shows them; stderr says them otherwise
-        for note in r.report.notes:
-            if note.startswith("warning: "):
-                info(note)
+    if plot is not None and not porpoising:
+        draw_result(r, plot)
+
+    def show():
+        emit(r.report, fmt, results)
+        if _fmt(fmt, results) != "table" or results is not None:  # the table shows them; stderr says them otherwise
+            for note in r.report.notes:
+                if note.startswith("warning: "):
+                    info(note)
+
     command = f"ridecalc calibrate {setup} " + " ".join(f"--fit {f}" for f in fit or []) + channels
+    shown_after(lambda: _write_calibrated(output, setup, r, command, log, porpoising, write_failing), show)
+
+
+def _write_calibrated(output, setup, r, command: str, log, porpoising: bool, write_failing: bool) -> None:
+    """calibrate -o NEW.yaml: the fitted keys (offsets into the manoeuvre) with the verdict, unless the
+    fit determined too little (then only with --write-failing)."""
+    import os
+
     if porpoising:
         if output is not None:
             write_judged(output, setup, r.extra["setup"], r.data["keys"], command + " --porpoising",
                          r.extra["verdict"], write_failing, gate=False)
         return
     c = r.data
-    if plot is not None:
-        draw_result(r, plot)
     if output is not None:
         unfit = r.extra["unfit"]
         if unfit and not write_failing:
@@ -951,7 +979,7 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
     from ridecalc import api
     from ridecalc.input.config import MAX_KPH
 
-    output, results = split_outputs(output, "the new setup")
+    output, results = split_outputs(output, "the new setup", write_failing)
     outputs(fmt, results)
     bounded(at, "--at", 0.0, MAX_KPH, lo_open=True)
     for value, name in ((frh, "--frh"), (rrh, "--rrh")):
@@ -959,12 +987,15 @@ def target(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (
     bounded(balance, "--balance", 0.0, 100.0)
     s = api.half_car(_load(setup, output, results, in_scenario=False), "target")
     r = api.target(s, at, frh_mm=frh, rrh_mm=rrh, balance_pct=balance, by=by or [], scenario=STATE["scenario"])
-    emit(r.report, fmt, results)
-    if output is not None:
-        where = f" in scenario {STATE['scenario']}" if STATE["scenario"] else ""
-        new = r.extra["setup"].model_copy(update={"name": f"{s.name}, target at {at:g} kph{where}"})
-        write_judged(output, setup, new, r.data.keys, f"ridecalc target {setup} --at {at:g}: {r.notes[1]}",
-                     r.extra["verdict"], write_failing)
+
+    def write():
+        if output is not None:
+            where = f" in scenario {STATE['scenario']}" if STATE["scenario"] else ""
+            new = r.extra["setup"].model_copy(update={"name": f"{s.name}, target at {at:g} kph{where}"})
+            write_judged(output, setup, new, r.data.keys, f"ridecalc target {setup} --at {at:g}: {r.notes[1]}",
+                         r.extra["verdict"], write_failing)
+
+    shown_after(write, lambda: emit(r.report, fmt, results))
 
 
 def _run_columns(text: str | None, unit: str) -> dict | None:

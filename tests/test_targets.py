@@ -64,10 +64,16 @@ def test_the_new_setup_solves_to_the_targets_and_names_the_original(tmp_path, ca
 
 
 def test_a_target_that_holds_is_written_with_its_verdict(tmp_path, capsys):
-    """#2 to higher dynamic heights (12/34 mm at 250 kph) clears the rule: exit 0, written, and
-    its verdict (the same function the sweep asks) holds for the file as loaded."""
+    """#2 to higher dynamic heights (12/34 mm at 250 kph) with its balance kept by the rear flap
+    clears the rule: exit 0, written, and its verdict (the same function the sweep asks) holds
+    for the file as loaded. Without the flap the balance moves 1.03 %-points against the setup's:
+    it fails (the tolerance is 1)."""
     out = tmp_path / "up.yaml"
-    code = cli.main(["target", str(S2), "--at", "250", "--frh", "12", "--rrh", "34", "-o", str(out), "-f", "json"])
+    code = cli.main(["target", str(S2), "--at", "250", "--frh", "12", "--rrh", "34", "-f", "json", "-o", str(out)])
+    stdout, err = capsys.readouterr()
+    assert code == 1 and "balance moves 1.03 %-points" in stdout and not out.exists()
+    code = cli.main(["target", str(S2), "--at", "250", "--frh", "12", "--rrh", "34", "--balance", "41.9", "--by",
+                     "aero.wings.0.angle_deg", "-o", str(out), "-f", "json"])
     stdout, err = capsys.readouterr()
     assert code == 0, err
     doc = json.loads(stdout)["summary"]

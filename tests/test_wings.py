@@ -76,11 +76,11 @@ def test_the_old_one_quantity_entries_still_load_as_they_were(tmp_path):
     old = tmp_path / "old.yaml"
     old.write_text(f"car: {S2}\naero: {{wings: [{{quantity: balance, angle_deg: 2.0, b: [0.0, 0.5, 0.0]}}]}}\n")
     new = tmp_path / "new.yaml"
-    new.write_text(f"car: {S2}\naero: {{wings: [{{name: flap, angle_deg: 2.0, balance: {{b: [0.0, 0.5, 0.0]}}}}]}}\n")
+    new.write_text(f"car: {S2}\naero: {{wings: [{{name: flap, angle_deg: 2.0, reference_angle_deg: 0, balance: {{b: [0.0, 0.5, 0.0]}}}}]}}\n")
     a, b = ridecalc.solve(old, [250]), ridecalc.solve(new, [250])
     assert a.balance_front_pct[0] == pytest.approx(b.balance_front_pct[0], abs=1e-12)
     bad = tmp_path / "bad.yaml"
-    bad.write_text(f"car: {S2}\naero: {{wings: [{{name: flap, angle_deg: 2.0}}]}}\n")
+    bad.write_text(f"car: {S2}\naero: {{wings: [{{name: flap, angle_deg: 2.0, reference_angle_deg: 0}}]}}\n")
     with pytest.raises(InputError) as exc:
         ridecalc.load_setup(bad)
     assert "moves at least one of czs, cds, balance" in exc.value.problems[0] and ":2:" in exc.value.problems[0]
@@ -138,7 +138,33 @@ def test_old_seed_spellings_still_work_with_a_note(tmp_path):
 def test_a_writing_command_writes_its_results_too(tmp_path):
     """-o by extension: the new setup (.yaml) and the results (.json) of one run."""
     new, res = tmp_path / "up.yaml", tmp_path / "up.json"
-    r = runner.invoke(app, ["target", str(S2), "--at", "250", "--frh", "12", "--rrh", "34", "-o", str(new),
-                            "-o", str(res)])
+    r = runner.invoke(app, ["target", str(S2), "--at", "250", "--frh", "12", "--rrh", "34", "--balance", "41.9",
+                            "--by", ANGLE, "-o", str(new), "-o", str(res)])
     assert r.exit_code == 0, r.output
     assert new.exists() and json.loads(res.read_text())["summary"]["verdict"]["holds"] is True
+
+
+@pytest.mark.parametrize("wings, said", [
+    ("[{name: flap, angle_deg: 2}]", "aero.wings.0.reference_angle_deg: required key is missing"),
+    ("[{name: f, angle_deg: 2, reference_angle_deg: 0, czs: {b: [0, 1, 0]}}, "
+     "{name: f, angle_deg: 1, reference_angle_deg: 0, cds: {b: [0, 1, 0]}}]", "each wing's name once"),
+])
+def test_a_wing_says_what_it_lacks(tmp_path, wings, said):
+    p = tmp_path / "w.yaml"
+    p.write_text(f"car: {S2}\naero: {{wings: {wings}}}\n")
+    with pytest.raises(InputError) as exc:
+        ridecalc.load_setup(p)
+    assert said in exc.value.problems[0] and ".wing." not in exc.value.problems[0]
+
+
+def test_a_misspelt_adjuster_step_is_refused(tmp_path):
+    p = tmp_path / "a.yaml"
+    p.write_text(f"car: {S2}\nadjusters: {{steps: {{static_ride_height_mm.frnt: 0.25}}}}\n")
+    with pytest.raises(InputError) as exc:
+        ridecalc.load_setup(p)
+    assert "adjusters.steps.static_ride_height_mm.frnt: no such key" in exc.value.problems[0]
+
+
+def test_write_failing_needs_a_setup_to_write():
+    r = runner.invoke(app, ["target", str(S2), "--at", "250", "--frh", "12", "--write-failing"])
+    assert r.exit_code == 2 and "needs -o NEW.yaml" in r.stderr

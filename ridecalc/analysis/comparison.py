@@ -222,13 +222,31 @@ ONSETS = {"stability_onset_kph": "linear stability", "td_onset_kph": "time domai
 def _within_reach(cmp: Comparison, text: str, which: str, name: str, number: float) -> None:
     """An onset none was found for, up to the speed its analysis reached, compared with a speed
     beyond that: the answer is unknown, an InputError that says how far it was analysed."""
-    if name not in ONSETS or not cmp.reach_kph or which not in cmp.letters:
-        return  # a delta's missing onsets follow the module's convention (two of them differ by 0)
+    if name not in ONSETS or not cmp.reach_kph:
+        return
+    if which not in cmp.letters:  # a delta: one onset missing bounds it on one side only
+        x, y = ("a", "b") if which == "delta" else ("a", which[6:])
+        a_val, b_val = cmp.value(x, name), cmp.value(y, name)
+        if np.isfinite(a_val) == np.isfinite(b_val):
+            return  # both found, or both missing (the module's convention: they differ by 0)
+        missing = y if np.isfinite(a_val) else x
+        reach = cmp.reach_kph.get(missing, {}).get(ONSETS[name])
+        if reach is None:
+            return
+        # b missing: delta >= reach - a; a missing: delta <= b - reach; unknown beyond that bound
+        bound = reach - a_val if missing == y else b_val - reach
+        beyond = number > bound if missing == y else number < bound
+        if beyond:
+            raise InputError(f"--fail-if {text!r}: {missing}'s {ONSETS[name]} found no onset up to {reach:g} kph, so "
+                             f"the delta is only known to be {'at least' if missing == y else 'at most'} {bound:g} "
+                             f"kph; whether it passes {number:g} is not known: compare within the analysed range, or "
+                             "raise --margin-kph / the setup's sweep.margin_kph")
+        return
     for x in [which]:
         reach = cmp.reach_kph.get(x, {}).get(ONSETS[name])
         if reach is None or np.isfinite(cmp.value(x, name)):
             continue
         if number > reach:
             raise InputError(f"--fail-if {text!r}: {x}'s {ONSETS[name]} found no onset up to {reach:g} kph, the "
-                             f"rule's range (top speed + margin); whether it lies below {number:g} is not known: "
+                             f"rule's range (top speed + margin); how it compares with {number:g} is not known: "
                              "compare within that range, or raise --margin-kph / the setup's sweep.margin_kph")

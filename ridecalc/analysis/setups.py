@@ -27,6 +27,7 @@ def load_setup(path: str | Path):
     problems = [f"{config.where(locs, key, file)}: {'.'.join(key)}: {msg}" for key, msg in static_problems(s)]
     problems += loaded.scenario_problems
     problems += [f"{config.where(locs, loc, file)}: {msg}" for loc, msg in uncertainty.problems(s)]
+    problems += _adjuster_problems(s, locs, file)
     if not problems:  # each scenario's car, as the element laws see it (a negative inerter, a soft tyre)
         for name in s.scenarios:
             try:
@@ -36,6 +37,20 @@ def load_setup(path: str | Path):
     if problems:
         raise InputError(f"{file}: {len(problems)} problem(s)", problems)
     return s
+
+
+def _adjuster_problems(s, locs, file: str) -> list[str]:
+    """Each key of ``adjusters.steps`` is a numeric key of the setup (a misspelt one would round nothing)."""
+    adj = getattr(s, "adjusters", None)
+    if adj is None or not adj.steps:
+        return []
+    data, out = s.model_dump(), []
+    for key in adj.steps:
+        try:
+            keys.number_at(data, key, f"adjusters.steps.{key}")
+        except InputError as exc:
+            out.append(f"{config.where(locs, ('adjusters', 'steps', key), file)}: {exc}")
+    return out
 
 
 def with_values(base, values: dict, name: str | None = None, *, said: str = "--vary at", checked: bool = False):

@@ -40,8 +40,11 @@ class Verdict:
                  else f"no onset up to {self.reach_kph:.0f} kph")
         what = "linear and time domain" if self.rule.time_domain else "linear only"
         if self.holds:
-            return (f"holds the rule ({what}, {self.rule.clear_kph:g} kph needed): {onset}; with +-"
-                    f"{self.rule.rh_tolerance_mm:g} mm, its scenarios and roads")
+            also = [f"+-{self.rule.rh_tolerance_mm:g} mm"] if self.rule.rh_tolerance_mm > 0 else []
+            also += ["its scenarios"] if self.rule.scenarios else []
+            also += ["its roads"] if self.rule.time_domain else []
+            return (f"holds the rule ({what}, {self.rule.clear_kph:g} kph needed): {onset}"
+                    + (f"; with {', '.join(also)}" if also else ""))
         return f"fails the rule ({what}, {self.rule.clear_kph:g} kph needed): {self.why}"
 
     def to_dict(self) -> dict:

@@ -138,7 +138,7 @@ class Wing(_Model):
 
     name: Annotated[str, Field(min_length=1, max_length=40)]
     angle_deg: num(ge=-90, le=90)
-    reference_angle_deg: num(ge=-90, le=90) = 0.0
+    reference_angle_deg: num(ge=-90, le=90)  # required: a wing at 12 deg adds nothing only if the maps' is 12
     czs: Eq3 | None = None
     cds: Eq3 | None = None
     balance: Eq3 | None = None
@@ -223,6 +223,15 @@ class HalfCarAero(_Model):
     wings: list[Annotated[Union[Annotated[WingDelta, Tag("term")], Annotated[Wing, Tag("wing")]],
                           Discriminator(_wing_entry)]] = []
     correlation: Correlation = Correlation()
+
+    @field_validator("wings")
+    @classmethod
+    def _wing_names_once(cls, wings):
+        names = [w.name for w in wings if hasattr(w, "name")]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"each wing's name once (found {', '.join(twice)} twice): one wing, one entry")
+        return wings
 
     @model_validator(mode="after")
     def _one_way(self):
@@ -737,6 +746,8 @@ def _format_errors(exc: ValidationError, locs: Locations, file: str, root: type)
         loc = tuple(p for p in err["loc"] if isinstance(p, int) or "[" not in str(p) and "(" not in str(p))
         loc = tuple(p for p in loc if p not in ("float", "list[list[float]]", "constrained-float",
                                                 "DecayReference", "str"))
+        # a wing entry's form (the union's tag) is not a key of the file
+        loc = tuple(p for i, p in enumerate(loc) if not (p in ("wing", "term") and i and isinstance(loc[i - 1], int)))
         dotted = ".".join(str(p) for p in loc) or "(top level)"
         where = _where(locs, loc, file)
         kind = err["type"]

@@ -13,6 +13,7 @@ these); the decision speed is the last reference speed.
 
 from __future__ import annotations
 
+import threading
 from typing import Annotated, Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -35,6 +36,7 @@ FLAGS = {"top_speed_kph": "--top-speed", "margin_kph": "--margin-kph", "rh_toler
          "decision_kph": "--at", "ref_speeds_kph": "--ref-speeds", "objective": "--objective",
          "road_seed": "--road-seed", "seeds": "--seeds", "roughness": "--roughness", "max_risk": "--max-risk"}
 MAX_SEED = 2**32 - 1
+_BUILDING = threading.local()  # Rule.build validating: its messages name the fields as the caller does
 
 
 class Rule(BaseModel):
@@ -65,6 +67,18 @@ class Rule(BaseModel):
     roughness: num(ge=0, le=1000) | None = None
     max_risk: MaxRisk | None = None  # P(onset < top + margin) over the setup's uncertainty: at most this
 
+    def __init__(self, **given):
+        """``Rule(margin_kph=15, ...)``: a bad value is an InputError naming the field (as ``build``)."""
+        if getattr(_BUILDING, "on", False):  # build's own validation says it in the caller's names
+            super().__init__(**given)
+            return
+        try:
+            super().__init__(**given)
+        except ValidationError as exc:
+            e = exc.errors()[0]
+            key = str(e["loc"][0]) if e["loc"] else "rule"
+            raise InputError(f"rule {key} {_shown(given.get(key))}: {_expected(e, _bounds(type(self), key))}") from None
+
     @classmethod
     def build(cls, rule: "Rule | None" = None, *, flags: bool | dict = False, **given) -> "Rule":
         """A rule from keyword arguments (``None``: not given), on top of ``rule`` when one is given;
@@ -92,6 +106,7 @@ class Rule(BaseModel):
         unknown = sorted(set(given) - set(cls.model_fields))
         if unknown:
             raise InputError(f"rule: no field {unknown[0]!r} (fields: {', '.join(cls.model_fields)})")
+        _BUILDING.on = True
         try:
             return cls.model_validate(base | given)
         except ValidationError as exc:
@@ -101,6 +116,8 @@ class Rule(BaseModel):
             name = names.get(key, key) if flags else f"rule {key}"
             value = (base | given).get(key)
             raise InputError(f"{name} {_shown(value)}: {_expected(e, _bounds(cls, key))}") from None
+        finally:
+            _BUILDING.on = False
 
     def of(self, setup) -> "Rule":
         """This rule with every field it leaves open taken from ``setup`` (its top speed and its

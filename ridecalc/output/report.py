@@ -857,9 +857,12 @@ def target_report(t, steps=()) -> Report:
                "changes": {k: float(c) for k, c in zip(t.keys, t.changes)},
                "figures": {f"{w}_{v:g}kph": {k: float(x) for k, x in f.items()} for (w, v), f in t.figures.items()
                            if v != "top_failure"}}
-    return Report(f"{t.base.name}: target at {t.at_kph:g} kph", ["key", "before", "after", "change", "crew_units",
-                                                                  "adjuster", "set_to"], rows, notes, summary,
-                  digits={"before": 4, "after": 4, "change": 4, "crew_units": 2})
+    columns = ["key", "before", "after", "change", "crew_units", "adjuster", "set_to"]
+    if not crew:  # no adjusters: no crew's units to show
+        rows = [[r[0], r[1], r[2], r[3], r[6]] for r in rows]
+        columns = ["key", "before", "after", "change", "set_to"]
+    return Report(f"{t.base.name}: target at {t.at_kph:g} kph", columns, rows, notes, summary,
+                  digits={"before": 4, "after": 4, "change": 4, "crew_units": 2}, note_width=118)
 
 
 def lap_report(o) -> Report:
