@@ -205,3 +205,36 @@ def test_the_report_goes_to_stdout_with_o_dash(capfd):
     out, err = capfd.readouterr()
     assert code == 0, err
     assert out.startswith("<!DOCTYPE html>") and out.rstrip().endswith("</html>")
+
+
+def test_a_full_disk_prints_no_results(tmp_path, capfd):
+    """#39 item 7: on a full disk (a link to /dev/full: every write is ENOSPC) simulate -o and
+    target -o fail with exit 2 and print no results as if they had succeeded."""
+    from ridecalc import cli
+
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    trace = tmp_path / "trace.csv"
+    trace.symlink_to("/dev/full")
+    code = cli.main(["simulate", str(CONFIGS / "setup1_baseline.yaml"), "--duration", "2", "-o", str(trace)])
+    out, err = capfd.readouterr()
+    assert code == 2 and out == "" and "error:" in err, (code, out, err)
+    new = tmp_path / "new.yaml"
+    new.symlink_to("/dev/full")
+    code = cli.main(["target", str(CONFIGS / "setup2_porpoising.yaml"), "--at", "250", "--frh", "12", "--rrh", "34",
+                     "--balance", "41.9", "--by", "aero.wings.0.angle_deg", "-o", str(new)])
+    out, err = capfd.readouterr()
+    assert code == 2 and out == "" and "error:" in err, (code, out, err)
+
+
+def test_calibrate_says_its_warnings_on_stderr_in_every_format(tmp_path, capfd):
+    """#39 item 9: the warning that what is left is systematic (the sign of a unit slip) reaches
+    stderr with -f csv and -f json too, not only in the table."""
+    from ridecalc import cli
+
+    args = ["calibrate", str(CONFIGS / "setup1_logged.yaml"), "--fit", "aero.correlation.czs_scale",
+            "--fit", "log.frh_offset_mm"]
+    for fmt in ("csv", "json"):
+        code = cli.main(args + ["-f", fmt])
+        out, err = capfd.readouterr()
+        assert code == 0 and "warning: what is left is systematic" in err, (fmt, err)

@@ -78,6 +78,7 @@ def test_the_old_one_quantity_entries_still_load_as_they_were(tmp_path):
     new = tmp_path / "new.yaml"
     new.write_text(f"car: {S2}\naero: {{wings: [{{name: flap, angle_deg: 2.0, reference_angle_deg: 0, balance: {{b: [0.0, 0.5, 0.0]}}}}]}}\n")
     a, b = ridecalc.solve(old, [250]), ridecalc.solve(new, [250])
+    assert any("one wing is one entry with one angle" in w for w in ridecalc.check(old).extra["warnings"])
     assert a.balance_front_pct[0] == pytest.approx(b.balance_front_pct[0], abs=1e-12)
     bad = tmp_path / "bad.yaml"
     bad.write_text(f"car: {S2}\naero: {{wings: [{{name: flap, angle_deg: 2.0, reference_angle_deg: 0}}]}}\n")

@@ -313,4 +313,10 @@ def resolved(setup: Setup) -> tuple[list[list], list[str]]:
         rows += [["derived.floor_peak_rh_mm", b.floor.peak_rh_mm], ["derived.floor_peak_czs_m2", b.floor.peak_czs_m2],
                  ["derived.static_wheel_travel_mm", b.col("w_static", 0)[0] / MM]]
     rows += _device_rows(b)
+    if isinstance(setup, carmod.HalfCarSetup):
+        old = [i for i, w in enumerate(setup.aero.wings) if hasattr(w, "quantity")]
+        if old:
+            warnings.append(f"aero.wings {', '.join(map(str, old))}: one-quantity entries (the form of 0.9), read "
+                            "as before; one wing is one entry with one angle: {name: rear_flap, angle_deg: A, "
+                            "reference_angle_deg: A0, czs: {b: [b1, b2, b3], c}, cds: {...}, balance: {...}}")
     return rows, warnings
