@@ -35,7 +35,8 @@ def test_target_through_a_link_writes_a_setup_that_loads_where_it_lands(tmp_path
     (tmp_path / "sub" / "deeper").mkdir(parents=True)
     link, real = tmp_path / "new.yaml", tmp_path / "sub" / "deeper" / "real.yaml"
     link.symlink_to("sub/deeper/real.yaml")
-    code, out, err = run(["target", S2, "--at", "250", "--frh", "12", "--rrh", "34", "-o", "new.yaml"], capsys)
+    code, out, err = run(["target", S2, "--at", "250", "--frh", "12", "--rrh", "34", "--balance", "41.9", "--by",
+                          "aero.wings.0.angle_deg", "-o", "new.yaml"], capsys)
     assert code == 0 and "holds the rule" in out, err
     assert link.is_symlink() and real.is_file()
     doc = yaml.safe_load(real.read_text())
