@@ -289,10 +289,15 @@ def _uncertainty_rows(setup: Setup) -> list[list]:
     return rows
 
 
+def _listed(values: list) -> str:
+    """A list as the YAML would write it, numbers short (``[0, 0.0125, 0, 320]``)."""
+    return "[" + ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values) + "]"
+
+
 def resolved(setup: Setup) -> tuple[list[list], list[str]]:
     """The resolved configuration the run will use, key by key, plus what follows from it at rest
     (``derived.*``), and the maps' warnings (missing cells)."""
-    rows = [[k, v if not isinstance(v, list) else str(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))
+    rows = [[k, v if not isinstance(v, list) else _listed(v)] for k, v in _flatten(setup.model_dump(exclude_none=True))
             if applies(setup, k) and not k.startswith("uncertainty.")]
     rows += _uncertainty_rows(setup)
     warnings: list[str] = []
