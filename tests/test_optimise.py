@@ -196,7 +196,7 @@ def test_the_budget_bounds_the_points_and_the_api_checks_its_arguments(setup2):
     assert r.data.evaluations <= 20
     doc = r.summary
     assert ("best" in doc) and (doc["best"] is None) == (r.data.best < 0)
-    for kwargs, said in (({"budget": "100"}, "--budget"), ({"seed": -1}, "--seed"), ({"seed": 1.5}, "--seed"),
+    for kwargs, said in (({"budget": "100"}, "--budget"), ({"seed": -1}, "--search-seed"), ({"seed": 1.5}, "--search-seed"),
                          ({"margin_kph": float("nan")}, "margin_kph"), ({"ref_speeds_kph": []}, "ref_speeds_kph"),
                          ({"top_speed_kph": -5}, "top_speed_kph"), ({"balance_tolerance_pct": -1}, "balance"),
                          ({"rh_tolerance_mm": -1}, "rh_tolerance_mm"), ({"budget": 20.5}, "--budget")):

@@ -371,7 +371,7 @@ def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, see
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or not MIN_BUDGET <= budget <= MAX_BUDGET:
         raise InputError(f"--budget {budget!r}: expected a whole number of evaluations, {MIN_BUDGET} to {MAX_BUDGET}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**32 - 1:
-        raise InputError(f"--seed {seed!r}: expected a whole number from 0 to {2**32 - 1}")
+        raise InputError(f"--search-seed {seed!r}: expected a whole number from 0 to {2**32 - 1}")
     rule = rule if rule.resolved else rule.of(base)
     objective = rule.objective
     study.check_keys(base, factors, rule.time_domain)
