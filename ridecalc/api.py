@@ -184,15 +184,9 @@ def _speeds(setup, speeds_kph) -> list[float]:
 
 def with_road(setup, seed: int | None = None, roughness: float | None = None, seeds: int | None = None):
     """The setup with its road roughness seed, scale or ensemble size replaced (None keeps it)."""
-    from ridecalc.input.config import Roughness
+    from ridecalc.analysis import setups
 
-    setup = _setup(setup)
-    if seed is None and roughness is None and seeds is None:
-        return setup
-    rough = setup.road.roughness or Roughness(scale=0.0)
-    update = {k: v for k, v in (("seed", seed), ("scale", roughness), ("seeds", seeds)) if v is not None}
-    road = setup.road.model_copy(update={"roughness": rough.model_copy(update=update)})
-    return setup.model_copy(update={"road": road})
+    return setups.with_road(_setup(setup), seed, roughness, seeds)
 
 
 def _axles(s) -> tuple[str, ...]:
@@ -468,15 +462,11 @@ def _quarter_sweep(s, heights_mm, rule, progress) -> Result:
     return _result(report.quarter_sweep_report(res), "sweep", ("quarter_sweep_plot", (res,), {}), data=res)
 
 
-def optimise_budget(budget) -> int:
-    """An optimisation's budget, checked (a whole number of evaluations within the optimiser's bounds)."""
+def optimise_search(budget, seed) -> None:
+    """An optimisation's budget and search seed checked before any work (the optimiser's own check)."""
     from ridecalc.analysis import optimiser
-    from ridecalc.errors import InputError
 
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or \
-            not optimiser.MIN_BUDGET <= budget <= optimiser.MAX_BUDGET:
-        raise InputError(f"--budget {budget}: expected {optimiser.MIN_BUDGET} to {optimiser.MAX_BUDGET} evaluations")
-    return int(budget)
+    optimiser.check_search(budget, seed)
 
 
 def optimise(setup, vary, objective: str | None = None, budget: int = 2000, seed: int = 0,

@@ -349,14 +349,10 @@ SchedulerOpt = typer.Option(None, "--scheduler", metavar="tcp://HOST:PORT",
     help="Run the points on an existing dask.distributed cluster.")
 
 
-def _road_options(seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None,
-                  seed_name: str = "--road-seed") -> None:
-    """--road-seed, --roughness and --seeds checked before any work (the API applies them)."""
-    bounded(scale, "--roughness", 0.0, 1000.0)
-    if seed is not None and not 0 <= seed <= 2**32 - 1:
-        raise InputError(f"{seed_name} {seed}: expected a whole number from 0 to {2**32 - 1}")
-    if seeds is not None and not 1 <= seeds <= 100:
-        raise InputError(f"--seeds {seeds}: expected a whole number of roads from 1 to 100")
+def _road_options(seed: Optional[int], scale: Optional[float], seeds: Optional[int] = None) -> None:
+    """--road-seed, --roughness and --seeds checked before any work, by the Rule's bounds (the API
+    applies them)."""
+    _rule(road_seed=seed, seeds=seeds, roughness=scale)
 
 
 def draw_result(r, path: Path) -> None:
@@ -652,8 +648,7 @@ def sweep(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML (i
 
 
 def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, clearance=None, ref=None,
-          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, seed_flag="--road-seed",
-          max_risk=None):
+          objective=None, time_domain=True, road_seed=None, seeds=None, roughness=None, max_risk=None):
     """The rule's options as one Rule, checked before any work (its bounds are the Rule's)."""
     from ridecalc.input.rule import Rule
 
@@ -661,8 +656,7 @@ def _rule(*, top=None, at=None, tolerance=None, margin=None, rh_tolerance=None, 
                       rh_tolerance_mm=rh_tolerance, min_clearance_mm=clearance,
                       ref_speeds_kph=None if ref is None else _floats(ref, "--ref-speeds"),
                       objective=None if objective is None else objective.value, time_domain=time_domain,
-                      road_seed=road_seed, seeds=seeds, roughness=roughness, max_risk=max_risk,
-                      flags={"road_seed": seed_flag})
+                      road_seed=road_seed, seeds=seeds, roughness=roughness, max_risk=max_risk, flags=True)
 
 
 def _cluster_note(workers, scheduler) -> None:
@@ -712,10 +706,8 @@ def optimise(setup: Path = typer.Argument(..., metavar="SETUP", help="Setup YAML
     search_seed = 0 if search_seed is None else search_seed
     rule = _rule(top=top, at=at, tolerance=tolerance, margin=margin, rh_tolerance=rh_tolerance, clearance=clearance,
                  ref=ref, objective=objective, time_domain=not no_time_domain, road_seed=road_seed, seeds=seeds,
-                 roughness=roughness, seed_flag="--road-seed", max_risk=max_risk)
-    api.optimise_budget(budget)
-    if not 0 <= search_seed <= 2**32 - 1:
-        raise InputError(f"--search-seed {search_seed}: expected a whole number from 0 to {2**32 - 1}")
+                 roughness=roughness, max_risk=max_risk)
+    api.optimise_search(budget, search_seed)
     s = api.half_car(_load(setup, output, results, plot, in_scenario=False), "optimise")
     if STATE["scenario"]:
         raise InputError("optimise --scenario: the pick must hold in every scenario of the setup already; write "

@@ -242,11 +242,8 @@ def _within_reach(cmp: Comparison, text: str, which: str, name: str, number: flo
                              f"kph; whether it passes {number:g} is not known: compare within the analysed range, or "
                              "raise --margin-kph / the setup's sweep.margin_kph")
         return
-    for x in [which]:
-        reach = cmp.reach_kph.get(x, {}).get(ONSETS[name])
-        if reach is None or np.isfinite(cmp.value(x, name)):
-            continue
-        if number > reach:
-            raise InputError(f"--fail-if {text!r}: {x}'s {ONSETS[name]} found no onset up to {reach:g} kph, the "
-                             f"rule's range (top speed + margin); how it compares with {number:g} is not known: "
-                             "compare within that range, or raise --margin-kph / the setup's sweep.margin_kph")
+    reach = cmp.reach_kph.get(which, {}).get(ONSETS[name])
+    if reach is not None and not np.isfinite(cmp.value(which, name)) and number > reach:
+        raise InputError(f"--fail-if {text!r}: {which}'s {ONSETS[name]} found no onset up to {reach:g} kph, the "
+                         f"rule's range (top speed + margin); how it compares with {number:g} is not known: "
+                         "compare within that range, or raise --margin-kph / the setup's sweep.margin_kph")

@@ -265,7 +265,7 @@ class Search:
     def __init__(self, base, factors, rule, *, speeds, maps, base_bal, engine, workers: int, progress, budget: int):
         self.base, self.vars = base, _Variables(factors, base)
         self.keys = [f.key for f in factors]
-        self.ref, self.k, self.speeds, self.maps = rule.speeds_kph, rule.decision_index, speeds, maps
+        self.speeds, self.maps = speeds, maps
         self.objective, self.rule = rule.objective, rule
         self.base_bal, self.engine, self.workers = base_bal, engine, max(1, workers)
         self.tick, self.budget = progress or (lambda stage, frac: None), budget
@@ -363,15 +363,21 @@ class Search:
         return np.array([np.frombuffer(keys[i]) for i in idx]).reshape(-1, len(self.keys))
 
 
+def check_search(budget, seed) -> None:
+    """The search's budget (a whole number of evaluations, MIN_BUDGET to MAX_BUDGET) and seed (a
+    whole number from 0 to 2^32 - 1), or an InputError naming the option."""
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or not MIN_BUDGET <= budget <= MAX_BUDGET:
+        raise InputError(f"--budget {budget!r}: expected a whole number of evaluations, {MIN_BUDGET} to {MAX_BUDGET}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**32 - 1:
+        raise InputError(f"--search-seed {seed!r}: expected a whole number from 0 to {2**32 - 1}")
+
+
 def optimise(base, factors: list[study.Factor], rule, *, budget: int = 2000, seed: int = 0, engine=None,
              workers: int = 1, progress=None) -> OptimiseResult:
     """Maximise the rule's objective over the factors under ``rule`` (module docstring)."""
     from scipy.optimize import NonlinearConstraint, differential_evolution
 
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or not MIN_BUDGET <= budget <= MAX_BUDGET:
-        raise InputError(f"--budget {budget!r}: expected a whole number of evaluations, {MIN_BUDGET} to {MAX_BUDGET}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2**32 - 1:
-        raise InputError(f"--search-seed {seed!r}: expected a whole number from 0 to {2**32 - 1}")
+    check_search(budget, seed)
     rule = rule if rule.resolved else rule.of(base)
     objective = rule.objective
     study.check_keys(base, factors, rule.time_domain)
@@ -465,7 +471,7 @@ def _finalists(search: Search, here: np.ndarray):
         settled = _settled(search, found, here)
         # each point as settled, and as found where settling moved it: the settled one goes on if it
         # holds, else the one found (a key set back may cost a neighbour its margin)
-        pairs = [(a, b) for a, b in zip(settled, found)]
+        pairs = list(zip(settled, found))
         trial = list(dict.fromkeys(v.tobytes() for pair in pairs for v in pair if v.tobytes() not in done))
         if not trial:
             continue

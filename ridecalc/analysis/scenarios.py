@@ -12,12 +12,6 @@ would be (:func:`ridecalc.analysis.setups.in_scenario`).
 from __future__ import annotations
 
 from ridecalc.analysis.setups import in_scenario
-from ridecalc.input.keys import scenario_changes
-
-
-def changes(setup, name: str) -> list[tuple[str, float]]:
-    """The scenario ``name`` of ``setup`` as (dotted key, new value), checked against the setup."""
-    return scenario_changes(setup, name)
 
 
 def apply(setup, name: str):

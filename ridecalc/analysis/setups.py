@@ -59,8 +59,7 @@ def with_values(base, values: dict, name: str | None = None, *, said: str = "--v
     made for these values already (a study's points, when the study began)."""
     data = base.model_dump()
     for k, v in values.items():
-        old = keys.get(data, k)
-        keys.put(data, k, int(v) if isinstance(old, int) and float(v).is_integer() else float(v))
+        keys.put(data, k, float(v))  # a whole-number key stays whole (keys.put)
     data["name"] = base.name if name is None else name
     where = ", ".join(f"{k}={float(v):g}" for k, v in values.items())
     return validated(base, data, f"{said} {where}", checked=checked)
@@ -88,6 +87,16 @@ def validated(base, data: dict, said: str, *, checked: bool = False):
     return s
 
 
+def with_road(setup, seed: int | None = None, scale: float | None = None, seeds: int | None = None):
+    """The setup with its road roughness seed, scale or ensemble size replaced (None keeps it)."""
+    if seed is None and scale is None and seeds is None:
+        return setup
+    rough = setup.road.roughness or config.Roughness(scale=0.0)
+    update = {k: v for k, v in (("seed", seed), ("scale", scale), ("seeds", seeds)) if v is not None}
+    road = setup.road.model_copy(update={"roughness": rough.model_copy(update=update)})
+    return setup.model_copy(update={"road": road})
+
+
 def in_scenario(setup, name: str):
     """``setup`` in its scenario ``name``, validated like a file (its own scenarios kept). Where the
     static heights change (wear) and the decay functions are referenced to the static heights,
@@ -99,8 +108,7 @@ def in_scenario(setup, name: str):
     data = setup.model_dump()
     moved = False
     for key, value in found:
-        old = keys.get(data, key)
-        keys.put(data, key, int(value) if isinstance(old, int) and float(value).is_integer() else value)
+        keys.put(data, key, value)  # a whole-number key stays whole (keys.put)
         moved |= keys.is_change(key)
     decay = (data.get("aero") or {}).get("decay")
     if moved and isinstance(decay, dict) and decay.get("reference") == "static":

@@ -58,14 +58,10 @@ def ready(setup, rule: Rule):
     """The setup as the rule runs it: its road replaced where the rule says (``road_seed``,
     ``seeds``, ``roughness``), its default ramp (no manoeuvre of its own) reaching the rule's top
     speed plus margin."""
-    from ridecalc.input.config import MAX_KPH, Roughness, default_manoeuvre
+    from ridecalc.analysis import setups
+    from ridecalc.input.config import MAX_KPH, default_manoeuvre
 
-    update = {k: v for k, v in (("seed", rule.road_seed), ("scale", rule.roughness), ("seeds", rule.seeds))
-              if v is not None}
-    if update:
-        rough = setup.road.roughness or Roughness(scale=0.0)
-        road = setup.road.model_copy(update={"roughness": rough.model_copy(update=update)})
-        setup = setup.model_copy(update={"road": road})
+    setup = setups.with_road(setup, rule.road_seed, rule.roughness, rule.seeds)
     clear = (rule if rule.resolved else rule.of(setup)).clear_kph
     if "manoeuvre" not in setup.model_fields_set and setup.manoeuvre.to_kph < clear:
         setup = setup.model_copy(update={"manoeuvre": default_manoeuvre(min(clear, MAX_KPH))})

@@ -1069,11 +1069,13 @@ def optimise_report(o) -> Report:
 def _finalists(o) -> list[dict]:
     """Every point of an optimisation's final checks (0: the base) with its values, figures and
     verdict, best-scoring first after the base."""
+    from ridecalc.analysis.verdict import of_point
+
     res = o.final
     k = res.ref_kph.index(res.decision_kph)
     out = []
     for i in range(res.frh_mm.size):
-        holds = any(c == i and ok for c, ok, _ in res.checked)
+        holds = of_point(res, i).holds
         why = "holds" if holds else (res.ruled_out_detail[i] if res.ruled_out_detail else "")
         out.append({"point": i, "base": i == 0, "values": {key: float(x) for key, x in zip(o.keys, res.varied[i])},
                     "downforce_n": float(res.downforce_n[i, k]), "onset_kph": _clean(res.onset_kph[i]),
